@@ -130,6 +130,19 @@ class LevelSpec:
     obstacles: tuple[Obstacle, ...]
 
 
+def boundary_boxes(ground: Ground, thickness: float = 0.3) -> list[Box]:
+    """Four kerbs just outside the ground's edge (their inner faces on the edge)."""
+    (sx, sz), (cx, cz), h = ground.size, ground.center, ground.boundary_height
+    t = thickness
+    color = DEFAULT_COLORS["boundary"]
+    sides = [("south", (cx, cz - sz / 2 - t / 2), (sx + 2 * t, t)),
+             ("north", (cx, cz + sz / 2 + t / 2), (sx + 2 * t, t)),
+             ("west", (cx - sx / 2 - t / 2, cz), (t, sz)),
+             ("east", (cx + sx / 2 + t / 2, cz), (t, sz))]
+    return [Box((x, h / 2, z), (w, h, d), 0.0, color, f"boundary {side}", None, "boundary")
+            for side, (x, z), (w, d) in sides]
+
+
 # -- reading ----------------------------------------------------------------------------------------
 
 def read_level_file(path: Path) -> LevelSpec:

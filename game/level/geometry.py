@@ -23,7 +23,7 @@ from scipy.spatial import ConvexHull, QhullError
 from trimesh import creation, intersections
 
 from game.errors import LevelError
-from game.level.format import DEFAULT_COLORS, Box, Collision, Cylinder, Ground, Mesh, Obstacle
+from game.level.format import Box, Collision, Cylinder, Mesh, Obstacle
 
 
 def yaw_matrix(yaw: float) -> np.ndarray:
@@ -76,19 +76,6 @@ def _load_mesh(ob: Mesh) -> trimesh.Trimesh:
     else:
         mesh.apply_translation(ob.position)
     return mesh
-
-
-def boundary_boxes(ground: Ground, thickness: float = 0.3) -> list[Box]:
-    """Four kerbs just outside the ground's edge (their inner faces on the edge)."""
-    (sx, sz), (cx, cz), h = ground.size, ground.center, ground.boundary_height
-    t = thickness
-    color = DEFAULT_COLORS["boundary"]
-    sides = [("south", (cx, cz - sz / 2 - t / 2), (sx + 2 * t, t)),
-             ("north", (cx, cz + sz / 2 + t / 2), (sx + 2 * t, t)),
-             ("west", (cx - sx / 2 - t / 2, cz), (t, sz)),
-             ("east", (cx + sx / 2 + t / 2, cz), (t, sz))]
-    return [Box((x, h / 2, z), (w, h, d), 0.0, color, f"boundary {side}", None, "boundary")
-            for side, (x, z), (w, d) in sides]
 
 
 def band_points(mesh: trimesh.Trimesh, band: Collision) -> np.ndarray:

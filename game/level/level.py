@@ -7,7 +7,13 @@ stays on flat ground). See `game.level.collision` for the model and `docs/levels
 
 from __future__ import annotations
 
+import hashlib
+import logging
+import os
+import zipfile
 from dataclasses import dataclass
+from functools import cached_property
+from importlib import metadata
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -15,12 +21,13 @@ import numpy as np
 
 from game.errors import LevelError
 from game.level import collision
-from game.level.format import LevelSpec, Obstacle, parse_level, read_level_file
-from game.level.geometry import boundary_boxes, footprints, obstacle_mesh
-from game.paths import asset
+from game.level.format import LevelSpec, Mesh, Obstacle, boundary_boxes, parse_level, read_level_file
+from game.paths import asset, cache_dir
 
 if TYPE_CHECKING:
     import trimesh
+
+log = logging.getLogger(__name__)
 
 CHARACTER_RADIUS = 0.25   # m: half a shoulder width (about 0.2 m for an adult) plus a hand's margin
 LEVELS_DIR = asset("levels")
@@ -32,18 +39,25 @@ class Level:
 
     spec:       the validated file contents (name, ground, start, goal, waypoints, obstacles)
     obstacles:  the spec's obstacles, then the ground's boundary kerbs (if enabled)
-    meshes:     (one per obstacle) world-space trimesh meshes: drawn, and the source of the footprints
     footprints: convex (n, 2) [x, z] polygons that block the character
     owner:      (len(footprints),) the obstacle index each footprint belongs to
     polygons:   the footprints stacked for the vectorised queries
+    meshes:     (one per obstacle) world-space trimesh meshes: drawn, and the source of the
+                footprints; built on first use (a headless run from cached footprints never
+                imports trimesh, which is a third of start-up)
     """
 
     spec: LevelSpec
     obstacles: tuple[Obstacle, ...]
-    meshes: tuple[trimesh.Trimesh, ...]
     footprints: tuple[np.ndarray, ...]
     owner: np.ndarray
     polygons: collision.Polygons
+
+    @cached_property
+    def meshes(self) -> tuple[trimesh.Trimesh, ...]:
+        from game.level.geometry import obstacle_mesh
+
+        return tuple(obstacle_mesh(ob) for ob in self.obstacles)
 
     # -- facts ---------------------------------------------------------------------------------
     @property
@@ -145,21 +159,81 @@ class Level:
         return np.einsum("nj,nj->n", d, d) <= self.spec.goal.radius ** 2
 
 
-def build_level(spec: LevelSpec) -> Level:
-    """Meshes, footprints and checks for a parsed level (start/goal/waypoints not inside obstacles)."""
+def build_level(spec: LevelSpec, cache: bool = True) -> Level:
+    """Meshes, footprints and checks for a parsed level (start/goal/waypoints not inside obstacles).
+
+    The footprints are cached in paths.cache_dir() under a key of the obstacles, the collision
+    band, the mesh files' contents, trimesh's version and FOOTPRINT_VERSION; an unreadable entry
+    is ignored and rebuilt. With a cache hit the meshes wait until something draws them."""
     obstacles: tuple[Obstacle, ...] = spec.obstacles
     if spec.ground.boundary:
         obstacles = obstacles + tuple(boundary_boxes(spec.ground))
-    meshes = tuple(obstacle_mesh(ob) for ob in obstacles)
-    prints, owner = [], []
-    for i, mesh in enumerate(meshes):
-        for fp in footprints(mesh, spec.collision):
-            prints.append(fp)
-            owner.append(i)
-    level = Level(spec, obstacles, meshes, tuple(prints), np.array(owner, dtype=int),
-                  collision.stack_polygons(prints))
+    entry = cache_dir() / f"footprints-{_footprint_key(spec, obstacles)}.npz" if cache else None
+    found = _load_footprints(entry) if entry is not None else None
+    meshes = None
+    if found is None:
+        from game.level.geometry import footprints, obstacle_mesh
+
+        meshes = tuple(obstacle_mesh(ob) for ob in obstacles)
+        prints, owner = [], []
+        for i, mesh in enumerate(meshes):
+            for fp in footprints(mesh, spec.collision):
+                prints.append(fp)
+                owner.append(i)
+        found = (prints, owner)
+        if entry is not None:
+            _save_footprints(entry, prints, owner)
+    prints, owner = found
+    level = Level(spec, obstacles, tuple(prints), np.array(owner, dtype=int), collision.stack_polygons(prints))
+    if meshes is not None:
+        level.__dict__["meshes"] = meshes       # made already: the cached property's slot
     _check_placement(level)
     return level
+
+
+FOOTPRINT_VERSION = 1     # bump when geometry.footprints or the cache layout changes
+
+
+def _footprint_key(spec: LevelSpec, obstacles: tuple[Obstacle, ...]) -> str:
+    """What the footprints depend on: the obstacles (their repr: frozen dataclasses of numbers and
+    names), the collision band, each mesh file's bytes, trimesh's version (its tessellation)."""
+    h = hashlib.sha256(repr((FOOTPRINT_VERSION, spec.collision, obstacles)).encode())
+    try:
+        h.update(metadata.version("trimesh").encode())
+    except metadata.PackageNotFoundError:
+        pass
+    for ob in obstacles:
+        if isinstance(ob, Mesh):
+            try:
+                h.update(hashlib.sha256(Path(ob.file).read_bytes()).digest())
+            except OSError:
+                h.update(b"unreadable")     # the build then reports the file
+    return h.hexdigest()[:40]
+
+
+def _load_footprints(entry: Path) -> tuple[list[np.ndarray], list[int]] | None:
+    if not entry.is_file():
+        return None
+    try:
+        with np.load(entry, allow_pickle=False) as z:
+            points, sizes, owner = z["points"], z["sizes"], z["owner"]
+        if points.ndim != 2 or points.shape[1] != 2 or sizes.sum() != len(points) or len(sizes) != len(owner):
+            raise ValueError("inconsistent arrays")
+        return list(np.split(points, np.cumsum(sizes)[:-1])) if len(sizes) else [], owner.tolist()
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as e:
+        log.info("ignoring unreadable cache entry %s (%s)", entry, e)
+        return None
+
+
+def _save_footprints(entry: Path, prints: list[np.ndarray], owner: list[int]) -> None:
+    tmp = entry.with_name(f"{entry.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, "wb") as f:
+            np.savez(f, points=np.concatenate(prints) if prints else np.zeros((0, 2)),
+                     sizes=np.array([len(p) for p in prints], dtype=int), owner=np.array(owner, dtype=int))
+        os.replace(tmp, entry)
+    except OSError as e:
+        log.info("could not write cache entry %s (%s)", entry, e)
 
 
 def _check_placement(level: Level) -> None:
