@@ -185,22 +185,35 @@ def median_time(fn: Callable[[], Any], repeats: int) -> float:
     return statistics.median(out)
 
 
-def long_bvh() -> Path:
-    """The longest BVH at hand: a Bandai dataset-2 take from ../shared/data when present (7-14 s,
-    22 joints), else the shipped DeepMimic walk."""
+LONG_BVH_FRAMES = 7000
+
+
+def long_bvh(folder: Path) -> tuple[Path, str]:
+    """A long BVH written into `folder`: a real clip's motion repeated to LONG_BVH_FRAMES frames
+    (issue 2's 7,000 frames of ~30 joints): CMU 12_01 (31 joints) from ../shared/data when present,
+    else the shipped DeepMimic walk. Returns (path, what it was made from)."""
     from game.paths import ROOT, asset
 
-    bandai = ROOT.parent / "shared" / "data" / "mocap" / "bandai" / "dataset-2"
-    files = sorted(bandai.glob("*.bvh"), key=lambda p: p.stat().st_size) if bandai.is_dir() else []
-    return files[-1] if files else asset("motions", "humanoid3d_walk.bvh")
+    cmu = ROOT.parent / "shared" / "data" / "mocap" / "cmu" / "12_01.bvh"
+    source = cmu if cmu.is_file() else asset("motions", "humanoid3d_walk.bvh")
+    text = source.read_text(encoding="utf-8", errors="replace")
+    head, _, motion = text.partition("MOTION")
+    lines = [ln for ln in motion.splitlines() if ln.strip()]
+    rows = [ln for ln in lines if not ln.lstrip().startswith(("Frames", "Frame Time"))]
+    frame_time = next(ln for ln in lines if ln.lstrip().startswith("Frame Time"))
+    reps = -(-LONG_BVH_FRAMES // len(rows))
+    out = folder / f"long-{source.stem}.bvh"
+    out.write_text(f"{head}MOTION\nFrames: {LONG_BVH_FRAMES}\n{frame_time.strip()}\n"
+                   + "\n".join((rows * reps)[:LONG_BVH_FRAMES]) + "\n", encoding="utf-8")
+    return out, source.name
 
 
 def time_bvh_load(path: Path, repeats: int = 5) -> dict[str, Any]:
     from game.motion.bvh import load_bvh
 
     clip = load_bvh(path)
-    frames = int(np.shape(clip.rotations)[0]) if hasattr(clip, "rotations") else None
-    return {"file": str(path), "frames": frames, "seconds": median_time(lambda: load_bvh(path), repeats)}
+    return {"file": str(path), "frames": int(clip.num_frames), "joints": len(clip.skeleton),
+            "seconds": median_time(lambda: load_bvh(path), repeats)}
 
 
 def time_clip_preprocessing(repeats: int = 3) -> dict[str, Any]:

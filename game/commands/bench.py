@@ -17,8 +17,9 @@ before timing and replayed (the performer stands in for the sensor; it is not pa
 pipeline). Prints per N the microseconds per character per tick and the real-time factor at 30 Hz
 (character-ticks per second over N x 30), the median of --repeat fresh worlds; then the figure with
 the performers generating their frames live, the cost per system, and separately: loading a long
-BVH file, preprocessing the clip set (no cache), and start-up to the first tick (fresh
-interpreters) with warm caches, a cold clip cache, and a cold kernel cache (numba compiling).
+BVH file (a real clip repeated to 7,000 frames), preprocessing the clip set (no cache), and
+start-up to the first tick (fresh interpreters) with warm caches, an empty wipnav cache (clips,
+level footprints), and a cold kernel cache (numba compiling).
 
   wipnav bench                          # 1 and 100 characters, 300 ticks
   wipnav bench --avatars 1 10 100 --ticks 150 --repeat 5
@@ -38,7 +39,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="skip the figure with the performers generating frames live")
     parser.add_argument("--no-extras", dest="extras", action="store_false",
                         help="skip the BVH, clip preprocessing and start-up timings")
-    parser.add_argument("--bvh", default=None, help="the long BVH file to time (default: the longest at hand)")
+    parser.add_argument("--bvh", default=None,
+                        help="the long BVH file to time (default: a real clip repeated to 7,000 frames)")
     parser.add_argument("--json", action="store_true", help="print JSON")
 
 
@@ -53,9 +55,12 @@ def run(args: argparse.Namespace) -> int:
              for n in args.avatars] if args.live else [])
     extras: dict[str, Any] = {}
     if args.extras:
+        import tempfile
         from pathlib import Path
 
-        extras["bvh_load"] = bench.time_bvh_load(Path(args.bvh) if args.bvh else bench.long_bvh())
+        with tempfile.TemporaryDirectory(prefix="wipnav-bench-") as tmp:
+            path, made_from = (Path(args.bvh), None) if args.bvh else bench.long_bvh(Path(tmp))
+            extras["bvh_load"] = {**bench.time_bvh_load(path), "made_from": made_from}
         extras["clip_preprocessing"] = bench.time_clip_preprocessing()
         extras["startup_cached_s"] = bench.time_startup(cached=True)
         extras["startup_uncached_s"] = bench.time_startup(cached=False)
@@ -90,11 +95,12 @@ def run(args: argparse.Namespace) -> int:
         lines.append("  " + f"{name:<20}" + "".join(f"{r.systems.get(name, float('nan')):>10.1f}" for r in results))
     if extras:
         b = extras["bvh_load"]
-        lines.append(f"BVH load: {b['seconds'] * 1e3:.1f} ms ({b['frames']} frames, {b['file']})")
+        what = f"{b['made_from']} repeated" if b["made_from"] else b["file"]
+        lines.append(f"BVH load: {b['seconds'] * 1e3:.1f} ms ({b['frames']} frames, {b['joints']} joints: {what})")
         c = extras["clip_preprocessing"]
         lines.append(f"clip preprocessing (no cache): {c['seconds'] * 1e3:.0f} ms ({c['clips']} clips)")
         lines.append(f"start-up to the first tick: {extras['startup_cached_s']:.2f} s warm cache, "
-                     f"{extras['startup_uncached_s']:.2f} s cold clip cache, "
+                     f"{extras['startup_uncached_s']:.2f} s cold cache (clips, level), "
                      f"{extras['startup_kernels_cold_s']:.1f} s cold kernel cache (first run after install: "
                      "numba compiles the kernels)")
     print("\n".join(lines))  # noqa: T201

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from game import bench
@@ -58,3 +59,17 @@ def test_bench_characters_walk_on_mocap_after_the_warmup():
         assert abs(xs[0][0] - xs[1][0]) > 1.0                  # side by side, not on top of each other
     finally:
         sim.close()
+
+
+def test_the_long_bvh_is_a_real_clip_repeated_to_7000_frames(tmp_path):
+    from game.motion.bvh import load_bvh
+    from game.paths import ROOT, asset
+
+    path, made_from = bench.long_bvh(tmp_path)
+    long = load_bvh(path)
+    assert long.num_frames == bench.LONG_BVH_FRAMES
+    cmu = ROOT.parent / "shared" / "data" / "mocap" / "cmu" / made_from
+    clip = load_bvh(cmu if cmu.is_file() else asset("motions", made_from))
+    assert long.skeleton.names == clip.skeleton.names
+    n = clip.num_frames
+    np.testing.assert_array_equal(long.rotations[n:2 * n], clip.rotations)   # the motion, repeated
