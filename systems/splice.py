@@ -15,6 +15,9 @@ puppet's rotations exactly. One-tick lag: the turn rate comes from LocomotionSys
 
 from __future__ import annotations
 
+import functools
+import math
+
 import esper
 import numpy as np
 
@@ -37,9 +40,9 @@ def _blend(ex: blend.Examples, g: float, w: np.ndarray) -> tuple:
     return blend.sample_blend(ex, g, w)[0]
 
 
-def _blend_sampled(ex: blend.Examples, g: float, w: np.ndarray) -> tuple:
-    """The blend at g and the examples' heading frames there (for next tick's root motion)."""
-    return blend.sample_blend(ex, g, w)
+# sp.user_step_time is a pure function of the landings tuple and the cadence, which change only at
+# the user's landings: per tick the same arguments come again (a lookup instead of ~5 us of Python)
+_user_step_time = functools.lru_cache(maxsize=256)(sp.user_step_time)
 
 
 class SpliceSystem(esper.Processor):
@@ -48,6 +51,7 @@ class SpliceSystem(esper.Processor):
     def __init__(self, settings: SpliceSettings, clock: Clock | None = None) -> None:
         self.settings = settings
         self.clock = clock or Clock()
+        self._constants: dict[int, tuple] = {}       # _blend_constants' cache
 
     def process(self, dt: float) -> None:
         for ent, (puppet, nav, gait, pose, state) in esper.get_components(
@@ -77,22 +81,7 @@ class SpliceSystem(esper.Processor):
             return
         t = self.clock.t
         if nav.active:
-            # the query follows the target with a halflife: the target changes in steps at the
-            # user's landings, and eq. 6's weights must not jump halfway through a cycle
-            goal = np.array([nav.target_speed, loc.turn_rate if loc is not None else 0.0])
-            if not state.active:
-                state.speed, state.turn, state.query_vel = float(goal[0]), float(goal[1]), np.zeros(2)
-            q, state.query_vel = springs.spring_to(np.array([state.speed, state.turn]), state.query_vel, goal,
-                                                   s.query_halflife, dt)
-            state.speed, state.turn = float(q[0]), float(q[1])
-            state.cadence = nav.cadence
-            if nav.landed >= 0 and stepping is not None and np.isfinite(stepping.last_landing[nav.landed]):
-                t_landed = float(stepping.last_landing[nav.landed])
-                if state.active:        # the phase lock's estimate of the user's landings
-                    state.user_landing = sp.filter_landing(
-                        state.user_landing, nav.landed, t_landed, sp.user_step_time(state.landings, state.cadence),
-                        s.landing_gain)
-                state.landings = (*state.landings, t_landed)[-sp.LANDINGS_KEPT:]
+            self._follow_user(state, nav, stepping, loc, dt)
         else:
             state.landings = ()
         space = lib.space(nav.gait if navigating else gait.gait)
@@ -108,9 +97,9 @@ class SpliceSystem(esper.Processor):
 
         lead, g = gait.lead, gait.phase
         ex = space.examples[lead]
-        step = sp.user_step_time(state.landings, state.cadence)     # NaN until the cadence is known
+        step = _user_step_time(state.landings, state.cadence)       # NaN until the cadence is known
         w = self._weights(space, lead, state, step, new_cycle=False)
-        D, S = float(w @ ex.duration), float(w @ ex.speed)
+        D, S, knots = self._blend_constants(ex, w)
         err, horizon = float("nan"), 1.0
         if s.step_sync and navigating:
             # g is the phase shown at the last tick (t - dt): compare it with the user's then
@@ -127,7 +116,6 @@ class SpliceSystem(esper.Processor):
         if not navigating:
             rate = min(rate, gait.clip_speed / max(S, 1e-6))
         g_new = g + dt * rate / max(D, 1e-6)
-        knots = blend.knots_for(ex, w)
         # the heading frames at g: last tick's sample when it was taken for this cycle and blend
         same = state.track is not None and state.track_key == (lead, id(w), round(g, 12))
         track_a = state.track if same else blend.sample_track(ex, g, knots)
@@ -145,29 +133,31 @@ class SpliceSystem(esper.Processor):
             lead, g, ex, w = lead2, g2, ex2, w2
         else:
             g = g_new
-            delta, yaw = blend.track_delta(track_a, blend.sample_track(ex, g, knots), w)
+            delta = None        # from the final sample's heading frames (below) unless a re-sync comes
         # step sync: a user landing far out of phase restarts the cycle led by that foot
         if s.step_sync and navigating and nav.landed >= 0:
             e = sp.phase_error(sp.avatar_phase(lead, g), float(nav.landed))
             if abs(e) > s.resync_error:
+                if delta is None:
+                    delta, yaw = blend.track_delta(track_a, blend.sample_track(ex, g, knots), w)
                 exn = space.examples[nav.landed]
                 wn = self._weights(space, nav.landed, state, step)
                 self._inertialize(state, _blend(ex, g, w), _blend(exn, 0.0, wn))
                 lead, g, ex, w = nav.landed, 0.0, exn, wn
                 knots = blend.knots_for(ex, w)
                 gait.landed, gait.landed_t = lead, t
+        (rot, prot, ppos, planted), state.track = blend.sample_blend(ex, g, w, knots)
+        state.track_key = (lead, id(w), round(g, 12))
+        if delta is None:       # the same heading frames blend.sample_track(ex, g, knots) gives
+            delta, yaw = blend.track_delta(track_a, state.track, w)
         gait.lead, gait.phase, gait.weights = lead, g, w
         gait.root_delta, gait.yaw_delta = delta, yaw
         gait.rate, gait.clip_speed, gait.phase_error = rate, rate * S, err
-        (rot, prot, ppos, planted), state.track = _blend_sampled(ex, g, w)
-        state.track_key = (lead, id(w), round(g, 12))
         gait.contacts = planted
-        state.offset_rot, state.offset_vel = springs.decay_spring(state.offset_rot, state.offset_vel,
-                                                                  s.inertialization_halflife, dt)
-        state.offset_pos, state.offset_pos_vel = springs.decay_spring(state.offset_pos, state.offset_pos_vel,
-                                                                      s.inertialization_halflife, dt)
-        q = springs.apply_rotation_offset(state.offset_rot, np.concatenate([rot, prot[None]], axis=0))
-        state.mocap, state.pelvis_rot, state.pelvis_pos = q[:-1], q[-1], ppos + state.offset_pos
+        (state.offset_rot, state.offset_vel, state.offset_pos, state.offset_pos_vel,
+         state.mocap, state.pelvis_rot, state.pelvis_pos) = springs.decay_and_apply(
+            state.offset_rot, state.offset_vel, state.offset_pos, state.offset_pos_vel,
+            s.inertialization_halflife, dt, rot, prot, ppos)
         gait.pelvis_rotation, gait.pelvis_position = state.pelvis_rot, state.pelvis_pos
         mocap = np.array(puppet.rotations, dtype=float)
         mocap[joints] = state.mocap
@@ -179,6 +169,42 @@ class SpliceSystem(esper.Processor):
             pose.rotations = sp.splice_pose(puppet.rotations, mocap, legs, gait.weight)
 
     # -- helpers -------------------------------------------------------------------------------------
+    def _follow_user(self, state: SpliceState, nav: Navigation, stepping: Stepping | None,
+                     loc: Locomotion | None, dt: float) -> None:
+        """While navigating: the blend query follows the target, and the user's landings of this tick
+        go into the step prediction and the phase lock's estimate."""
+        s = self.settings
+        # the query follows the target with a halflife: the target changes in steps at the
+        # user's landings, and eq. 6's weights must not jump halfway through a cycle
+        goal_speed, goal_turn = float(nav.target_speed), float(loc.turn_rate) if loc is not None else 0.0
+        if not state.active:
+            state.speed, state.turn, state.query_vel = goal_speed, goal_turn, np.zeros(2)
+        v_speed, v_turn = state.query_vel.tolist()     # two floats: spring_to's values, no NumPy calls
+        state.speed, v_speed = springs.spring_to_float(state.speed, v_speed, goal_speed, s.query_halflife, dt)
+        state.turn, v_turn = springs.spring_to_float(state.turn, v_turn, goal_turn, s.query_halflife, dt)
+        state.query_vel = np.array([v_speed, v_turn])
+        state.cadence = nav.cadence
+        if nav.landed >= 0 and stepping is not None and math.isfinite(stepping.last_landing[nav.landed]):
+            t_landed = float(stepping.last_landing[nav.landed])
+            if state.active:        # the phase lock's estimate of the user's landings
+                state.user_landing = sp.filter_landing(
+                    state.user_landing, nav.landed, t_landed, _user_step_time(state.landings, state.cadence),
+                    s.landing_gain)
+            state.landings = (*state.landings, t_landed)[-sp.LANDINGS_KEPT:]
+
+    def _blend_constants(self, ex: blend.Examples, w: np.ndarray) -> tuple[float, float, np.ndarray]:
+        """(D(w), S(w), knots) of the blend w of examples ex. The "phase" priority keeps one weight
+        array for a whole cycle, so these are kept while the same array comes again (the cache
+        holds the array, so its id cannot be reused by another one meanwhile)."""
+        hit = self._constants.get(id(w))
+        if hit is not None and hit[0] is w and hit[1] is ex:
+            return hit[2]
+        if len(self._constants) >= 256:
+            self._constants.clear()
+        out = (float(w @ ex.duration), float(w @ ex.speed), blend.knots_for(ex, w))
+        self._constants[id(w)] = (w, ex, out)
+        return out
+
     def _weights(self, space: sp.BlendSpace, lead: int, state: SpliceState, step_time: float = float("nan"),
                  new_cycle: bool = True) -> np.ndarray:
         """Blend weights by the sync priority: "speed": for the target speed, every tick (eq. 6 is

@@ -41,6 +41,16 @@ def spring_to(x: np.ndarray, v: np.ndarray, goal: np.ndarray, halflife: float,
     return goal + off, v
 
 
+def spring_to_float(x: float, v: float, goal: float, halflife: float, dt: float) -> tuple[float, float]:
+    """`spring_to` of one float (the same operations, so the same value): per tick without NumPy
+    calls on a 2-element array."""
+    y = halflife_to_damping(halflife) / 2.0
+    off = x - goal
+    j1 = v + off * y
+    e = math.exp(-y * dt)
+    return goal + e * (off + j1 * dt), e * (v - j1 * y * dt)
+
+
 def rotation_offset(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
     """Inertialization offset (..., 3) rotation vectors taking dst onto src: log(src · dst^-1)."""
     return quat.to_rotvec(quat.mul(src, quat.conj(quat.align_hemisphere(dst, src))))
@@ -57,6 +67,34 @@ def apply_rotation_offset(offset: np.ndarray, q: np.ndarray) -> np.ndarray:
         return kernels.apply_rotation_offset(kernels.as_batch(offset, offset.shape[:-1]),
                                              kernels.as_batch(q, q.shape[:-1]))
     return apply_rotation_offset_numpy(offset, q)
+
+
+def decay_and_apply(offset_rot: np.ndarray, offset_vel: np.ndarray, offset_pos: np.ndarray,
+                    offset_pos_vel: np.ndarray, halflife: float, dt: float, rot: np.ndarray, prot: np.ndarray,
+                    ppos: np.ndarray) -> tuple[np.ndarray, ...]:
+    """One tick of inertialization: the offsets (rotation (M, 3) and pelvis position (3,), with their
+    velocities) decayed (`decay_spring`), then applied to the destination pose: rotations (M - 1, 4)
+    and pelvis rotation (4,) by `apply_rotation_offset`, pelvis position (3,) plus its offset.
+
+    Returns (offset_rot, offset_vel, offset_pos, offset_pos_vel, rotations (M - 1, 4), pelvis
+    rotation (4,), pelvis position (3,)). One compiled call where numba is installed
+    (kernels.decay_and_apply; this NumPy form is its reference, the same values)."""
+    if kernels.AVAILABLE and offset_rot.shape == offset_vel.shape == (len(rot) + 1, 3):
+        y = halflife_to_damping(halflife) / 2.0
+        return kernels.decay_and_apply(offset_rot, offset_vel, offset_pos, offset_pos_vel, y, math.exp(-y * dt), dt,
+                                       np.ascontiguousarray(rot, dtype=float), np.ascontiguousarray(prot, dtype=float),
+                                       np.ascontiguousarray(ppos, dtype=float))
+    return decay_and_apply_numpy(offset_rot, offset_vel, offset_pos, offset_pos_vel, halflife, dt, rot, prot, ppos)
+
+
+def decay_and_apply_numpy(offset_rot: np.ndarray, offset_vel: np.ndarray, offset_pos: np.ndarray,
+                          offset_pos_vel: np.ndarray, halflife: float, dt: float, rot: np.ndarray, prot: np.ndarray,
+                          ppos: np.ndarray) -> tuple[np.ndarray, ...]:
+    """`decay_and_apply` in NumPy (the kernel's reference)."""
+    offset_rot, offset_vel = decay_spring(offset_rot, offset_vel, halflife, dt)
+    offset_pos, offset_pos_vel = decay_spring(offset_pos, offset_pos_vel, halflife, dt)
+    q = apply_rotation_offset(offset_rot, np.concatenate([rot, prot[None]], axis=0))
+    return offset_rot, offset_vel, offset_pos, offset_pos_vel, q[:-1], q[-1], ppos + offset_pos
 
 
 def apply_rotation_offset_numpy(offset: np.ndarray, q: np.ndarray) -> np.ndarray:

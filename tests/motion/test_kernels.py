@@ -383,3 +383,20 @@ def test_track_delta_kernel_equals_numpy(rng, monkeypatch):
         d_ref, y_ref = blend.track_delta(*c)
         assert_allclose(d, d_ref, atol=1e-14)
         assert y == pytest.approx(y_ref, abs=1e-14)
+
+
+def test_decay_and_apply_kernel_equals_numpy(rng, monkeypatch):
+    """The splice's per-tick inertialization (decay the offsets, apply them): the kernel and the
+    NumPy form, bit for bit."""
+    from game.motion import springs
+
+    cases = []
+    for m in (1, 5, 13):
+        cases.append((rng.normal(scale=0.3, size=(m, 3)), rng.normal(size=(m, 3)), rng.normal(size=3),
+                      rng.normal(size=3), float(rng.uniform(0.05, 0.3)), 1 / 30, random_quats(rng, (m - 1,)),
+                      random_quats(rng, ()), rng.normal(size=3)))
+    fast = [springs.decay_and_apply(*c) for c in cases]
+    slow = [springs.decay_and_apply_numpy(*c) for c in cases]
+    for f, s in zip(fast, slow, strict=True):
+        for a, b in zip(f, s, strict=True):
+            assert np.array_equal(a, b)

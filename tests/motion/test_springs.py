@@ -37,3 +37,11 @@ def test_rotation_offset_applied_to_the_destination_gives_the_source(rng):
     assert_same_rotation(springs.apply_rotation_offset(off, dst), src, atol=1e-9)
     assert_same_rotation(springs.apply_rotation_offset(np.zeros((9, 3)), dst), dst)
     assert np.all(np.linalg.norm(off, axis=-1) <= np.pi + 1e-9)
+
+
+def test_spring_to_float_is_spring_to_of_one_float(rng):
+    for _ in range(50):
+        x, v, goal = rng.normal(size=3)
+        h = float(rng.uniform(0.01, 1.0))
+        xa, va = springs.spring_to(np.array([x]), np.array([v]), np.array([goal]), h, 1 / 30)
+        assert springs.spring_to_float(float(x), float(v), float(goal), h, 1 / 30) == (xa[0], va[0])
