@@ -58,41 +58,49 @@ class LocomotionSystem(esper.Processor):
         s = self.settings
         loc.facing = lm.smooth_angle(loc.facing, puppet.facing_yaw, dt, s.heading_halflife)
         w = gait.weight
+        # per tick on floats (three or four at a time): the values of the NumPy forms, without
+        # the per-call overhead that dominates on arrays this small
         start = loc.position.copy()
+        sx, sy, sz = start.tolist()
         if w > 0.0:
             heading0 = loc.heading
             loc.turn_rate = lm.desired_turn_rate(loc.heading, loc.frame_yaw, loc.facing, s) if nav.active else 0.0
             loc.heading = lm.wrap_angle(heading0 + loc.turn_rate * dt)
             if s.heading_mode == "rate" and nav.active:
                 loc.frame_yaw = lm.wrap_angle(loc.heading - loc.facing)
-            disp = w * lm.clip_delta_to_world(gait.root_delta, heading0)
+            dx, _, dz = gait.root_delta.tolist()
+            dx, dz = lm.clip_delta_to_world_floats(dx, dz, heading0)
+            disp = [w * dx, w * 0.0, w * dz]
         else:
             loc.turn_rate = 0.0
             loc.heading = lm.idle_heading(loc.frame_yaw, loc.facing, s)
-            disp = np.zeros(3)
+            disp = [0.0, 0.0, 0.0]
         if self.level is not None:
-            new, loc.collided, _ = self.level.move(start, disp, s.radius)
+            disp_a = np.array(disp)
+            new, loc.collided, _ = self.level.move(start, disp_a, s.radius)
             # a free full step needs no probe; a stopped, deflected or small (transition) one does
-            full = np.linalg.norm(disp) >= 0.9 * max(nav.target_speed, 0.5) * dt
+            full = np.linalg.norm(disp_a) >= 0.9 * max(nav.target_speed, 0.5) * dt
             loc.blocked = nav.active and (loc.collided or not full) and \
                 self.probe_blocked(start, loc.heading, nav.target_speed, dt)
+            new_xyz = new.tolist()
         else:
-            new, loc.collided, loc.blocked = start + disp, False, False
+            new_xyz = [sx + disp[0], sy + disp[1], sz + disp[2]]
+            new, loc.collided, loc.blocked = np.array(new_xyz), False, False
         loc.position = new
-        moved = (new - start).tolist()
-        loc.speed = math.hypot(moved[0], moved[2]) / max(dt, 1e-9)
+        loc.speed = math.hypot(new_xyz[0] - sx, new_xyz[2] - sz) / max(dt, 1e-9)
         loc.speed_state, loc.accel = lm.speed_damper(loc.speed_state, loc.accel, loc.speed, dt, s.speed_halflife)
         loc.target_speed = nav.target_speed if nav.active else 0.0
         loc.state = ("running" if gait.gait == "run" else "walking") if w > 0 else "puppetry"
 
         # the puppet's placement (character space carried by frame_yaw) and the walking one
-        p_pos, p_rot = lm.place_root(loc.position, loc.frame_yaw, pose.root_position, pose.rotations[0])
-        root, root_rot = p_pos, p_rot
-        if w > 0.0:
-            m_pos, m_rot = lm.place_root(loc.position, loc.heading, gait.pelvis_position, gait.pelvis_rotation)
-            root = p_pos + (m_pos - p_pos) * w
-            root_rot = quat.slerp(p_rot, m_rot, w)
         rot = np.array(pose.rotations, dtype=float)
+        root, root_rot = lm.place_root_floats(new_xyz, loc.frame_yaw, np.asarray(pose.root_position).tolist(),
+                                              rot[0].tolist())
+        if w > 0.0:
+            m_pos, m_rot = lm.place_root_floats(new_xyz, loc.heading, np.asarray(gait.pelvis_position).tolist(),
+                                                np.asarray(gait.pelvis_rotation).tolist())
+            root = [p + (m - p) * w for p, m in zip(root, m_pos, strict=True)]
+            root_rot = quat.slerp_floats(root_rot, m_rot, w)
         rot[0] = root_rot
         pose.rotations = rot
-        pose.root_position = root
+        pose.root_position = np.array(root)

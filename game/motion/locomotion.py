@@ -14,6 +14,10 @@ import math
 import numpy as np
 
 from game.motion import quat
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
 
 LN2 = float(np.log(2.0))
 
@@ -81,6 +85,20 @@ def place_root(position: np.ndarray, yaw: float, offset: np.ndarray, rotation: n
     return p, quat.mul(turn, rotation)
 
 
+def place_root_floats(position: Sequence[float], yaw: float, offset: Sequence[float], rotation: Sequence[float]
+                      ) -> tuple[list[float], list[float]]:
+    """`place_root` on floats (three, three and four), as lists: the same position; the rotation
+    written out for a yaw turn (w, 0, sin, 0), which equals quat.mul's to the last bit or two (its
+    matmul sums in BLAS order)."""
+    ox, oy, oz = offset
+    px, py, pz = position
+    c, s = math.cos(yaw), math.sin(yaw)
+    ch, sh = math.cos(0.5 * yaw), math.sin(0.5 * yaw)          # quat.from_yaw(yaw)
+    rw, rx, ry, rz = rotation
+    return ([px + c * ox + s * oz, py + oy, pz - s * ox + c * oz],
+            [ch * rw - sh * ry, ch * rx + sh * rz, ch * ry + sh * rw, ch * rz - sh * rx])
+
+
 def halflife_to_damping(halflife: float, eps: float = 1e-5) -> float:
     """Holden's `halflife_to_damping`: damping of a critically damped spring with that halflife."""
     return (4.0 * LN2) / (halflife + eps)
@@ -102,6 +120,12 @@ def speed_damper(x: float, accel: float, target: float, dt: float, halflife: flo
 def ground_displacement(heading: float, distance: float) -> np.ndarray:
     """(3,) displacement of `distance` metres along the heading, in the ground plane."""
     return np.array([math.sin(heading) * distance, 0.0, math.cos(heading) * distance])
+
+
+def clip_delta_to_world_floats(x: float, z: float, heading: float) -> tuple[float, float]:
+    """`clip_delta_to_world` of (x, ., z) as the two ground floats (x, z): the same values."""
+    c, s = math.cos(heading), math.sin(heading)
+    return c * x + s * z, -s * x + c * z
 
 
 def clip_delta_to_world(delta_local: np.ndarray, heading: float) -> np.ndarray:

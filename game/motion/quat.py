@@ -16,8 +16,12 @@ scipy and NiTE store quaternions as (x, y, z, w): convert only at that boundary,
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
 
 EULER_ORDERS = ("xyz", "xzy", "yxz", "yzx", "zxy", "zyx")
 _AXIS = {"x": 0, "y": 1, "z": 2}
@@ -180,20 +184,26 @@ def slerp(a: np.ndarray, b: np.ndarray, t: np.ndarray | float, eps: float = 1e-8
 def _slerp_one(a: np.ndarray, b: np.ndarray, t: float, eps: float) -> np.ndarray:
     """`slerp` of two single quaternions at a scalar t, in scalars (a per-tick case: the same
     arithmetic as the array form, without a dozen NumPy calls on 4 numbers)."""
-    a4 = np.asarray(a, dtype=float).tolist()
-    b4 = np.asarray(b, dtype=float).tolist()
-    d = sum(x * y for x, y in zip(a4, b4, strict=True))
+    return np.array(slerp_floats(np.asarray(a, dtype=float).tolist(), np.asarray(b, dtype=float).tolist(), t, eps))
+
+
+def slerp_floats(a4: Sequence[float], b4: Sequence[float], t: float, eps: float = 1e-8) -> list[float]:
+    """`slerp` of two quaternions given as four floats each, as a list of four floats (the same
+    values as the array form; for callers that hold floats already)."""
+    aw, ax, ay, az = a4
+    bw, bx, by, bz = b4
+    d = ((aw * bw + ax * bx) + ay * by) + az * bz          # sum()'s order, as before
     if d < 0.0:
-        b4, d = [-x for x in b4], -d
+        bw, bx, by, bz, d = -bw, -bx, -by, -bz, -d
     theta = math.acos(min(max(d, -1.0), 1.0))
     s = math.sin(theta)
     if s < eps:
         wa, wb = 1.0 - t, t
     else:
         wa, wb = math.sin((1.0 - t) * theta) / s, math.sin(t * theta) / s
-    q = [wa * x + wb * y for x, y in zip(a4, b4, strict=True)]
-    n = math.sqrt(sum(x * x for x in q))
-    return np.array([1.0, 0.0, 0.0, 0.0]) if n < 1e-12 else np.array([x / n for x in q])
+    qw, qx, qy, qz = wa * aw + wb * bw, wa * ax + wb * bx, wa * ay + wb * by, wa * az + wb * bz
+    n = math.sqrt(((qw * qw + qx * qx) + qy * qy) + qz * qz)
+    return [1.0, 0.0, 0.0, 0.0] if n < 1e-12 else [qw / n, qx / n, qy / n, qz / n]
 
 
 def blend(q: np.ndarray, weights: np.ndarray, axis: int = 0, ref: np.ndarray | None = None) -> np.ndarray:

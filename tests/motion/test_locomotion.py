@@ -53,3 +53,18 @@ def test_place_root_carries_an_offset_and_rotation_onto_the_ground_frame():
 def test_settings_reject_an_unknown_heading_mode():
     with pytest.raises(ValueError, match="heading_mode"):
         LocomotionSettings(heading_mode="sideways")
+
+
+def test_float_forms_give_the_array_forms_values(rng):
+    """The per-tick float forms of place_root and clip_delta_to_world: the same values (the
+    rotation to within an ulp: quat.mul sums by a matmul)."""
+    for _ in range(200):
+        pos, off, delta = rng.normal(size=3), rng.normal(size=3), rng.normal(size=3)
+        yaw = float(rng.uniform(-4, 4))
+        rot = quat.normalize(rng.normal(size=4))
+        p, q = lm.place_root(pos, yaw, off, rot)
+        pf, qf = lm.place_root_floats(pos.tolist(), yaw, off.tolist(), rot.tolist())
+        assert p.tolist() == pf
+        np.testing.assert_allclose(qf, q, rtol=0, atol=1e-15)
+        d = lm.clip_delta_to_world(delta, yaw)
+        assert lm.clip_delta_to_world_floats(float(delta[0]), float(delta[2]), yaw) == (d[0], d[2])

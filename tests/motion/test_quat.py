@@ -188,3 +188,11 @@ def test_rotation_preserves_length(q, v):
 @given(q=quats, order=st.sampled_from(quat.EULER_ORDERS))
 def test_euler_round_trip_property(q, order):
     assert_same_rotation(quat.from_euler(quat.to_euler(q, order), order), q, atol=1e-6)
+
+
+def test_slerp_floats_is_slerp_of_two_quaternions(rng):
+    for _ in range(200):
+        a, b = quat.normalize(rng.normal(size=4)), quat.normalize(rng.normal(size=4))
+        t = float(rng.uniform(0, 1))
+        assert quat.slerp_floats(a.tolist(), b.tolist(), t) == quat.slerp(a, b, t).tolist()
+        assert quat.slerp_floats(a.tolist(), a.tolist(), t) == quat.slerp(a, a, t).tolist()
