@@ -61,6 +61,12 @@ def foot_lock_update(lock: FootLock, contacts: np.ndarray, anim: np.ndarray, dt:
     return FootLock(locked, anchor, weight, velocity, anim.copy(), spent), target
 
 
+def _stacked(arrays: list[np.ndarray]) -> np.ndarray:
+    """np.array(arrays) with the characters' batch axis; for one character a view with that axis
+    (no copy: kernels.foot_lock only reads its inputs)."""
+    return arrays[0][None] if len(arrays) == 1 else np.array(arrays)
+
+
 class FootLockSystem(esper.Processor):
     stage = "footlock"
 
@@ -68,6 +74,8 @@ class FootLockSystem(esper.Processor):
         self.settings = settings or FootLockSettings()
         self._below: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._legs: dict[tuple[int, int], tuple] = {}
+        self._leg_batches: dict[tuple, tuple] = {}
+        self._offsets: dict[int, tuple[Skeleton, np.ndarray]] = {}
 
     def _subtrees(self, skel: Skeleton, feet: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(joints, foot side) of every joint strictly below each foot (static, once per skeleton)."""
@@ -94,7 +102,11 @@ class FootLockSystem(esper.Processor):
     def _process_group(self, rows: list, dt: float) -> None:
         s = self.settings
         skel = rows[0][1]
-        local_pos = np.repeat(np.asarray(skel.offsets, dtype=float)[None], len(rows), axis=0)
+        offsets = self._offsets.get(id(skel))
+        if offsets is None or offsets[0] is not skel:       # (the entry holds skel: its id stays its own)
+            offsets = self._offsets[id(skel)] = (skel, np.asarray(skel.offsets, dtype=float))
+        local_pos = np.empty((len(rows), *offsets[1].shape))
+        local_pos[:] = offsets[1]
         local_pos[:, 0] = [pose.root_position for _, _, pose, _ in rows]
         g_rot, g_pos = kinematics.forward(np.array([pose.rotations for _, _, pose, _ in rows], dtype=float),
                                           local_pos, skel.parents, skel.levels)
@@ -107,7 +119,7 @@ class FootLockSystem(esper.Processor):
                     continue
                 char = esper.component_for_entity(ent, Character)
                 gait = esper.try_component(ent, Gait)
-                contacts = (gait.contacts & (gait.weight > 0.5)) if gait is not None else np.zeros(2, bool)
+                contacts = gait.contacts if gait is not None and gait.weight > 0.5 else np.zeros(2, bool)
                 locking.append((k, lock, char, contacts))
             if locking:
                 self.lock_feet(locking, skel, g_rot, g_pos, out, dt)
@@ -120,11 +132,13 @@ class FootLockSystem(esper.Processor):
         the legs of those with a lock in force solved onto their targets (ik.place_legs)."""
         s = self.settings
         fields = ("locked", "anchor", "weight", "velocity", "previous", "spent")
-        batch = FootLock(*(np.array([getattr(lock, f) for _, lock, _, _ in locking]) for f in fields))
-        contacts = np.array([c for *_, c in locking], dtype=bool)
         if kernels.AVAILABLE:                  # the same step in one compiled call (kernels.foot_lock)
+            batch = FootLock(*(_stacked([getattr(lock, f) for _, lock, _, _ in locking]) for f in fields))
+            contacts = _stacked([np.asarray(c, dtype=bool) for *_, c in locking])
             self._lock_feet_compiled(locking, skel, g_rot, g_pos, out, dt, batch, contacts)
             return
+        batch = FootLock(*(np.array([getattr(lock, f) for _, lock, _, _ in locking]) for f in fields))
+        contacts = np.array([c for *_, c in locking], dtype=bool)
         anim = np.array([g_pos[k, char.feet] for k, _, char, _ in locking])
         new, target = foot_lock_update(batch, contacts, anim, dt, s)
         weight_on = (new.weight > 1e-4).any(axis=-1).tolist()
@@ -143,12 +157,11 @@ class FootLockSystem(esper.Processor):
         character in one call (tests/motion/test_kernels.py checks it against them)."""
         s = self.settings
         rows = [k for k, *_ in locking]
-        legs = [self._leg_arrays(skel, char) for _, _, char, _ in locking]
-        # (hips, knees, feet, knee offsets, foot offsets) per character; below/side per skeleton
-        hips, knees, feet, knee_off, foot_off = (np.array([leg[i] for leg in legs]) for i in range(5))
-        below, side = legs[0][5], legs[0][6]
+        hips, knees, feet, knee_off, foot_off, below, side = self._leg_batch(skel, [char for _, _, char, _ in locking])
+        if rows != list(range(len(g_pos))):       # (the kernel copies what it is given: all, as they are)
+            g_rot, g_pos = g_rot[rows], g_pos[rows]
         rot, pos, *state = kernels.foot_lock(
-            g_rot[rows], g_pos[rows], hips, knees, feet, knee_off, foot_off, below, side,
+            g_rot, g_pos, hips, knees, feet, knee_off, foot_off, below, side,
             batch.locked, batch.anchor, batch.weight, batch.velocity, batch.previous, batch.spent,
             contacts, float(dt), float(s.settle_speed), float(s.unlock_distance), float(s.halflife))
         locked, anchor, weight, velocity, previous, spent = state
@@ -156,6 +169,20 @@ class FootLockSystem(esper.Processor):
             lock.locked, lock.anchor, lock.weight = locked[i], anchor[i], weight[i]
             lock.velocity, lock.previous, lock.spent = velocity[i], previous[i], spent[i]
             out[k] = (rot[i], pos[i])
+
+    def _leg_batch(self, skel: Skeleton, chars: list[Character]) -> tuple:
+        """The static leg arrays of these characters stacked for the kernel (hips, knees, feet, knee
+        offsets, foot offsets: (C, 2) and (C, 2, 3)) and the skeleton's below/side: made once per
+        skeleton and set of characters (the entry holds them, so their ids stay theirs)."""
+        key = (id(skel), *map(id, chars))
+        hit = self._leg_batches.get(key)
+        if hit is None or hit[0] is not skel or any(a is not b for a, b in zip(hit[1], chars, strict=True)):
+            if len(self._leg_batches) >= 64:
+                self._leg_batches.clear()
+            legs = [self._leg_arrays(skel, char) for char in chars]
+            arrays = (*(np.array([leg[i] for leg in legs]) for i in range(5)), legs[0][5], legs[0][6])
+            hit = self._leg_batches[key] = (skel, list(chars), arrays)
+        return hit[2]
 
     def _leg_arrays(self, skel: Skeleton, char: Character) -> tuple:
         """The static leg arrays kernels.foot_lock reads, made once per skeleton and character:

@@ -51,7 +51,9 @@ def forward(local_rot: np.ndarray, local_pos: np.ndarray, parents: np.ndarray,
         return forward_numpy(local_rot, local_pos, parents, levels)
     local_rot = np.asarray(local_rot, dtype=float)
     local_pos = np.asarray(local_pos, dtype=float)
-    shape = np.broadcast_shapes(local_rot.shape[:-1], local_pos.shape[:-1])
+    shape = local_rot.shape[:-1]
+    if local_pos.shape[:-1] != shape:       # (np.broadcast_shapes costs ~10 us: only when needed)
+        shape = np.broadcast_shapes(shape, local_pos.shape[:-1])
     if len(shape) == 0 or shape[-1] == 0:
         return forward_numpy(local_rot, local_pos, parents, levels)
     batch = (-1, shape[-1])
@@ -66,7 +68,9 @@ def forward_numpy(local_rot: np.ndarray, local_pos: np.ndarray, parents: np.ndar
     """`forward` in NumPy, looping over depth levels (the reference of the compiled kernel)."""
     local_rot = np.asarray(local_rot, dtype=float)
     local_pos = np.asarray(local_pos, dtype=float)
-    shape = np.broadcast_shapes(local_rot.shape[:-1], local_pos.shape[:-1])
+    shape = local_rot.shape[:-1]
+    if local_pos.shape[:-1] != shape:       # (np.broadcast_shapes costs ~10 us: only when needed)
+        shape = np.broadcast_shapes(shape, local_pos.shape[:-1])
     g_rot = np.array(np.broadcast_to(local_rot, (*shape, 4)))
     g_pos = np.array(np.broadcast_to(local_pos, (*shape, 3)))
     for idx in levels:
