@@ -7,7 +7,8 @@ NavigationSystem, in the order the gestures were added; a locomotion gesture dec
 active with `set_active(view, GestureActivity(locomotion=True, ...))` and NavigationSystem picks
 the active one of highest precedence. See docs/gestures.md.
 
-Reads: Puppet, Contact, SensorInput, Gestures, GestureState, Retargeting.
+Reads: Puppet, Contact, SensorInput, Gestures, GestureState, Retargeting, Motion and (last tick's
+turn rate, for the speed bound) Locomotion.
 Writes: Gestures (events and activity under the system's name), GestureState (its own entry),
 Stepping (WalkInPlaceSystem).
 """
@@ -25,6 +26,7 @@ import numpy as np
 from components.character import Character
 from components.contact import Contact
 from components.gesture import GestureActivity, GestureEvent, Gestures, GestureState, Stepping
+from components.locomotion import Locomotion
 from components.puppet import Puppet, Retargeting
 from components.sensor import SensorInput
 from components.splice import Motion
@@ -34,6 +36,7 @@ from game.config import RunSettings  # noqa: TC001 (constructor annotation)
 from game.motion import contact as ct
 from game.motion import gesture as gs
 from game.motion import quat
+from game.motion import splice as sp
 
 HISTORY_LIMIT = 512    # events kept in Gestures.history
 NO_FEET = np.zeros(2, dtype=bool)
@@ -184,42 +187,84 @@ class WalkInPlaceSystem(GestureSystem):
 
 def in_step_speed(view: GestureView, gait: str, cadence: float, wanted: float) -> float:
     """The speed asked for, bounded to what the character's own clips can walk while stepping with
-    the user (speed = cadence x step length, within the clips' step lengths and time scales).
+    the user at the turn rate it walks (speed = cadence x step length, within the step lengths
+    and time scales of the blends at that turn rate: `BlendSpace.speed_bounds`).
 
     Without the bound a user stepping in place at an ordinary 1.6 steps/s would ask for 1.35 m/s,
     a 0.84 m step the mocap never takes at that cadence, and the splice could keep either the
-    speed or the feet in step with the user, not both (issue 5 asks for both).
+    speed or the feet in step with the user, not both (issue 5 asks for both). The turn rate is
+    the one LocomotionSystem asked for on the last tick, which the splice blends for: a turning
+    blend takes shorter steps, and a bound that ignored the turn asked a weaving walk for the
+    straight walk's speed (slalom: 0.113 m/s steady RMSE).
     """
     motion = esper.try_component(view.entity, Motion)
     lib = getattr(motion, "library", None)
     space = lib.spaces.get(gait) if lib is not None and getattr(lib, "spaces", None) else None
     if space is None or not cadence > 0:
         return wanted
-    lo, hi = _speed_bounds(space, cadence)
+    loc = esper.try_component(view.entity, Locomotion)
+    lo, hi = _speed_bounds(space, cadence, loc.turn_rate if loc is not None else 0.0)
     return float(min(max(wanted, lo), hi))
-
-
-_BOUNDS: dict[int, tuple[Any, dict[float, tuple[float, float]]]] = {}
-
-
-def _speed_bounds(space: Any, cadence: float) -> tuple[float, float]:
-    """space.speed_bounds(cadence, SPEED_BOUND_TIME_SCALE), remembered per blend space and cadence
-    (a pure function of both; the cadence changes only when a step lands, the query costs ~40 us)."""
-    entry = _BOUNDS.get(id(space))
-    if entry is None or entry[0] is not space:
-        if len(_BOUNDS) > 64:
-            _BOUNDS.clear()
-        entry = _BOUNDS[id(space)] = (space, {})
-    memo = entry[1]
-    if cadence not in memo:
-        if len(memo) > 256:
-            memo.clear()
-        memo[cadence] = space.speed_bounds(cadence, SPEED_BOUND_TIME_SCALE)
-    return memo[cadence]
 
 
 # the time scale the bound allows: the splice's max_time_scale less a margin for the phase lock
 SPEED_BOUND_TIME_SCALE = 1.3
+# rad/s between the turn rates at which the bounds are computed and remembered (linear between):
+# the turn axis's unit is at least 0.3 rad/s (game.motion.splice.build_space), so 0.05 rad/s
+# nodes sample the hull's slices finely; a node costs ~0.4 ms once, a tick a dict look-up or two
+BOUND_TURN_STEP = 0.05
+
+
+@dataclass
+class _SpaceBounds:
+    """What `_speed_bounds` remembers of one blend space: its turn range (rad/s), the candidate
+    blends' steps per turn node (`BlendSpace.candidate_steps`) and the bounds per (cadence, node)."""
+
+    space: Any
+    turn_range: tuple[float, float]
+    steps: dict[int, tuple[np.ndarray, np.ndarray]]
+    bounds: dict[tuple[float, int], tuple[float, float]]
+
+
+_BOUNDS: dict[int, _SpaceBounds] = {}
+
+
+def _speed_bounds(space: Any, cadence: float, turn: float = 0.0) -> tuple[float, float]:
+    """space.speed_bounds(cadence, SPEED_BOUND_TIME_SCALE, turn), linear between turn nodes
+    BOUND_TURN_STEP apart, remembered per blend space, node and cadence (a pure function of them;
+    the cadence changes only when a step lands, the turn rate a little per tick). One node for a
+    speed-only space; the turn rate is clamped to the examples' range, where the hull stops."""
+    entry = _BOUNDS.get(id(space))
+    if entry is None or entry.space is not space:
+        if len(_BOUNDS) > 64:
+            _BOUNDS.clear()
+        if space.dims > 1:
+            rng = (min(float(b.lo[-1] * b.scale[-1]) for b in space.bases),
+                   max(float(b.hi[-1] * b.scale[-1]) for b in space.bases))
+        else:
+            rng = (0.0, 0.0)
+        entry = _BOUNDS[id(space)] = _SpaceBounds(space, rng, {}, {})
+    x = min(max(float(turn), entry.turn_range[0]), entry.turn_range[1]) / BOUND_TURN_STEP
+    k = math.floor(x)
+    lo0, hi0 = _node_bounds(entry, cadence, k)
+    f = x - k
+    if f <= 0.0:
+        return lo0, hi0
+    lo1, hi1 = _node_bounds(entry, cadence, k + 1)
+    return lo0 + f * (lo1 - lo0), hi0 + f * (hi1 - hi0)
+
+
+def _node_bounds(entry: _SpaceBounds, cadence: float, node: int) -> tuple[float, float]:
+    key = (cadence, node)
+    out = entry.bounds.get(key)
+    if out is None:
+        steps = entry.steps.get(node)
+        if steps is None:
+            steps = entry.steps[node] = entry.space.candidate_steps(node * BOUND_TURN_STEP)
+        if len(entry.bounds) > 4096:
+            entry.bounds.clear()
+        out = entry.bounds[key] = sp.in_step_bounds(*steps, cadence, SPEED_BOUND_TIME_SCALE)
+    return out
 
 
 def record_step(stepping: Stepping, step: gs.Step) -> None:

@@ -246,54 +246,91 @@ class BlendSpace:
         p = np.array([speed, turn][: b.dims], dtype=float)
         return blend.blend_weights(b, p)
 
-    def speed_bounds(self, cadence: float, max_time_scale: float) -> tuple[float, float]:
-        """(lo, hi) m/s the examples can walk while stepping as close to `cadence` steps/s as their
-        time scale allows ([1 / max_time_scale, max_time_scale] of their own step time).
+    def candidates(self, lead: int, turn: float, candidates: int = 17) -> tuple[np.ndarray, np.ndarray]:
+        """(scaled parameters (C, D), clamped eq. (6) weights (C, N)) of the blends of `lead` at turn
+        rate `turn` (rad/s) that the step-length query and the speed bound choose from: `candidates`
+        points evenly over the hull's speed extent at that turn rate (`blend.project_to_hull`:
+        the turn rate clamped to the examples' range, then the speed to the hull there)."""
+        b = self.bases[lead]
+        lo = blend.project_to_hull(b, np.array([b.lo[0], turn / b.scale[-1]][: b.dims]))
+        hi = blend.project_to_hull(b, np.array([b.hi[0], turn / b.scale[-1]][: b.dims]))
+        p = lo + np.linspace(0.0, 1.0, candidates)[:, None] * (hi - lo)
+        return p, blend.clamp_weights(blend.eq6_weights(b, p))
 
-        Speed is cadence x step length, and blends interpolate the examples' step lengths, so in
-        step with a user at cadence c the character can go at c x L for L between the shortest
-        and the longest step of the examples that can be time-scaled to the user's step time (if
-        none can, each example at the step time nearest the user's). Both leads' cycles alternate,
-        so the bounds are those both leads can walk: the larger of their lows, the smaller of their
-        highs.
-        """
+    def candidate_steps(self, turn: float, candidates: int = 17) -> tuple[np.ndarray, np.ndarray]:
+        """(step lengths L(w) = w . length (2, C) m, step times D(w) = w . duration (2, C) s) of the
+        `candidates` blends of each lead at turn rate `turn` (rad/s): what the character can step at
+        that turn rate (independent of the user's cadence, so it can be remembered per turn rate)."""
+        lengths, durations = [], []
+        for lead, ex in enumerate(self.examples):
+            w = self.candidates(lead, turn, candidates)[1]
+            lengths.append(w @ ex.length)
+            durations.append(w @ ex.duration)
+        return np.stack(lengths), np.stack(durations)
+
+    def speed_bounds(self, cadence: float, max_time_scale: float, turn: float = 0.0,
+                     candidates: int = 17) -> tuple[float, float]:
+        """(lo, hi) m/s the character can walk at turn rate `turn` (rad/s) in step with a user at
+        `cadence` steps/s, its steps time-scaled within `max_time_scale`: `in_step_bounds` of the
+        blends the step-length query chooses from at that turn rate (`candidate_steps`), so a
+        target within them is one `query_step_length` can walk. A turning blend takes shorter
+        steps (the default set: 0.62 m straight, 0.48-0.52 m at 0.77 rad/s), so the bound falls
+        with the turn rate. (0, inf) without a cadence."""
         if not cadence > 0:
             return 0.0, float("inf")
-        lows, highs = [], []
-        for ex in self.examples:
-            step = np.clip(1.0 / cadence, ex.duration / max_time_scale, ex.duration * max_time_scale)
-            in_step = np.abs(np.log(ex.duration * cadence)) <= np.log(max_time_scale) + 1e-9
-            v = ex.length / step
-            v = v[in_step] if np.any(in_step) else v
-            lows.append(float(v.min()))
-            highs.append(float(v.max()))
-        hi = min(highs)
-        return min(max(lows), hi), hi
+        return in_step_bounds(*self.candidate_steps(turn, candidates), cadence, max_time_scale)
 
     def query_step_length(self, lead: int, length: float, turn: float, step_time: float = float("nan"),
                           max_time_scale: float | None = None, candidates: int = 17
                           ) -> tuple[np.ndarray, np.ndarray]:
         """(weights, parameters) of the blend, at turn rate `turn`, whose step length S(w) D(w) is
         nearest `length` (m): the phase-first policy's query (stepping at the user's cadence c,
-        the blend for v* / c travels at v*). Candidates span the examples' speeds; with the
-        user's `step_time` (s), blends that would need a time scale D(w) / step_time beyond
-        `max_time_scale` (either way; default IN_STEP_TIME_SCALE, the gesture's bound on the target
-        speed, so that a target it asks for is one some blend here can walk) are avoided, as they
-        could not keep in step."""
+        the blend for v* / c travels at v*). Candidates span the examples' speeds at this turn rate
+        (`candidates`); with the user's `step_time` (s), blends that would need a time scale
+        D(w) / step_time beyond `max_time_scale` (either way; default IN_STEP_TIME_SCALE, the
+        gesture's bound on the target speed, `speed_bounds`: a target it asks for is one some
+        blend here can walk) are avoided, as they could not keep in step."""
         max_time_scale = IN_STEP_TIME_SCALE if max_time_scale is None else max_time_scale
-        b = self.bases[lead]
         ex = self.examples[lead]
-        # the hull's speed extent at this turn rate, then every candidate in one eq. 6 evaluation
-        lo = blend.project_to_hull(b, np.array([b.lo[0], turn / b.scale[-1]][: b.dims]))
-        hi = blend.project_to_hull(b, np.array([b.hi[0], turn / b.scale[-1]][: b.dims]))
-        p = lo + np.linspace(0.0, 1.0, candidates)[:, None] * (hi - lo)
-        w = blend.clamp_weights(blend.eq6_weights(b, p))                  # (C, N)
+        p, w = self.candidates(lead, turn, candidates)                   # (C, D), (C, N)
         score = np.abs(w @ ex.length - length) / max(length, 1e-6)
         if step_time > 0:
             limit = np.log(max_time_scale)
             score = score + 10.0 * np.maximum(0.0, np.abs(np.log((w @ ex.duration) / step_time)) - limit)
         k = int(np.argmin(score))
-        return w[k], p[k] * b.scale
+        return w[k], p[k] * self.bases[lead].scale
+
+
+def reachable_speeds(length: np.ndarray, duration: np.ndarray, cadence: float,
+                     max_time_scale: float) -> tuple[float, float]:
+    """(lo, hi) m/s that blends of step lengths `length` (C,) m and step times `duration` (C,) s can
+    walk in step with a user at `cadence` steps/s, each time-scaled within [1 / max_time_scale,
+    max_time_scale] of its own step time.
+
+    Speed = cadence x step length: a blend whose step time can be scaled to the user's, 1 / c,
+    walks at c L; the range is over those blends. If none can, each blend at the step time
+    nearest the user's, L / clip(1 / c, D / max_time_scale, D max_time_scale) (the character
+    then cannot keep in step, and walks what it can).
+    """
+    length, duration = np.asarray(length, dtype=float), np.asarray(duration, dtype=float)
+    step = np.clip(1.0 / cadence, duration / max_time_scale, duration * max_time_scale)
+    in_step = np.abs(np.log(duration * cadence)) <= np.log(max_time_scale) + 1e-9
+    v = length / step
+    v = v[in_step] if np.any(in_step) else v
+    return float(v.min()), float(v.max())
+
+
+def in_step_bounds(lengths: np.ndarray, durations: np.ndarray, cadence: float,
+                   max_time_scale: float) -> tuple[float, float]:
+    """(lo, hi) m/s both leads can walk in step with a user at `cadence` steps/s, from each lead's
+    blends' step lengths `lengths` (2, C) m and step times `durations` (2, C) s (`reachable_speeds`
+    per lead). Cycles alternate leads, so a speed only one lead's blends reach is not walked in
+    step: the larger of the leads' lows, the smaller of their highs (Bandai's left-leading walks
+    reach 0.8 m steps at 1.6 steps/s, the right-leading only 0.68 m)."""
+    lows, highs = zip(*(reachable_speeds(lengths[k], durations[k], cadence, max_time_scale)
+                        for k in range(len(lengths))), strict=True)
+    hi = min(highs)
+    return min(max(lows), hi), hi
 
 
 @dataclass(frozen=True, eq=False)

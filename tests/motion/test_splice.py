@@ -201,18 +201,76 @@ def test_cycle_gait_tells_runs_from_walks(library):
 
 
 def test_speed_bounds_are_what_both_leads_can_walk_in_step(library):
-    """Cycles alternate leads, so a speed only one lead's examples reach is not walked in step:
+    """Cycles alternate leads, so a speed only one lead's blends reach is not walked in step:
     the upper bound is the smaller of the leads' highs (Bandai's left-leading walks reach 0.8 m
     steps at 1.6 steps/s, the right-leading only 0.68 m: the target asked for the left's)."""
     walk = library.spaces["walk"]
     c = 1.6
     lo, hi = walk.speed_bounds(c, 1.3)
+    lengths, durations = walk.candidate_steps(0.0)
     highs = []
-    for ex in walk.examples:
-        fits = np.abs(np.log(ex.duration * c)) <= np.log(1.3)
-        highs.append(float(np.max(ex.length[fits])) * c)
+    for length, duration in zip(lengths, durations, strict=True):
+        fits = np.abs(np.log(duration * c)) <= np.log(1.3)
+        highs.append(float(np.max(length[fits])) * c)
     assert hi == pytest.approx(min(highs))
     assert lo <= hi
     short = dataclasses.replace(walk.examples[1], length=walk.examples[1].length * 0.8)
     lo2, hi2 = dataclasses.replace(walk, examples=(walk.examples[0], short)).speed_bounds(c, 1.3)
     assert hi2 == pytest.approx(0.8 * highs[1])
+
+
+def test_reachable_speeds_hand_worked_in_step_and_out_of_it():
+    """Speed = cadence x step length for blends whose step time scales to the user's (1 / 1.6 =
+    0.625 s: 0.5 s and 0.6 s do within 1.3, 1.2 s does not); with none in step, each blend at the
+    step time nearest the user's (cadence 3: every step time shortened by 1.3, v = 1.3 L / D)."""
+    length, duration = np.array([0.5, 0.6, 0.8]), np.array([0.5, 0.6, 1.2])
+    assert sp.reachable_speeds(length, duration, 1.6, 1.3) == pytest.approx((0.8, 0.96))
+    assert sp.reachable_speeds(length, duration, 3.0, 1.3) == pytest.approx((1.3 * 0.8 / 1.2, 1.3))
+
+
+def test_in_step_bounds_take_the_range_both_leads_walk():
+    durations = np.full((2, 2), 0.6)
+    assert sp.in_step_bounds(np.array([[0.4, 0.7], [0.5, 0.6]]), durations, 1.5, 1.3) == pytest.approx((0.75, 0.9))
+    # disjoint ranges: the one speed both come nearest, the smaller high
+    assert sp.in_step_bounds(np.array([[0.4, 0.5], [0.6, 0.7]]), durations, 1.5, 1.3) == pytest.approx((0.75, 0.75))
+
+
+def test_speed_bounds_fall_with_the_turn_rate_to_the_turning_examples_steps(library):
+    """The reachable speed depends on the turn rate: the hull of the examples at that turn rate.
+    Beyond the sharpest left turn (clamped to it) the hull is that example alone, so the bound
+    is c x its step length (the shorter of the two leads'); straight on, the straight walk's
+    longer steps are reachable; between, the bound falls as the turning clips take over."""
+    walk = library.spaces["walk"]
+    c = 1.6
+    expected = []
+    for ex in walk.examples:
+        i = int(np.argmax(ex.turn))
+        assert abs(np.log(ex.duration[i] * c)) <= np.log(1.3)          # in step at this cadence
+        expected.append(c * float(ex.length[i]))
+    hi_sharp = walk.speed_bounds(c, 1.3, turn=5.0)[1]
+    assert hi_sharp == pytest.approx(min(expected))
+    his = [walk.speed_bounds(c, 1.3, turn=t)[1] for t in (0.0, 0.3, 0.6, 5.0)]
+    assert all(a > b for a, b in zip(his, his[1:], strict=False))
+    assert his[0] > 1.15 * hi_sharp
+    lo, hi = walk.speed_bounds(c, 1.3, turn=-0.5)
+    assert lo <= hi < his[0]
+
+
+def test_the_step_length_query_reaches_the_speed_bound_at_its_turn_rate(library):
+    """A target at the bound is one the phase-first query can walk at that turn rate: the bound and
+    the query share their candidate blends, so the lead whose steps set the bound picks a blend
+    exactly that long, the other one within a candidate's spacing, and both in step. (Where the
+    leads' ranges do not overlap, at -1 rad/s in this set, the other lead walks its nearest.)"""
+    walk = library.spaces["walk"]
+    c = 1.6
+    for turn in (-0.4, 0.0, 0.5):
+        lo, hi = walk.speed_bounds(c, 1.3, turn=turn)
+        assert lo < hi
+        walked = []
+        for lead, ex in enumerate(walk.examples):
+            w, _ = walk.query_step_length(lead, hi / c, turn, step_time=1 / c)
+            walked.append(c * float(w @ ex.length))
+            assert abs(np.log(float(w @ ex.duration) * c)) <= np.log(1.3) + 1e-9
+        assert min(abs(v - hi) for v in walked) < 1e-9
+        assert max(abs(v - hi) for v in walked) < 0.02 * hi
+

@@ -221,3 +221,50 @@ def test_a_plug_in_gesture_needs_no_edit_to_the_existing_systems():
     driven = {g for t, g in navigating if hands[0][0] < t < hands[1][0]}
     assert driven == {"lean_to_walk"}                            # NavigationSystem picked it up
     assert not any(n == "walk_in_place" for _, n, _ in seen)     # standing: no walking
+
+
+@pytest.fixture(scope="module")
+def walk_space():
+    from game.character import default_character
+    from game.motion.splice import library_for
+
+    return library_for(default_character()).spaces["walk"]
+
+
+def test_the_remembered_speed_bound_is_the_blend_spaces_own_at_any_turn_rate(walk_space):
+    """The gesture's per-tick bound (nodes BOUND_TURN_STEP apart, linear between, remembered) is
+    BlendSpace.speed_bounds: exactly at a node, within 1 cm/s between, clamped beyond the
+    examples' turn range."""
+    from systems import gesture as gsys
+
+    for c in (1.4, 1.6, 1.9):
+        for turn in (-3.0, -1.3, -0.52, -0.05, 0.37, 0.74, 3.0):
+            exact = walk_space.speed_bounds(c, gsys.SPEED_BOUND_TIME_SCALE, turn)
+            assert gsys._speed_bounds(walk_space, c, turn) == pytest.approx(exact, abs=0.01)
+        node = 6 * gsys.BOUND_TURN_STEP
+        assert gsys._speed_bounds(walk_space, c, node) == pytest.approx(
+            walk_space.speed_bounds(c, gsys.SPEED_BOUND_TIME_SCALE, node), abs=1e-12)
+    assert gsys._speed_bounds(walk_space, 1.6, 9.0) == gsys._speed_bounds(walk_space, 1.6, 3.0)
+
+
+def test_in_step_speed_asks_a_turning_character_for_the_shorter_steps_it_can_walk(world, walk_space):
+    """A weaving walk blends the turning clips, whose steps are shorter: the target is bounded by
+    what the character can walk at the turn rate LocomotionSystem asked for (the slalom's target
+    used to be the straight walk's, 0.113 m/s steady RMSE)."""
+    from components.locomotion import Locomotion
+    from components.splice import Motion
+    from game.motion.splice import MotionLibrary
+    from systems.gesture import SPEED_BOUND_TIME_SCALE, GestureView, in_step_speed
+
+    loc = Locomotion()
+    ent = esper.create_entity(Motion(MotionLibrary({"walk": walk_space})), loc)
+    view = GestureView(ent, 0.0, DT, None, None, None, None, True)
+    c = 1.6
+    straight = in_step_speed(view, "walk", c, 5.0)
+    assert straight == pytest.approx(walk_space.speed_bounds(c, SPEED_BOUND_TIME_SCALE, 0.0)[1], abs=0.01)
+    loc.turn_rate = 0.7
+    turning = in_step_speed(view, "walk", c, 5.0)
+    assert turning == pytest.approx(walk_space.speed_bounds(c, SPEED_BOUND_TIME_SCALE, 0.7)[1], abs=0.01)
+    assert turning < 0.92 * straight
+    assert in_step_speed(view, "walk", c, 0.1) == pytest.approx(walk_space.speed_bounds(c, 1.3, 0.7)[0], abs=0.01)
+    assert in_step_speed(view, "walk", 0.0, 0.3) == 0.3              # no cadence: no bound

@@ -260,7 +260,9 @@ def test_curved_walk_by_turning_the_torso_absolute_mapping(spec):
     assert np.degrees(heading[-1] - heading[60]) > 25.0            # turned toward the body angle
     turn = np.array(rec.blend_turn)
     assert turn[:100].max() < 0.2
-    assert turn.max() > 0.3
+    # the blend's own turn rate: 0.35 when the target asked for the straight walk's speed, 0.27 now
+    # that it is bounded to the shorter steps the turning blends can take at this turn rate
+    assert turn.max() > 0.25
     assert f["skate_planted"] <= 0.005
     assert f["upper_deg"] <= 0.5
     path = np.array(rec.position)
