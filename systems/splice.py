@@ -154,8 +154,7 @@ class SpliceSystem(esper.Processor):
         gait.root_delta, gait.yaw_delta = delta, yaw
         gait.rate, gait.clip_speed, gait.phase_error = rate, rate * S, err
         gait.contacts = planted
-        (state.offset_rot, state.offset_vel, state.offset_pos, state.offset_pos_vel,
-         state.mocap, state.pelvis_rot, state.pelvis_pos) = springs.decay_and_apply(
+        state.mocap, state.pelvis_rot, state.pelvis_pos = springs.decay_and_apply(   # (the offsets in place)
             state.offset_rot, state.offset_vel, state.offset_pos, state.offset_pos_vel,
             s.inertialization_halflife, dt, rot, prot, ppos)
         gait.pelvis_rotation, gait.pelvis_position = state.pelvis_rot, state.pelvis_pos

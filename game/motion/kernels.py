@@ -796,33 +796,30 @@ def apply_rotation_offset(offset, q):
 
 
 @_njit
-def _decay_spring(x, v, y, e, dt, x_out, v_out):
-    """springs.decay_spring over the flat arrays x, v (e = exp(-y dt)): the same operations in the
-    same order as the NumPy form, so the same values."""
-    for i in range(x.shape[0]):
-        j1 = v[i] + x[i] * y
-        x_out[i] = e * (x[i] + j1 * dt)
-        v_out[i] = e * (v[i] - j1 * y * dt)
-
-
-@_njit
 def decay_and_apply(offset_rot, offset_vel, offset_pos, offset_pos_vel, y, e, dt, rot, prot, ppos):
     """springs.decay_and_apply (its NumPy reference is springs.decay_and_apply_numpy): the
-    inertialization offsets decayed, then applied to the blended pose (rotations (M - 1, 4), pelvis
-    rotation (4,) and position (3,)). y: the springs' damping / 2, e = exp(-y dt)."""
+    inertialization offsets decayed in place (springs.decay_spring: the same operations in the
+    same order), then applied to the blended pose (rotations (M - 1, 4), pelvis rotation (4,) and
+    position (3,)). y: the springs' damping / 2, e = exp(-y dt).
+
+    Returns (rotations with the pelvis last (M, 4), pelvis position (3,)): two arrays, as each
+    array a kernel returns costs ~0.6 us to hand back to Python."""
     M = offset_rot.shape[0]
-    off_rot, off_vel = np.empty((M, 3)), np.empty((M, 3))
-    _decay_spring(offset_rot.ravel(), offset_vel.ravel(), y, e, dt, off_rot.ravel(), off_vel.ravel())
-    off_pos, off_pos_vel = np.empty(3), np.empty(3)
-    _decay_spring(offset_pos, offset_pos_vel, y, e, dt, off_pos, off_pos_vel)
+    for m in range(M):
+        for i in range(3):
+            j1 = offset_vel[m, i] + offset_rot[m, i] * y
+            offset_rot[m, i] = e * (offset_rot[m, i] + j1 * dt)
+            offset_vel[m, i] = e * (offset_vel[m, i] - j1 * y * dt)
+    pelvis_pos = np.empty(3)
+    for i in range(3):
+        j1 = offset_pos_vel[i] + offset_pos[i] * y
+        offset_pos[i] = e * (offset_pos[i] + j1 * dt)
+        offset_pos_vel[i] = e * (offset_pos_vel[i] - j1 * y * dt)
+        pelvis_pos[i] = ppos[i] + offset_pos[i]
     q = np.empty((M, 4))
     q[:M - 1] = rot
     q[M - 1] = prot
-    out = apply_rotation_offset(off_rot, q)
-    pelvis_pos = np.empty(3)
-    for i in range(3):
-        pelvis_pos[i] = ppos[i] + off_pos[i]
-    return off_rot, off_vel, off_pos, off_pos_vel, out[:M - 1], out[M - 1], pelvis_pos
+    return apply_rotation_offset(offset_rot, q), pelvis_pos
 
 
 # -- foot locking ------------------------------------------------------------------------------------

@@ -71,30 +71,32 @@ def apply_rotation_offset(offset: np.ndarray, q: np.ndarray) -> np.ndarray:
 
 def decay_and_apply(offset_rot: np.ndarray, offset_vel: np.ndarray, offset_pos: np.ndarray,
                     offset_pos_vel: np.ndarray, halflife: float, dt: float, rot: np.ndarray, prot: np.ndarray,
-                    ppos: np.ndarray) -> tuple[np.ndarray, ...]:
-    """One tick of inertialization: the offsets (rotation (M, 3) and pelvis position (3,), with their
-    velocities) decayed (`decay_spring`), then applied to the destination pose: rotations (M - 1, 4)
-    and pelvis rotation (4,) by `apply_rotation_offset`, pelvis position (3,) plus its offset.
+                    ppos: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One tick of inertialization, in place: the offsets (rotation vectors (M, 3) and the pelvis
+    position (3,), with their velocities: float arrays the caller owns) decay in their arrays
+    (`decay_spring`), then are applied to the destination pose: rotations (M - 1, 4) and pelvis
+    rotation (4,) by `apply_rotation_offset`, pelvis position (3,) plus its offset.
 
-    Returns (offset_rot, offset_vel, offset_pos, offset_pos_vel, rotations (M - 1, 4), pelvis
-    rotation (4,), pelvis position (3,)). One compiled call where numba is installed
-    (kernels.decay_and_apply; this NumPy form is its reference, the same values)."""
+    Returns (rotations (M - 1, 4), pelvis rotation (4,), pelvis position (3,)). One compiled call
+    where numba is installed (kernels.decay_and_apply; `decay_and_apply_numpy` is its reference)."""
     if kernels.AVAILABLE and offset_rot.shape == offset_vel.shape == (len(rot) + 1, 3):
         y = halflife_to_damping(halflife) / 2.0
-        return kernels.decay_and_apply(offset_rot, offset_vel, offset_pos, offset_pos_vel, y, math.exp(-y * dt), dt,
-                                       np.ascontiguousarray(rot, dtype=float), np.ascontiguousarray(prot, dtype=float),
-                                       np.ascontiguousarray(ppos, dtype=float))
+        q, pelvis_pos = kernels.decay_and_apply(
+            offset_rot, offset_vel, offset_pos, offset_pos_vel, y, math.exp(-y * dt), dt,
+            np.ascontiguousarray(rot, dtype=float), np.ascontiguousarray(prot, dtype=float),
+            np.ascontiguousarray(ppos, dtype=float))
+        return q[:-1], q[-1], pelvis_pos
     return decay_and_apply_numpy(offset_rot, offset_vel, offset_pos, offset_pos_vel, halflife, dt, rot, prot, ppos)
 
 
 def decay_and_apply_numpy(offset_rot: np.ndarray, offset_vel: np.ndarray, offset_pos: np.ndarray,
                           offset_pos_vel: np.ndarray, halflife: float, dt: float, rot: np.ndarray, prot: np.ndarray,
-                          ppos: np.ndarray) -> tuple[np.ndarray, ...]:
-    """`decay_and_apply` in NumPy (the kernel's reference)."""
-    offset_rot, offset_vel = decay_spring(offset_rot, offset_vel, halflife, dt)
-    offset_pos, offset_pos_vel = decay_spring(offset_pos, offset_pos_vel, halflife, dt)
+                          ppos: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """`decay_and_apply` in NumPy (the kernel's reference; the offsets decay in place as well)."""
+    offset_rot[...], offset_vel[...] = decay_spring(offset_rot, offset_vel, halflife, dt)
+    offset_pos[...], offset_pos_vel[...] = decay_spring(offset_pos, offset_pos_vel, halflife, dt)
     q = apply_rotation_offset(offset_rot, np.concatenate([rot, prot[None]], axis=0))
-    return offset_rot, offset_vel, offset_pos, offset_pos_vel, q[:-1], q[-1], ppos + offset_pos
+    return q[:-1], q[-1], ppos + offset_pos
 
 
 def apply_rotation_offset_numpy(offset: np.ndarray, q: np.ndarray) -> np.ndarray:

@@ -395,8 +395,11 @@ def test_decay_and_apply_kernel_equals_numpy(rng, monkeypatch):
         cases.append((rng.normal(scale=0.3, size=(m, 3)), rng.normal(size=(m, 3)), rng.normal(size=3),
                       rng.normal(size=3), float(rng.uniform(0.05, 0.3)), 1 / 30, random_quats(rng, (m - 1,)),
                       random_quats(rng, ()), rng.normal(size=3)))
+    copies = [[np.array(x) if isinstance(x, np.ndarray) else x for x in c] for c in cases]
+    before = np.array(cases[0][0])
     fast = [springs.decay_and_apply(*c) for c in cases]
-    slow = [springs.decay_and_apply_numpy(*c) for c in cases]
-    for f, s in zip(fast, slow, strict=True):
-        for a, b in zip(f, s, strict=True):
+    slow = [springs.decay_and_apply_numpy(*c) for c in copies]
+    for f, s, c, c2 in zip(fast, slow, cases, copies, strict=True):
+        for a, b in zip((*f, *c[:4]), (*s, *c2[:4]), strict=True):        # the results, the offsets decayed in place
             assert np.array_equal(a, b)
+    assert not np.array_equal(cases[0][0], before)                    # they did decay
