@@ -59,6 +59,8 @@ def decode_text(data: bytes, source: str) -> str:
     except UnicodeDecodeError as e:
         raise RecordingError(source, f"not UTF-8 text (byte 0x{data[e.start]:02x})",
                              data.count(b"\n", 0, e.start) + 1) from None
+    if not text.strip():                    # a UTF-8 byte-order mark and nothing else
+        raise RecordingError(source, "empty file")
     bad = _CONTROL.search(text)
     if bad:
         raise RecordingError(source, f"binary data (control character {bad.group()!r}), not a text recording",

@@ -36,7 +36,7 @@ SAMPLES = {
 
 @pytest.mark.parametrize("fmt", list(SAMPLES))
 def test_empty_and_blank_files(write, fmt):
-    for content in ("", "\n\n  \n"):
+    for content in ("", "\n\n  \n", "\ufeff", "\ufeff\n \n"):     # also a UTF-8 byte-order mark alone
         e = _err(write("empty.txt", content), fmt)
         assert e.reason == "empty file"
 
