@@ -425,16 +425,16 @@ def contact_updates(states: list[ContactState], settings: ContactSettings, foot:
     foot = np.ascontiguousarray(foot, dtype=float)
     t_list = [float(x) for x in t]
     ok = [bool(x) for x in trusted]
-    prev = np.array([f if st.prev_foot is None else st.prev_foot for st, f in zip(states, foot, strict=True)])
-    per_char = np.array([(st.p_max, st.v_max) for st in states], dtype=float)
+    stack = _stack_one if len(states) == 1 and kernels.AVAILABLE else np.array     # (the kernel only reads)
+    prev = stack([f if st.prev_foot is None else st.prev_foot for st, f in zip(states, foot, strict=True)])
     args = (foot, prev, np.ascontiguousarray(height, dtype=float), np.ascontiguousarray(knee, dtype=float),
-            np.array([_NO_BASE if st.knee_base is None else st.knee_base for st in states]),
-            np.array([st.knee_peak for st in states]), np.array([st.in_contact for st in states]),
-            per_char[:, 0].copy(), per_char[:, 1].copy(), np.array([st.knee_threshold for st in states]),
-            np.array([st.run_start for st in states]), np.asarray(airborne, dtype=float),
-            np.array(t_list), np.asarray(dt, dtype=float))
+            stack([_NO_BASE if st.knee_base is None else st.knee_base for st in states]),
+            stack([st.knee_peak for st in states]), stack([st.in_contact for st in states]),
+            np.array([float(st.p_max) for st in states]), np.array([float(st.v_max) for st in states]),
+            stack([st.knee_threshold for st in states]), stack([st.run_start for st in states]),
+            np.asarray(airborne, dtype=float), np.array(t_list), np.asarray(dt, dtype=float))
     if kernels.AVAILABLE:
-        r = kernels.contact_update(*args, _params(s), s.mode == "faithful")
+        r = kernels.contact_results(*kernels.contact_update(*args, _params(s), s.mode == "faithful"))
     else:
         r = contact_arrays(*args, s)
     v, lift, base, peak, contact, p_max, v_max, k_thr, landed, lifted, run_start, travel, flight = r
@@ -455,6 +455,15 @@ def contact_updates(states: list[ContactState], settings: ContactSettings, foot:
 
 
 _NO_BASE = np.full(3, np.nan)
+
+
+def _stack_one(arrays: list) -> np.ndarray:
+    """np.array(arrays) of one character's array: a view with the batch axis where it is a
+    contiguous array of a kernel dtype already (the kernel only reads it), else a copy."""
+    a = arrays[0]
+    if isinstance(a, np.ndarray) and a.flags.c_contiguous and a.dtype in (np.float64, np.bool_):
+        return a[None]
+    return np.array(arrays)
 
 
 @lru_cache(maxsize=16)

@@ -560,24 +560,17 @@ def contact_update(foot, prev, height, knee, base, peak, was, p_max, v_max, k_th
     knee_fraction, knee_release, knee_peak_halflife, knee_base_halflife, knee_low_halflife,
     flight_height).
 
-    Returns (v, lift, base, peak, contact, p_max, v_max, k_thr, landed, lifted, run_start,
-    travel, flight).
+    Returns two arrays (each array a kernel returns costs ~0.6 us to hand back, so the thirteen
+    results are packed): floats (C, 17) and bools (C, 7), unpacked by `contact_results`.
     """
     C = foot.shape[0]
     scale = 10.0 ** params[0]
-    v = np.empty((C, 2))
-    travel = np.empty((C, 2))
-    lift = np.empty((C, 2))
-    new_peak = np.empty((C, 2))
-    k_thr = np.empty((C, 2))
-    new_base = np.empty((C, 3))
-    contact = np.empty((C, 2), dtype=np.bool_)
-    landed = np.empty((C, 2), dtype=np.bool_)
-    lifted = np.empty((C, 2), dtype=np.bool_)
-    runs = run_start.copy()
-    pm = np.empty(C)
-    vm = np.empty(C)
-    flight = np.empty(C, dtype=np.bool_)
+    out_f = np.empty((C, 17))
+    out_b = np.empty((C, 7), dtype=np.bool_)
+    v, lift, new_base, new_peak = out_f[:, 0:2], out_f[:, 2:4], out_f[:, 4:7], out_f[:, 7:9]
+    k_thr, runs, travel, pm, vm = out_f[:, 9:11], out_f[:, 11:13], out_f[:, 13:15], out_f[:, 15], out_f[:, 16]
+    contact, landed, lifted, flight = out_b[:, 0:2], out_b[:, 2:4], out_b[:, 4:6], out_b[:, 6]
+    runs[:] = run_start
     for c in range(C):
         for f in range(2):
             d2 = 0.0
@@ -605,7 +598,14 @@ def contact_update(foot, prev, height, knee, base, peak, was, p_max, v_max, k_th
             lifted[c, f] = was[c, f] and not contact[c, f]
             if landed[c, f]:
                 runs[c, f] = t[c]
-    return v, lift, new_base, new_peak, contact, pm, vm, k_thr, landed, lifted, runs, travel, flight
+    return out_f, out_b
+
+
+def contact_results(out_f: np.ndarray, out_b: np.ndarray) -> tuple:
+    """contact_update's packed results as the thirteen arrays of contact.contact_arrays (views):
+    (v, lift, base, peak, contact, p_max, v_max, k_thr, landed, lifted, run_start, travel, flight)."""
+    return (out_f[:, 0:2], out_f[:, 2:4], out_f[:, 4:7], out_f[:, 7:9], out_b[:, 0:2], out_f[:, 15], out_f[:, 16],
+            out_f[:, 9:11], out_b[:, 2:4], out_b[:, 4:6], out_f[:, 11:13], out_f[:, 13:15], out_b[:, 6])
 
 
 @_njit

@@ -219,7 +219,7 @@ def test_contact_kernel_equals_numpy(rng, mode):
     airborne = np.where(rng.random(C) < 0.1, 0.08, 0.0)
     t, dt = rng.uniform(0, 10, C), rng.uniform(0.01, 0.07, C)
     args = (foot, prev, h, knee, base, peak, was, p_max, v_max, k_thr, run_start, airborne, t, dt)
-    got = kernels.contact_update(*args, ct._params(s), mode == "faithful")
+    got = kernels.contact_results(*kernels.contact_update(*args, ct._params(s), mode == "faithful"))
     ref = ct.contact_arrays(*args, s)
     names = "v lift base peak contact p_max v_max k_thr landed lifted run_start travel flight".split()
     for name, a, b in zip(names, got, ref, strict=True):
