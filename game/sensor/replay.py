@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import bisect
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -33,6 +34,7 @@ class ReplaySource:
         t0 = t[finite][0] if finite.any() else 0.0
         rel = np.where(finite, t - t0, -np.inf)
         self._due = np.maximum.accumulate(np.concatenate([[0.0], rel]))[1:]   # non-decreasing, >= 0
+        self._due_list = self._due.tolist()     # for bisect per poll (np.searchsorted's index, 10x cheaper)
         period = 1.0 / self.nominal_fps
         self._length = (float(self._due[-1]) if len(self._due) else 0.0) + period
         self._next = 0          # index of the next frame not yet passed
@@ -49,7 +51,7 @@ class ReplaySource:
         n = len(self.seq)
         picked: tuple[int, float] | None = None
         while True:
-            k = int(np.searchsorted(self._due, t - self._offset, side="right"))   # frames due by t
+            k = bisect.bisect_right(self._due_list, t - self._offset)      # frames due by t
             if k > self._next:
                 picked = (k - 1, self._offset)
                 self._next = k
@@ -66,7 +68,7 @@ class ReplaySource:
             return None
         i, offset = picked
         frame = self.seq.frame(i)
-        frame.timestamp = float(self._due[i] + offset)
+        frame.timestamp = self._due_list[i] + offset
         return frame
 
     def close(self) -> None:
