@@ -64,6 +64,19 @@ PERFORMER_KEYS: dict[str, tuple[str, tuple, dict]] = {
 }
 
 
+
+CADENCE_SHOWN_FOR = 2.0    # s after the last valid step (the paper's T): then the HUD's cadence is "-"
+
+
+def hud_cadence(nav: Navigation, stepping: Stepping, t: float) -> float:
+    """The cadence the HUD shows: the navigation's while walking; before or after, the stepping's
+    only within CADENCE_SHOWN_FOR of a valid step (a standing user's stray lift-offs give the
+    recogniser a "period" of 3-15 steps/s that means nothing), else NaN (shown as "-")."""
+    if nav.active:
+        return nav.cadence
+    last = np.nanmax(stepping.last_landing) if np.isfinite(stepping.last_landing).any() else -math.inf
+    return stepping.cadence if t - last <= CADENCE_SHOWN_FOR and stepping.cadence > 0 else math.nan
+
 class SimDriver:
     """A Simulation as a game.app driver (module docstring).
 
@@ -128,8 +141,7 @@ class SimDriver:
 
         g = self.sim.get
         nav, stepping = g(Navigation), g(Stepping)
-        hud = HudInfo(cadence=nav.cadence if nav.active else stepping.cadence, time=self.sim.t,
-                      text=self.hud_text())
+        hud = HudInfo(cadence=hud_cadence(nav, stepping, self.sim.t), time=self.sim.t, text=self.hud_text())
         return from_components(g(Skeleton), g(GlobalPose), g(Character), g(Contact), g(Locomotion),
                                trail=np.array(self.trail), sensor=g(SensorInput).raw, hud=hud)
 

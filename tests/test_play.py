@@ -72,6 +72,25 @@ def test_keys_drive_the_performer_and_the_hud_reads_the_simulation():
         d.close()
 
 
+def test_the_hud_shows_no_cadence_for_a_standing_user():
+    d = SimDriver(load_level("demo"), "performer:0")
+    try:
+        shown = []
+        for _ in range(10):                     # the performer stands still, swaying, for 10 s
+            ticks(d, 1.0)
+            shown.append(d.snapshot().hud.cadence)
+        assert d.sim.locomotion.state != "walking"
+        assert all(math.isnan(c) for c in shown[3:]), shown     # stray lift-offs are no cadence
+        assert d.press("w")
+        ticks(d, 3.0)
+        assert 1.0 < d.snapshot().hud.cadence < 3.0
+        assert d.press("w")
+        ticks(d, 4.0)
+        assert math.isnan(d.snapshot().hud.cadence)             # stopped: "-" again
+    finally:
+        d.close()
+
+
 def test_restart_and_switch_level_start_a_fresh_simulation():
     d = SimDriver(load_level("corridor"), "performer:3")
     try:
