@@ -783,10 +783,9 @@ def _lateral(settings: RetargetSettings) -> tuple[str, str]:
 def _place_kernel(plan: RetargetPlan, settings: RetargetSettings, R: np.ndarray, local: np.ndarray, P_s: np.ndarray,
                   P_safe: np.ndarray, P0: np.ndarray, ratio: np.ndarray) -> tuple:
     """`_place_numpy` by the compiled kernel (game.motion.kernels.retarget_place)."""
-    _, root, g_rot, g_pos, lowest, raw = kernels.retarget_place(
+    return kernels.retarget_place(
         np.ascontiguousarray(local), P_s, P_safe, np.ascontiguousarray(P0, dtype=float), ratio, R,
         *plan.kernel_place_args, _PLACE_SPECIAL[settings.facing_from == "hips"])
-    return root, g_rot, g_pos, lowest, raw
 
 
 # sensor joints retarget_place reads: the hips, then the lateral line of the body angle (shoulders or hips)
@@ -797,7 +796,7 @@ _PLACE_SPECIAL = tuple(np.array([S["left_hip"], S["right_hip"], S[f"left_{j}"], 
 def _place_numpy(plan: RetargetPlan, settings: RetargetSettings, R: np.ndarray, local: np.ndarray, P_s: np.ndarray,
                  P_safe: np.ndarray, P0: np.ndarray, ratio: np.ndarray) -> tuple:
     """Eq. (3), FK, the ground snap and the raw body angle of B frames (the kernel's reference).
-    Returns (root (B, 3), g_rot, g_pos, lowest (B,), raw body angle (B,))."""
+    Returns (the hips' middle (B, 3), root (B, 3), g_rot, g_pos, lowest (B,), raw body angle (B,))."""
     hips_mid = 0.5 * (P_s[:, S["left_hip"]] + P_s[:, S["right_hip"]])
     root = eq3_root_position(plan.p0, ratio[:, None], R, P0, hips_mid)
     root = np.where(np.isfinite(root).all(axis=-1, keepdims=True), root, plan.p0)
@@ -817,7 +816,7 @@ def _place_numpy(plan: RetargetPlan, settings: RetargetSettings, R: np.ndarray, 
     lateral = P_safe[:, S[side[0]]] - P_safe[:, S[side[1]]]
     # facing_yaw for the batch: lateral x up = (-lateral_z, 0, lateral_x) against the direction to the sensor
     a = np.arctan2(-lateral[:, 2], lateral[:, 0]) - np.arctan2(to_sensor[:, 0], to_sensor[:, 2])
-    return root, g_rot, g_pos, lowest, (a + np.pi) % (2.0 * np.pi) - np.pi
+    return hips_mid, root, g_rot, g_pos, lowest, (a + np.pi) % (2.0 * np.pi) - np.pi
 
 
 def _finish_frames(plan: RetargetPlan, settings: RetargetSettings, R: np.ndarray, states: list[RetargetState],  # noqa: C901
@@ -827,36 +826,40 @@ def _finish_frames(plan: RetargetPlan, settings: RetargetSettings, R: np.ndarray
     calibration window (per character, only while calibrating), eq. (3), FK, the ground offset
     and the body angle."""
     B = len(states)
-    hips_mid = 0.5 * (P_s[:, S["left_hip"]] + P_s[:, S["right_hip"]])         # (B, 3)
-    hips_finite: list[bool] = np.asarray(np.isfinite(hips_mid).all(axis=-1)).tolist()
-    pelvis_ok: list[bool] = np.asarray(ok[:, plan.groups["pelvis"]].all(axis=-1)).tolist()
     calib = [st.calib for st in states]
     calib_time = [st.calib_time for st in states]
     ratio = [st.ratio for st in states]
     P0 = [st.P0 for st in states]
     calibrated = [st.calibrated for st in states]
-    for b in range(B):
-        if calibrated[b] or not (hips_finite[b] and pelvis_ok[b]):
-            continue
-        Pl, Pr = P_s[b, S["left_foot"]], P_s[b, S["right_foot"]]
-        if np.all(np.isfinite(Pl)) and np.all(np.isfinite(Pr)):
-            calib[b] = (*calib[b], np.stack([hips_mid[b], Pl, Pr]))
-            calib_time[b] += float(dts[b])
-            arr = np.array(calib[b])
-            ratio[b] = robust_leg_ratio(plan.leg_length, arr[:, 0], arr[:, 1], arr[:, 2])
-            P0[b] = np.median(arr[:, 0], axis=0)
-            if calib_time[b] >= settings.calibration_s:
-                calibrated[b], calib[b] = True, ()
-    P0_arr = np.array([hips_mid[b] if P0[b] is None else P0[b] for b in range(B)])
+    if all(calibrated) and all(p is not None for p in P0):     # every frame after the first second
+        P0_arr = np.array(P0)
+    else:                                               # eq. (2) over the calibration window
+        hips_mid = 0.5 * (P_s[:, S["left_hip"]] + P_s[:, S["right_hip"]])         # (B, 3)
+        hips_finite: list[bool] = np.asarray(np.isfinite(hips_mid).all(axis=-1)).tolist()
+        pelvis_ok: list[bool] = np.asarray(ok[:, plan.groups["pelvis"]].all(axis=-1)).tolist()
+        for b in range(B):
+            if calibrated[b] or not (hips_finite[b] and pelvis_ok[b]):
+                continue
+            Pl, Pr = P_s[b, S["left_foot"]], P_s[b, S["right_foot"]]
+            if np.all(np.isfinite(Pl)) and np.all(np.isfinite(Pr)):
+                calib[b] = (*calib[b], np.stack([hips_mid[b], Pl, Pr]))
+                calib_time[b] += float(dts[b])
+                arr = np.array(calib[b])
+                ratio[b] = robust_leg_ratio(plan.leg_length, arr[:, 0], arr[:, 1], arr[:, 2])
+                P0[b] = np.median(arr[:, 0], axis=0)
+                if calib_time[b] >= settings.calibration_s:
+                    calibrated[b], calib[b] = True, ()
+        P0_arr = np.array([hips_mid[b] if P0[b] is None else P0[b] for b in range(B)])
     place = _place_kernel if kernels.AVAILABLE and plan.kernel_args else _place_numpy
-    root, g_rot, g_pos, lowest, raw = place(plan, settings, R, local, P_s, P_safe, P0_arr, np.array(ratio))
+    hips, root, g_rot, g_pos, lowest, raw = place(plan, settings, R, local, P_s, P_safe, P0_arr, np.array(ratio))
+    finite = [math.isfinite(x) and math.isfinite(y) and math.isfinite(z) for x, y, z in hips.tolist()]
     lowest = lowest.tolist()
     raw = raw.tolist()
     out = []
     for b, st in enumerate(states):
         offset = ground_offset_update(st.ground_offset, lowest[b], float(dts[b]), settings.ground_halflife)
         airborne = max(0.0, lowest[b] + offset)
-        raw_yaw = raw[b] if hips_finite[b] else st.facing_yaw + st.facing_zero
+        raw_yaw = raw[b] if finite[b] else st.facing_yaw + st.facing_zero
         samples, zero = st.facing_samples, st.facing_zero
         if settings.calibrate_facing and not st.calibrated:
             samples = (*samples, raw_yaw)

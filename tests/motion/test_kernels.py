@@ -281,7 +281,7 @@ def test_retarget_place_kernel_equals_numpy(rng, facing_from):
     ref = rt._place_numpy(plan, settings, R, local, P_s, P_safe, P0, ratio)
     for a, b in zip(got, ref, strict=True):
         assert_allclose(a, b, atol=1e-12, equal_nan=True)
-    assert np.isfinite(got[0]).all()
+    assert np.isfinite(got[1]).all()                     # the roots
 
 
 def test_apply_rotation_offset_kernel_equals_numpy(rng):
