@@ -244,12 +244,29 @@ def swing_update(sw: Swings, obs: Footwork, twist: float) -> Swings:
     """
     if not kernels.AVAILABLE:
         return swing_update_numpy(sw, obs, twist)
+    stack = sw.__dict__.get("_stack")       # set by `_swings_from_stack`: the kernel's last output
+    if stack is None:
+        stack = np.array([getattr(sw, f) for f in _SWING_FIELDS], dtype=float)
     m, start = kernels.swing_update(
-        np.array([getattr(sw, f) for f in _SWING_FIELDS], dtype=float), np.asarray(sw.start, dtype=float),
+        stack, np.asarray(sw.start, dtype=float),
         *(np.asarray(x, dtype=bool) for x in (obs.lifted, obs.in_contact, obs.landed)),
         *(np.asarray(x, dtype=float) for x in (obs.lift, obs.height, obs.feet, obs.travel, obs.flexion)),
         bool(obs.flight), bool(obs.trusted), float(obs.t), float(obs.tilt), float(twist))
-    return Swings(**dict(zip(_SWING_FIELDS, m, strict=True)), start=start)
+    return _swings_from_stack(m, start)
+
+
+def _swings_from_stack(m: np.ndarray, start: np.ndarray) -> Swings:
+    """Swings whose measures are the rows of the kernel's (12, 2) output `m` (in _SWING_FIELDS order).
+
+    The stack itself is kept on the object (an attribute, not a field), so the next frame hands it
+    back to the kernel as is instead of stacking twelve arrays again (~5 us a frame). The kernel
+    only reads it, and the rows are views of it, so the two cannot disagree; a Swings built any
+    other way (the constructor, `dataclasses.replace`) has no stack and is stacked afresh.
+    """
+    frames, support, peak, height, twist, tilt, travel, flex0, flex, reach, carried_since, held = m
+    sw = Swings(frames, support, peak, height, twist, tilt, travel, flex0, flex, reach, start, carried_since, held)
+    object.__setattr__(sw, "_stack", m)     # (frozen dataclass: as its own __init__ sets fields)
+    return sw
 
 
 def swing_update_numpy(sw: Swings, obs: Footwork, twist: float) -> Swings:
