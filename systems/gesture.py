@@ -35,11 +35,11 @@ from game.clock import Clock
 from game.config import RunSettings  # noqa: TC001 (constructor annotation)
 from game.motion import contact as ct
 from game.motion import gesture as gs
-from game.motion import quat
 from game.motion import splice as sp
 
 HISTORY_LIMIT = 512    # events kept in Gestures.history
-NO_FEET = np.zeros(2, dtype=bool)
+NO_FEET = np.zeros(2, dtype=bool)    # (read, never written: no landings or lift-offs this tick)
+NO_TRAVEL = np.zeros(2)
 
 
 @dataclass
@@ -116,9 +116,10 @@ def user_height(retargeting: Retargeting, ratio: float) -> float:
 
 
 @lru_cache(maxsize=64)
-def _spine_top(sk: Skeleton) -> int:
-    """contact.spine_top of a skeleton (static: found once per skeleton, not per tick)."""
-    return ct.spine_top(sk.parents, sk.offsets)
+def _cue_joints(char: Character, sk: Skeleton) -> np.ndarray:
+    """The pose rows `footwork` reads: the knees, the feet (left, right), the root and the spine top
+    (contact.spine_top; static: found once per character, not per tick)."""
+    return np.array([*char.knees.tolist(), *char.feet.tolist(), 0, ct.spine_top(sk.parents, sk.offsets)])
 
 
 def footwork(view: GestureView, lift_source: str, fresh: bool) -> gs.Footwork:
@@ -129,17 +130,20 @@ def footwork(view: GestureView, lift_source: str, fresh: bool) -> gs.Footwork:
     (bit-identical frames): a stalled sensor must not keep the character walking.
     """
     c = view.contact
-    root = view.puppet.global_rotations[0]
-    sk = esper.component_for_entity(view.entity, Skeleton)
-    char = esper.component_for_entity(view.entity, Character)
+    joints = _cue_joints(esper.component_for_entity(view.entity, Character),
+                         esper.component_for_entity(view.entity, Skeleton))
+    kl, kr, fl, fr, root, top = view.puppet.positions[joints].tolist()
+    yaw, flexion, tilt = gs.pose_cues(view.puppet.global_rotations[0].tolist(), (kl, kr), (fl, fr), root, top)
     return gs.Footwork(
         t=view.t, in_contact=c.in_contact, landed=c.landed if fresh else NO_FEET,
         lifted=c.lifted if fresh else NO_FEET, lift=c.lift if lift_source == "knee" else c.height,
-        height=c.height, feet=c.feet, travel=c.travel if fresh else np.zeros(2),
-        flexion=ct.knee_flexion(view.puppet.positions, char.knees, char.feet, root), flight=bool(c.flight),
-        yaw=float(quat.yaw(root)),
-        tilt=ct.trunk_tilt(view.puppet.positions, 0, _spine_top(sk)),
-        lost_for=max(float(view.sensor.lost_for), float(view.sensor.frozen_for)), trusted=bool(c.trusted))
+        height=c.height, feet=c.feet, travel=c.travel if fresh else NO_TRAVEL, flexion=np.array(flexion),
+        flight=bool(c.flight), yaw=yaw, tilt=tilt, lost_for=lost_for(view.sensor), trusted=bool(c.trusted))
+
+
+def lost_for(sensor: SensorInput) -> float:
+    """How long the user has been lost or the sensor frozen, whichever is longer (s)."""
+    return max(float(sensor.lost_for), float(sensor.frozen_for))
 
 
 class WalkInPlaceSystem(GestureSystem):
@@ -156,9 +160,9 @@ class WalkInPlaceSystem(GestureSystem):
         self.lift_source = lift_source     # "knee" (adaptive contacts) or "height" (faithful)
 
     def update(self, view: GestureView) -> None:
+        if not view.fresh and lost_for(view.sensor) < self.settings.lost_stop:
+            return                         # (before building the footwork it would not use)
         obs = footwork(view, self.lift_source, view.fresh)
-        if not view.fresh and obs.lost_for < self.settings.lost_stop:
-            return
         prev = self.state(view) or gs.WalkState()
         w = gs.walk_update(prev, self.settings, obs)
         self.set_state(view, w)

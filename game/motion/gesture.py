@@ -229,6 +229,24 @@ def heading_deviation(yaw_avg: float, yaw: float, dt: float, halflife: float) ->
     return dev, float(yaw_avg + dev * (1.0 - 2.0 ** (-dt / max(halflife, 1e-6))))
 
 
+def pose_cues(q: list[float], knees: tuple, feet: tuple, root: list[float], top: list[float]
+              ) -> tuple[float, tuple[float, float], float]:
+    """The pelvis heading, each foot's knee flexion and the trunk tilt of one pose, on floats (per
+    tick; the NumPy forms cost ~9 us on two feet): quat.yaw of the pelvis rotation q (w, x, y, z),
+    contact.knee_flexion of the (left, right) knee and foot positions, contact.trunk_tilt from the
+    root to the spine top. Yaw and tilt bit for bit; the flexion within rounding (the NumPy form's
+    matrix product may fuse its multiply-adds)."""
+    w, x, y, z = q
+    fx, fz = 2.0 * (x * z + w * y), 1.0 - 2.0 * (x * x + y * y)     # the pelvis' +Z, on the ground
+    n = max(math.hypot(fx, fz), 1e-9)
+    ux, uz = fx / n, fz / n
+    flexion = tuple((k[0] - f[0]) * ux + (k[2] - f[2]) * uz for k, f in zip(knees, feet, strict=True))
+    vx, vy, vz = top[0] - root[0], top[1] - root[1], top[2] - root[2]
+    r = math.sqrt(vx * vx + vy * vy + vz * vz)
+    tilt = math.acos(min(max(vy / r, -1.0), 1.0)) if r > 1e-9 else 0.0
+    return math.atan2(fx, fz), flexion, tilt
+
+
 _SWING_FIELDS = ("frames", "support", "peak", "height", "twist", "tilt", "travel", "flex0", "flex", "reach",
                  "carried_since", "held")
 

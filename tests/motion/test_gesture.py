@@ -297,3 +297,33 @@ def test_a_swing_with_swapped_legs_is_never_strong_and_its_held_frames_are_not_m
     assert gs.step_weight(step, s) == 1.0
     assert gs.step_weight(dataclasses.replace(step, height=0.05, held=0), s) == 2.0
     assert gs.step_weight(dataclasses.replace(step, height=0.05), s) == 1.0
+
+
+def test_pose_cues_equal_the_array_forms():
+    from game.motion import contact as ct
+    from game.motion import quat
+
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        pos = rng.normal(size=(6, 3))
+        q = quat.normalize(rng.normal(size=4))
+        yaw, flexion, tilt = gs.pose_cues(q.tolist(), pos[[1, 2]].tolist(), pos[[3, 4]].tolist(),
+                                          pos[0].tolist(), pos[5].tolist())
+        assert yaw == float(quat.yaw(q))
+        assert tilt == ct.trunk_tilt(pos, 0, 5)
+        np.testing.assert_allclose(flexion, ct.knee_flexion(pos, np.array([1, 2]), np.array([3, 4]), q),
+                                   rtol=0, atol=1e-14)
+    assert gs.pose_cues([1.0, 0.0, 0.0, 0.0], ([0, 0, 0],) * 2, ([0, 0, 0],) * 2, [0, 0, 0], [0, 0, 0])[2] == 0.0
+
+
+def test_swing_update_from_its_own_output_equals_from_a_rebuilt_swings():
+    """swing_update hands its last output's stack back to the kernel; a Swings rebuilt field by field
+    (no stack kept) gives the same measures."""
+    frames = footwork(*WALK, 3.0, reach=0.05)
+    kept = rebuilt = gs.Swings()
+    for i, obs in enumerate(frames):
+        kept = gs.swing_update(kept, obs, 0.01 * i)
+        rebuilt = gs.swing_update(dataclasses.replace(rebuilt), obs, 0.01 * i)
+        for f in dataclasses.fields(gs.Swings):
+            np.testing.assert_array_equal(getattr(kept, f.name), getattr(rebuilt, f.name))
+    assert kept.frames.max() > 0
