@@ -26,6 +26,8 @@ Policies (docs/splicing.md):
 
 from __future__ import annotations
 
+import functools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -121,7 +123,8 @@ def eq6_weights(basis: CardinalBasis, p: np.ndarray) -> np.ndarray:
     """Eq. (6), §3.3.2: the raw cardinal weights (..., N) at scaled parameters p (..., D)."""
     p = np.asarray(p, dtype=float)
     A = np.concatenate([np.ones((*p.shape[:-1], 1)), p], axis=-1)
-    dist = np.linalg.norm(p[..., None, :] - basis.centres, axis=-1)
+    d = p[..., None, :] - basis.centres
+    dist = np.sqrt(np.add.reduce(d * d, axis=-1))           # np.linalg.norm's own sum, without its overhead
     return A @ basis.a + cubic_bspline(dist / basis.alpha) @ basis.r
 
 
@@ -141,24 +144,40 @@ def project_to_hull(basis: CardinalBasis, p: np.ndarray) -> np.ndarray:
     the bounding box.
     """
     p = np.asarray(p, dtype=float)
-    box = np.clip(p, basis.lo, basis.hi)
-    if basis.hull is None or basis.hull_points is None:
-        return box
-    n, b = basis.hull[:, :-1], basis.hull[:, -1]
-    if np.all(n @ p + b <= 1e-12):
+    if basis.hull is None or basis.hull_points is None or p.shape != (2,):
+        return np.clip(p, basis.lo, basis.hi)
+    # 2D, per query: floats over the hull's few edges (min(max()) is np.clip's value for floats)
+    normals, offsets, edges, (lo_x, lo_y), (hi_x, hi_y) = _hull_edges(basis)
+    if np.all(normals @ p + offsets <= 1e-12):
         return p
+    px, py = p.tolist()
+    y = min(max(py, lo_y), hi_y)
+    xs = []
+    for ax, ay, ex, ey in edges:           # the edges crossing the line at y, where they cross it
+        if not (min(ay, ay + ey) <= y + 1e-12 and y - 1e-12 <= max(ay, ay + ey)):
+            continue
+        if abs(ey) > 1e-12:
+            xs.append(ax + min(max((y - ay) / ey, 0.0), 1.0) * ex)
+        else:                               # along the line: both ends
+            xs += [ax + 0.0 * ex, ax + ex]
+    xs = [x for x in xs if math.isfinite(x)]
+    if not xs:
+        return np.array([min(max(px, lo_x), hi_x), y])
+    return np.array([min(max(px, min(xs)), max(xs)), y])
+
+
+@functools.lru_cache(maxsize=64)
+def _hull_edges(basis: CardinalBasis) -> tuple:
+    """A 2D basis' hull as `project_to_hull` reads it: facet normals (E, 2) and offsets (E,), each
+    edge (x, y of its start, x, y of its extent to the next vertex) as floats, the bounds' floats.
+    Static: once per basis (the bases hash by identity)."""
+    assert basis.hull is not None
+    assert basis.hull_points is not None
     v = basis.hull_points
-    a, e = v, np.roll(v, -1, axis=0) - v
-    y = box[1]
-    lo_y, hi_y = np.minimum(a[:, 1], a[:, 1] + e[:, 1]), np.maximum(a[:, 1], a[:, 1] + e[:, 1])
-    cross = (lo_y <= y + 1e-12) & (y - 1e-12 <= hi_y)
-    t = np.where(np.abs(e[:, 1]) > 1e-12, (y - a[:, 1]) / np.where(np.abs(e[:, 1]) > 1e-12, e[:, 1], 1.0), 0.0)
-    xs = np.concatenate([(a[:, 0] + np.clip(t, 0.0, 1.0) * e[:, 0])[cross],
-                         np.where(np.abs(e[:, 1]) <= 1e-12, a[:, 0] + e[:, 0], np.nan)[cross]])
-    xs = xs[np.isfinite(xs)]
-    if len(xs) == 0:
-        return box
-    return np.array([np.clip(p[0], xs.min(), xs.max()), y])
+    e = np.roll(v, -1, axis=0) - v
+    edges = [(float(a[0]), float(a[1]), float(d[0]), float(d[1])) for a, d in zip(v, e, strict=True)]
+    return (np.ascontiguousarray(basis.hull[:, :-1]), np.ascontiguousarray(basis.hull[:, -1]), edges,
+            tuple(basis.lo.tolist()), tuple(basis.hi.tolist()))
 
 
 def blend_weights(basis: CardinalBasis, params: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -151,3 +151,44 @@ def test_planted_feet_labels_a_foot_that_stands_and_not_one_that_swings():
     p = blend.planted_feet(pos, (0, 1), fps=30.0)
     assert p[:, 0].all()
     assert not p[2:-2, 1].any()
+
+
+def _project_to_hull_reference(basis: blend.CardinalBasis, p: np.ndarray) -> np.ndarray:
+    """project_to_hull as it was written in NumPy (the float form per query must give its values)."""
+    box = np.clip(p, basis.lo, basis.hi)
+    if basis.hull is None or basis.hull_points is None:
+        return box
+    n, b = basis.hull[:, :-1], basis.hull[:, -1]
+    if np.all(n @ p + b <= 1e-12):
+        return p
+    a = basis.hull_points
+    e = np.roll(a, -1, axis=0) - a
+    y = box[1]
+    lo_y, hi_y = np.minimum(a[:, 1], a[:, 1] + e[:, 1]), np.maximum(a[:, 1], a[:, 1] + e[:, 1])
+    cross = (lo_y <= y + 1e-12) & (y - 1e-12 <= hi_y)
+    t = np.where(np.abs(e[:, 1]) > 1e-12, (y - a[:, 1]) / np.where(np.abs(e[:, 1]) > 1e-12, e[:, 1], 1.0), 0.0)
+    xs = np.concatenate([(a[:, 0] + np.clip(t, 0.0, 1.0) * e[:, 0])[cross],
+                         np.where(np.abs(e[:, 1]) <= 1e-12, a[:, 0] + e[:, 0], np.nan)[cross]])
+    xs = xs[np.isfinite(xs)]
+    if len(xs) == 0:
+        return box
+    return np.array([np.clip(p[0], xs.min(), xs.max()), y])
+
+
+def test_project_to_hull_gives_the_numpy_forms_values(rng):
+    """Every blend space of the default character, queries inside, outside and on the hull's
+    bounds: the same parameters bit for bit; eq. 6 likewise against np.linalg.norm's distances."""
+    lib = library_for(default_character())
+    for space in lib.spaces.values():
+        for b in space.bases:
+            span = b.hi - b.lo
+            points = rng.uniform(-0.5, 1.5, (500, b.dims)) * span + b.lo
+            points[:50, -1] = b.lo[-1]
+            points[50:100, -1] = b.hi[-1]
+            for p in points:
+                assert np.array_equal(blend.project_to_hull(b, p), _project_to_hull_reference(b, p))
+            P = points[:17]
+            A = np.concatenate([np.ones((17, 1)), P], axis=-1)
+            dist = np.linalg.norm(P[:, None, :] - b.centres, axis=-1)
+            ref = A @ b.a + blend.cubic_bspline(dist / b.alpha) @ b.r
+            assert np.array_equal(blend.eq6_weights(b, P), ref)
