@@ -454,6 +454,8 @@ def stop_reason(state: WalkState, in_contact: np.ndarray, t: float, lost_for: fl
 
 
 def _idle(w: WalkState) -> WalkState:
+    if w.phase == "idle" and w.armed_foot == -1 and math.isnan(w.armed_t) and not w.chain:
+        return w                        # already idle (every frame while the user is lost)
     return replace(w, phase="idle", armed_foot=-1, armed_t=np.nan, chain=())
 
 
@@ -514,22 +516,25 @@ def walk_update(state: WalkState, settings: WalkSettings, obs: Footwork) -> Walk
     in_contact = np.asarray(obs.in_contact, dtype=bool)
     landed = np.asarray(obs.landed, dtype=bool)
     lifted = np.asarray(obs.lifted, dtype=bool)
+    # the two feet's flags as Python bools: indexing and any/all on a 2-array cost ~1 us each
+    (down_l, down_r), (land_l, land_r), (lift_l, lift_r) = in_contact.tolist(), landed.tolist(), lifted.tolist()
     dt = t - state.t if math.isfinite(state.t) and t > state.t else 0.0
     dev, yaw_avg = heading_deviation(state.yaw_avg, obs.yaw, dt, s.twist_halflife)
     upright = abs(dev) <= s.max_twist and obs.tilt <= s.max_tilt
-    both = bool(in_contact.all())
-    any_lift, any_land = bool(lifted.any()), bool(landed.any())     # most frames neither: keep the arrays
+    both = down_l and down_r
+    events = {}                         # most frames have neither a lift-off nor a landing
+    if lift_l or lift_r:
+        new_lifts = ((t, LEFT),) * lift_l + ((t, RIGHT),) * lift_r
+        events.update(lift_t=np.where(lifted, t, state.lift_t), lifts=(*state.lifts, *new_lifts)[-s.history:])
+    if land_l or land_r:
+        events["land_t"] = np.where(landed, t, state.land_t)
     w = replace(state, t=t, yaw_avg=yaw_avg, event="", swings=swing_update(state.swings, obs, abs(dev)),
-                lift_t=np.where(lifted, t, state.lift_t) if any_lift else state.lift_t,
-                land_t=np.where(landed, t, state.land_t) if any_land else state.land_t,
-                lifts=(*state.lifts, *((t, f) for f in (LEFT, RIGHT) if lifted[f]))[-s.history:] if any_lift
-                else state.lifts,
                 both_down_since=(state.both_down_since if both and math.isfinite(state.both_down_since)
-                                 else (t if both else np.nan)))
+                                 else (t if both else np.nan)), **events)
     if obs.lost_for > 0.0 and w.phase != "walking":
         w = _idle(w)
-    for f in (LEFT, RIGHT):
-        if landed[f] and math.isfinite(state.lift_t[f]):
+    for f, land in ((LEFT, land_l), (RIGHT, land_r)):
+        if land and math.isfinite(state.lift_t[f]):
             w = _on_landing(w, f, finish_step(w.swings, f, t, float(state.lift_t[f])), obs, s)
     if w.event != "start":
         w = _on_lift(w, s, upright, obs.lost_for > 0.0)
