@@ -796,6 +796,32 @@ def apply_rotation_offset(offset, q):
 
 
 @_njit
+def rotation_offset(src, dst):
+    """springs.rotation_offset over (M, 4) rotations (its NumPy reference is
+    springs.rotation_offset_numpy): log(src . dst^-1) with dst on src's hemisphere, the logarithm
+    map as quat.to_rotvec (normalised, w >= 0, angle / sin(angle / 2) by its series below 1e-8)."""
+    M = src.shape[0]
+    out = np.empty((M, 3))
+    b = np.empty(4)
+    q = np.empty(4)
+    for m in range(M):
+        a = src[m]
+        s = -1.0 if dst[m, 0] * a[0] + dst[m, 1] * a[1] + dst[m, 2] * a[2] + dst[m, 3] * a[3] < 0.0 else 1.0
+        b[0], b[1], b[2], b[3] = s * dst[m, 0], -s * dst[m, 1], -s * dst[m, 2], -s * dst[m, 3]
+        _qmul(a, b, q)
+        _qnormalize(q, 1e-12)
+        if q[0] < 0.0:
+            for i in range(4):
+                q[i] = -q[i]
+        n = math.sqrt(q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+        angle = 2.0 * math.atan2(n, q[0])
+        k = 2.0 + angle * angle / 12.0 if n < 1e-8 else angle / max(n, 1e-300)
+        for i in range(3):
+            out[m, i] = q[i + 1] * k
+    return out
+
+
+@_njit
 def decay_and_apply(offset_rot, offset_vel, offset_pos, offset_pos_vel, y, e, dt, rot, prot, ppos):
     """springs.decay_and_apply (its NumPy reference is springs.decay_and_apply_numpy): the
     inertialization offsets decayed in place (springs.decay_spring: the same operations in the

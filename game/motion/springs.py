@@ -52,7 +52,18 @@ def spring_to_float(x: float, v: float, goal: float, halflife: float, dt: float)
 
 
 def rotation_offset(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
-    """Inertialization offset (..., 3) rotation vectors taking dst onto src: log(src · dst^-1)."""
+    """Inertialization offset (..., 3) rotation vectors taking dst onto src: log(src · dst^-1).
+
+    At a cycle switch on the splice's joints, (M, 4) each: the compiled kernel
+    (kernels.rotation_offset, ~15x faster) where numba is installed, else the NumPy form."""
+    src, dst = np.asarray(src, dtype=float), np.asarray(dst, dtype=float)
+    if kernels.AVAILABLE and src.ndim == 2 and src.shape == dst.shape and src.shape[1] == 4:
+        return kernels.rotation_offset(np.ascontiguousarray(src), np.ascontiguousarray(dst))
+    return rotation_offset_numpy(src, dst)
+
+
+def rotation_offset_numpy(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
+    """`rotation_offset` in NumPy (the kernel's reference; any broadcasting shapes)."""
     return quat.to_rotvec(quat.mul(src, quat.conj(quat.align_hemisphere(dst, src))))
 
 

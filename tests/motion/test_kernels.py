@@ -403,3 +403,18 @@ def test_decay_and_apply_kernel_equals_numpy(rng, monkeypatch):
         for a, b in zip((*f, *c[:4]), (*s, *c2[:4]), strict=True):        # the results, the offsets decayed in place
             assert np.array_equal(a, b)
     assert not np.array_equal(cases[0][0], before)                    # they did decay
+
+
+def test_rotation_offset_kernel_equals_numpy(rng):
+    """The inertialization offset at a switch: kernels.rotation_offset against the NumPy form, over
+    random pairs, nearly equal pairs (the series below 1e-8) and opposite hemispheres."""
+    from game.motion import springs
+
+    src = random_quats(rng, (60,))
+    dst = random_quats(rng, (60,))
+    dst[:20] = src[:20] + rng.normal(scale=1e-10, size=(20, 4))
+    dst[20:30] = -src[20:30]
+    got = springs.rotation_offset(src, dst)
+    ref = springs.rotation_offset_numpy(src, dst)
+    assert_allclose(got, ref, rtol=0, atol=1e-13)
+    assert_same_rotation(springs.apply_rotation_offset(got, dst), src, atol=1e-9)
