@@ -240,7 +240,8 @@ def pose_cues(q: list[float], knees: tuple, feet: tuple, root: list[float], top:
     fx, fz = 2.0 * (x * z + w * y), 1.0 - 2.0 * (x * x + y * y)     # the pelvis' +Z, on the ground
     n = max(math.hypot(fx, fz), 1e-9)
     ux, uz = fx / n, fz / n
-    flexion = tuple((k[0] - f[0]) * ux + (k[2] - f[2]) * uz for k, f in zip(knees, feet, strict=True))
+    (kl, kr), (fl, fr) = knees, feet
+    flexion = ((kl[0] - fl[0]) * ux + (kl[2] - fl[2]) * uz, (kr[0] - fr[0]) * ux + (kr[2] - fr[2]) * uz)
     vx, vy, vz = top[0] - root[0], top[1] - root[1], top[2] - root[2]
     r = math.sqrt(vx * vx + vy * vy + vz * vz)
     tilt = math.acos(min(max(vy / r, -1.0), 1.0)) if r > 1e-9 else 0.0
@@ -265,10 +266,11 @@ def swing_update(sw: Swings, obs: Footwork, twist: float) -> Swings:
     stack = sw.__dict__.get("_stack")       # set by `_swings_from_stack`: the kernel's last output
     if stack is None:
         stack = np.array([getattr(sw, f) for f in _SWING_FIELDS], dtype=float)
+    asarray = np.asarray
     m, start = kernels.swing_update(
-        stack, np.asarray(sw.start, dtype=float),
-        *(np.asarray(x, dtype=bool) for x in (obs.lifted, obs.in_contact, obs.landed)),
-        *(np.asarray(x, dtype=float) for x in (obs.lift, obs.height, obs.feet, obs.travel, obs.flexion)),
+        stack, asarray(sw.start, dtype=float), asarray(obs.lifted, dtype=bool), asarray(obs.in_contact, dtype=bool),
+        asarray(obs.landed, dtype=bool), asarray(obs.lift, dtype=float), asarray(obs.height, dtype=float),
+        asarray(obs.feet, dtype=float), asarray(obs.travel, dtype=float), asarray(obs.flexion, dtype=float),
         bool(obs.flight), bool(obs.trusted), float(obs.t), float(obs.tilt), float(twist))
     return _swings_from_stack(m, start)
 
@@ -438,10 +440,9 @@ def stop_reason(state: WalkState, in_contact: np.ndarray, t: float, lost_for: fl
     last = state.landings[-1][0] if state.landings else state.started_t
     if math.isfinite(state.started_t):
         last = max(last, state.started_t)
-    lift_t = state.lift_t.tolist()
-    if any(not down and math.isfinite(lt) and t - lt > s.max_swing
-           for down, lt in zip(np.asarray(in_contact, dtype=bool).tolist(), lift_t, strict=True)):
-        return "held"
+    for down, lt in zip(np.asarray(in_contact, dtype=bool).tolist(), state.lift_t.tolist(), strict=True):
+        if not down and math.isfinite(lt) and t - lt > s.max_swing:
+            return "held"
     if t - last > min(max(s.overdue_factor * period, s.overdue_min), s.overdue_max):
         return "overdue"
     if math.isfinite(state.both_down_since) and t - state.both_down_since > standing_deadline(period, s):
