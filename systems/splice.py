@@ -40,9 +40,15 @@ def _blend(ex: blend.Examples, g: float, w: np.ndarray) -> tuple:
     return blend.sample_blend(ex, g, w)[0]
 
 
-# sp.user_step_time is a pure function of the landings tuple and the cadence, which change only at
-# the user's landings: per tick the same arguments come again (a lookup instead of ~5 us of Python)
-_user_step_time = functools.lru_cache(maxsize=256)(sp.user_step_time)
+def _user_step_time(state: SpliceState) -> float:
+    """sp.user_step_time of the state's landings and cadence, memoised: they change only at the
+    user's landings, so per tick the same arguments come again (a lookup instead of ~5 us)."""
+    return _step_time(tuple(state.landings), float(state.cadence))
+
+
+@functools.lru_cache(maxsize=256)
+def _step_time(landings: tuple, cadence: float) -> float:
+    return sp.user_step_time(landings, cadence)
 
 
 class SpliceSystem(esper.Processor):
@@ -97,7 +103,7 @@ class SpliceSystem(esper.Processor):
 
         lead, g = gait.lead, gait.phase
         ex = space.examples[lead]
-        step = _user_step_time(state.landings, state.cadence)       # NaN until the cadence is known
+        step = _user_step_time(state)       # NaN until the cadence is known
         w = self._weights(space, lead, state, step, new_cycle=False)
         D, S, knots = self._blend_constants(ex, w)
         err, horizon = float("nan"), 1.0
@@ -187,7 +193,7 @@ class SpliceSystem(esper.Processor):
             t_landed = float(stepping.last_landing[nav.landed])
             if state.active:        # the phase lock's estimate of the user's landings
                 state.user_landing = sp.filter_landing(
-                    state.user_landing, nav.landed, t_landed, _user_step_time(state.landings, state.cadence),
+                    state.user_landing, nav.landed, t_landed, _user_step_time(state),
                     s.landing_gain)
             state.landings = (*state.landings, t_landed)[-sp.LANDINGS_KEPT:]
 
