@@ -283,9 +283,8 @@ def _swings_from_stack(m: np.ndarray, start: np.ndarray) -> Swings:
     only reads it, and the rows are views of it, so the two cannot disagree; a Swings built any
     other way (the constructor, `dataclasses.replace`) has no stack and is stacked afresh.
     """
-    frames, support, peak, height, twist, tilt, travel, flex0, flex, reach, carried_since, held = m
-    sw = Swings(frames, support, peak, height, twist, tilt, travel, flex0, flex, reach, start, carried_since, held)
-    object.__setattr__(sw, "_stack", m)     # (frozen dataclass: as its own __init__ sets fields)
+    sw = object.__new__(Swings)             # (Swings' own __init__ would only set the same 13 fields)
+    sw.__dict__.update(zip(_SWING_FIELDS, m, strict=True), start=start, _stack=m)
     return sw
 
 
@@ -454,6 +453,15 @@ def stop_reason(state: WalkState, in_contact: np.ndarray, t: float, lost_for: fl
 # The state machine
 
 
+def _next_frame(state: WalkState, **changes: object) -> WalkState:
+    """`dataclasses.replace(state, **changes)` for the copy walk_update makes every frame, without
+    the frozen __init__ over sixteen fields (~4 us -> ~1 us): WalkState has no __post_init__ and no
+    init=False fields, so the copied instance dict is the object replace would build."""
+    new = object.__new__(WalkState)
+    new.__dict__.update(state.__dict__, **changes)
+    return new
+
+
 def _idle(w: WalkState) -> WalkState:
     if w.phase == "idle" and w.armed_foot == -1 and math.isnan(w.armed_t) and not w.chain:
         return w                        # already idle (every frame while the user is lost)
@@ -529,7 +537,7 @@ def walk_update(state: WalkState, settings: WalkSettings, obs: Footwork) -> Walk
         events.update(lift_t=np.where(lifted, t, state.lift_t), lifts=(*state.lifts, *new_lifts)[-s.history:])
     if land_l or land_r:
         events["land_t"] = np.where(landed, t, state.land_t)
-    w = replace(state, t=t, yaw_avg=yaw_avg, event="", swings=swing_update(state.swings, obs, abs(dev)),
+    w = _next_frame(state, t=t, yaw_avg=yaw_avg, event="", swings=swing_update(state.swings, obs, abs(dev)),
                 both_down_since=(state.both_down_since if both and math.isfinite(state.both_down_since)
                                  else (t if both else np.nan)), **events)
     if obs.lost_for > 0.0 and w.phase != "walking":

@@ -327,3 +327,22 @@ def test_swing_update_from_its_own_output_equals_from_a_rebuilt_swings():
         for f in dataclasses.fields(gs.Swings):
             np.testing.assert_array_equal(getattr(kept, f.name), getattr(rebuilt, f.name))
     assert kept.frames.max() > 0
+
+
+def test_the_per_frame_copies_equal_the_dataclass_constructors():
+    """walk_update copies its state with `_next_frame` and swing_update builds Swings from the
+    kernel's stack without the frozen __init__: the same objects as replace / the constructor."""
+    st = gs.WalkState(phase="armed", armed_foot=1, armed_t=0.5, landings=((0.5, 1),), t=0.6, yaw_avg=0.1)
+    changes = {"t": 0.7, "event": "", "both_down_since": 0.65, "swings": gs.Swings(frames=np.ones(2))}
+    fast, slow = gs._next_frame(st, **changes), dataclasses.replace(st, **changes)
+    assert type(fast) is gs.WalkState
+    assert vars(fast) == vars(slow)
+    assert {f.name for f in dataclasses.fields(gs.WalkState)} == set(vars(fast))
+    m, start = np.arange(24.0).reshape(12, 2), np.ones((2, 3))
+    sw = gs._swings_from_stack(m, start)
+    ref = gs.Swings(**dict(zip(gs._SWING_FIELDS, m, strict=True)), start=start)
+    assert set(vars(sw)) == set(vars(ref)) | {"_stack"}
+    for f in dataclasses.fields(gs.Swings):
+        np.testing.assert_array_equal(getattr(sw, f.name), getattr(ref, f.name))
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        sw.frames = np.zeros(2)
