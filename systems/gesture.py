@@ -163,9 +163,9 @@ class WalkInPlaceSystem(GestureSystem):
         if not view.fresh and lost_for(view.sensor) < self.settings.lost_stop:
             return                         # (before building the footwork it would not use)
         obs = footwork(view, self.lift_source, view.fresh)
-        prev = self.state(view) or gs.WalkState()
-        w = gs.walk_update(prev, self.settings, obs)
-        self.set_state(view, w)
+        states = esper.component_for_entity(view.entity, GestureState).states    # (self.state, set_state)
+        prev = states.get(self.name) or gs.WalkState()
+        w = states[self.name] = gs.walk_update(prev, self.settings, obs)
         stepping = esper.component_for_entity(view.entity, Stepping)
         if w.last_step is not None and w.last_step is not prev.last_step:
             record_step(stepping, w.last_step)
