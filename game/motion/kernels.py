@@ -333,16 +333,19 @@ def retarget_pose(P_raw, conf, Q, x_prev, dx_prev, dt, last_local, has_last, use
     segment validity, segment rotations (positions, and orientations r Q r^-1 C where the frame
     has them: Q (B, 15, 4), or (B, 0, 4) for none), eq. (1) locals, confidence gating.
 
-    Returns (P_s (B, 15, 3) filtered sensor positions, x_prev, dx_prev (the filter state),
-    ok (B, N), P_safe (B, 15, 3) character-space positions with NaN as 0, local (B, J, 4)).
+    Returns (positions (4, B, 15, 3): P_s the filtered sensor positions, x_prev, dx_prev (the
+    filter state), P_safe the character-space positions with NaN as 0; ok (B, N); local (B, J, 4)):
+    three arrays, as each array a kernel returns costs ~0.6 us to hand back.
     """
     nb, nj, n = P_raw.shape[0], P_raw.shape[1], kind.shape[0]
     J = owner.shape[0]
-    P_s = P_raw.copy()
-    x_new = x_prev.copy()
-    dx_new = dx_prev.copy()
+    positions = np.empty((4, nb, nj, 3))
+    P_s, x_new, dx_new, P_safe = positions[0], positions[1], positions[2], positions[3]
+    P_s[:] = P_raw
+    x_new[:] = x_prev
+    dx_new[:] = dx_prev
+    P_safe[:] = 0.0
     ok = np.zeros((nb, n), dtype=np.bool_)
-    P_safe = np.zeros((nb, nj, 3))
     local = np.empty((nb, J, 4))
     for b in range(nb):
         if use_filter:
@@ -357,7 +360,7 @@ def retarget_pose(P_raw, conf, Q, x_prev, dx_prev, dt, last_local, has_last, use
         if Q.shape[1] > 0:
             _orientation_segments(Q[b], r_quat, C, orient_joint, g[b])
         _gated_locals(g[b], ok[b], last_local[b], has_last[b], owner, parents, local[b])
-    return P_s, x_new, dx_new, ok, P_safe, local
+    return positions, ok, local
 
 
 @_njit
@@ -655,11 +658,12 @@ def retarget_place(local, P_s, P_safe, P0, ratio, R, p0, offsets, parents, root,
     from the lateral line special[2] - special[3] against the direction to the sensor.
     special: sensor indices (left_hip, right_hip, lateral_left, lateral_right).
 
-    Returns (hips_mid (B, 3), root (B, 3), g_rot (B, J, 4), g_pos (B, J, 3), lowest (B,), raw_yaw (B,)).
+    Returns (per frame (B, 8): the hips' middle [0:3], root [3:6], lowest sole [6], raw body angle
+    [7]; g_rot (B, J, 4), g_pos (B, J, 3)): three arrays, not six (~0.6 us each to hand back).
     """
     nb, J = local.shape[0], local.shape[1]
-    hips = np.empty((nb, 3))
-    roots = np.empty((nb, 3))
+    per_frame = np.empty((nb, 8))
+    hips, roots = per_frame[:, 0:3], per_frame[:, 3:6]
     local_pos = np.empty((nb, J, 3))
     for b in range(nb):
         finite = True
@@ -675,8 +679,7 @@ def retarget_place(local, P_s, P_safe, P0, ratio, R, p0, offsets, parents, root,
         local_pos[b] = offsets
         local_pos[b, root] = roots[b]
     g_rot, g_pos = forward(local, local_pos, parents)
-    lowest = np.empty(nb)
-    raw = np.empty(nb)
+    lowest, raw = per_frame[:, 6], per_frame[:, 7]
     for b in range(nb):
         lo = g_pos[b, feet[0], 1] - sole[0]
         for k in range(1, feet.shape[0]):          # np.min: NaN if any is NaN
@@ -693,7 +696,7 @@ def retarget_place(local, P_s, P_safe, P0, ratio, R, p0, offsets, parents, root,
         lz = P_safe[b, special[2], 2] - P_safe[b, special[3], 2]
         a = math.atan2(-lz, lx) - math.atan2(tx, tz)
         raw[b] = (a + math.pi) % (2.0 * math.pi) - math.pi
-    return hips, roots, g_rot, g_pos, lowest, raw
+    return per_frame, g_rot, g_pos
 
 
 # -- the splice's blend of the examples ---------------------------------------------------------------

@@ -733,10 +733,11 @@ def retarget_pose_kernel(plan: RetargetPlan, settings: RetargetSettings, R: np.n
                          dx_prev: np.ndarray, dt: np.ndarray, last: np.ndarray, has_last: np.ndarray,
                          C: np.ndarray) -> tuple:
     """`retarget_pose_numpy` by the compiled kernel (game.motion.kernels.retarget_pose)."""
-    return kernels.retarget_pose(
+    positions, ok, local = kernels.retarget_pose(
         P_s, conf, Q, x_prev, dx_prev, dt, last, has_last, bool(settings.filter), float(settings.filter_min_cutoff),
         float(settings.filter_beta), float(settings.confidence), R, r_quat, C, *plan.kernel_pose_args,
         *plan.kernel_args)
+    return positions[0], positions[1], positions[2], ok, positions[3], local
 
 
 def retarget_pose_numpy(plan: RetargetPlan, settings: RetargetSettings, R: np.ndarray, r_quat: np.ndarray,
@@ -783,9 +784,10 @@ def _lateral(settings: RetargetSettings) -> tuple[str, str]:
 def _place_kernel(plan: RetargetPlan, settings: RetargetSettings, R: np.ndarray, local: np.ndarray, P_s: np.ndarray,
                   P_safe: np.ndarray, P0: np.ndarray, ratio: np.ndarray) -> tuple:
     """`_place_numpy` by the compiled kernel (game.motion.kernels.retarget_place)."""
-    return kernels.retarget_place(
+    per_frame, g_rot, g_pos = kernels.retarget_place(
         np.ascontiguousarray(local), P_s, P_safe, np.ascontiguousarray(P0, dtype=float), ratio, R,
         *plan.kernel_place_args, _PLACE_SPECIAL[settings.facing_from == "hips"])
+    return per_frame[:, 0:3], per_frame[:, 3:6], g_rot, g_pos, per_frame[:, 6], per_frame[:, 7]
 
 
 # sensor joints retarget_place reads: the hips, then the lateral line of the body angle (shoulders or hips)
