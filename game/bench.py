@@ -88,7 +88,8 @@ class PipelineResult:
     us_per_avatar_tick: float
     realtime_factor: float
     runs: list[float] = field(default_factory=list)
-    systems: dict[str, float] = field(default_factory=dict)     # median µs per character per tick
+    systems: dict[str, float] = field(default_factory=dict)     # mean µs per character per tick (median of runs)
+    systems_median: dict[str, float] = field(default_factory=dict)   # median of single ticks, all runs
     live: bool = False
     tick_median_us: float = float("nan")     # median of single ticks (µs per character): robust to
     tick_p10_us: float = float("nan")        # other processes' bursts on a shared machine; p10 likewise
@@ -105,7 +106,8 @@ def realtime_factor(us_per_avatar_tick: float, avatars: int, rate: float = FPS) 
 
 
 def _timed_processors(sim) -> dict[str, list[int]]:
-    """Wrap each processor's process in a timer (instance attribute; esper looks it up per call)."""
+    """Wrap each processor's process in a timer (instance attribute; esper looks it up per call):
+    the ns of each call, per processor class."""
     import esper
 
     times: dict[str, list[int]] = {}
@@ -113,13 +115,13 @@ def _timed_processors(sim) -> dict[str, list[int]]:
         procs = list(esper._processors)  # noqa: SLF001
     for p in procs:
         name = type(p).__name__
-        bucket = times.setdefault(name, [0])
+        bucket = times.setdefault(name, [])
         inner = p.process
 
         def timed(dt: float, _inner: Callable = inner, _bucket: list[int] = bucket) -> None:
             t0 = time.perf_counter_ns()
             _inner(dt)
-            _bucket[0] += time.perf_counter_ns() - t0
+            _bucket.append(time.perf_counter_ns() - t0)
 
         p.process = timed
     return times
@@ -148,6 +150,7 @@ def run_pipeline(n: int, ticks: int, *, repeats: int = 3, level: str | None = No
     if not live and frames is None:
         frames = performer_frames(n, seconds, seed)
     runs, per_system, ticks_us = [], [], []
+    per_call: dict[str, list[int]] = {}
     for _ in range(max(1, repeats)):
         sources = ([performer(seed + i, seconds) for i in range(n)] if live
                    else [ReplaySource(f, name=f"bench:{seed + i}") for i, f in enumerate(frames or [])])
@@ -165,11 +168,14 @@ def run_pipeline(n: int, ticks: int, *, repeats: int = 3, level: str | None = No
             sim.close()
         runs.append(elapsed / (ticks * n) * 1e6)
         ticks_us.append(one / n * 1e6)
-        per_system.append({k: v[0] / (ticks * n) / 1e3 for k, v in times.items()})
+        per_system.append({k: sum(v) / (ticks * n) / 1e3 for k, v in times.items()})
+        for k, v in times.items():
+            per_call.setdefault(k, []).extend(v)
     us = statistics.median(runs)
     systems = {k: statistics.median(d[k] for d in per_system) for k in per_system[0]}
     all_ticks = np.concatenate(ticks_us)
-    return PipelineResult(n, ticks, us, realtime_factor(us, n), runs, systems, live,
+    medians = {k: float(np.median(v)) / n / 1e3 for k, v in per_call.items()}
+    return PipelineResult(n, ticks, us, realtime_factor(us, n), runs, systems, medians, live,
                           float(np.median(all_ticks)), float(np.percentile(all_ticks, 10)))
 
 

@@ -71,6 +71,7 @@ def run(args: argparse.Namespace) -> int:
         out["single_ticks_us_per_avatar"] = {str(r.avatars): {"median": r.tick_median_us, "p10": r.tick_p10_us}
                                              for r in results}
         out["systems_us_per_avatar_tick"] = {str(r.avatars): r.systems for r in results}
+        out["systems_median_us_per_avatar_tick"] = {str(r.avatars): r.systems_median for r in results}
         out.update(extras)
         out["machine"] = bench.machine()
         print(json.dumps(out, indent=2))  # noqa: T201
@@ -88,11 +89,13 @@ def run(args: argparse.Namespace) -> int:
         lines.append("with the performers generating their frames live (performer included):")
         for r in live:
             lines.append(f"  {r.avatars:>7}  {r.us_per_avatar_tick:>14.1f}  {r.realtime_factor:>10.2f}")
-    lines.append("per system, us per avatar per tick:")
+    lines.append("per system, us per avatar per tick (mean of a run; median of single ticks):")
     names = list(results[0].systems)
-    lines.append("  " + f"{'system':<20}" + "".join(f"{'N=' + str(r.avatars):>10}" for r in results))
+    lines.append("  " + f"{'system':<20}" + "".join(f"{'N=' + str(r.avatars):>16}" for r in results))
     for name in names:
-        lines.append("  " + f"{name:<20}" + "".join(f"{r.systems.get(name, float('nan')):>10.1f}" for r in results))
+        lines.append("  " + f"{name:<20}" + "".join(
+            f"{r.systems.get(name, float('nan')):>9.1f}{r.systems_median.get(name, float('nan')):>7.1f}"
+            for r in results))
     if extras:
         b = extras["bvh_load"]
         what = f"{b['made_from']} repeated" if b["made_from"] else b["file"]

@@ -27,6 +27,9 @@ def test_bench_json_rows_are_the_issue_shape_and_consistent(capsys):
     assert {"RetargetSystem", "ContactSystem", "WalkInPlaceSystem", "SpliceSystem", "LocomotionSystem",
             "FootLockSystem"} <= set(systems)
     assert sum(systems.values()) <= rows[0]["us_per_avatar_tick"] * 1.0001      # parts of the whole
+    medians = out["systems_median_us_per_avatar_tick"]["2"]
+    assert set(medians) == set(out["systems_us_per_avatar_tick"]["2"])
+    assert all(v > 0 for v in medians.values())
     assert out["machine"]["cores"] >= 1
 
 
