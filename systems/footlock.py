@@ -75,7 +75,7 @@ class FootLockSystem(esper.Processor):
         self._below: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._legs: dict[tuple[int, int], tuple] = {}
         self._leg_batches: dict[tuple, tuple] = {}
-        self._offsets: dict[int, tuple[Skeleton, np.ndarray]] = {}
+        self._offsets: dict[int, tuple] = {}     # skeleton id: (skel, offsets, parents, {n: local_pos})
 
     def _subtrees(self, skel: Skeleton, feet: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(joints, foot side) of every joint strictly below each foot (static, once per skeleton)."""
@@ -104,12 +104,20 @@ class FootLockSystem(esper.Processor):
         skel = rows[0][1]
         offsets = self._offsets.get(id(skel))
         if offsets is None or offsets[0] is not skel:       # (the entry holds skel: its id stays its own)
-            offsets = self._offsets[id(skel)] = (skel, np.asarray(skel.offsets, dtype=float))
-        local_pos = np.empty((len(rows), *offsets[1].shape))
-        local_pos[:] = offsets[1]
+            offsets = self._offsets[id(skel)] = (skel, np.asarray(skel.offsets, dtype=float),
+                                                 np.asarray(skel.parents, dtype=np.int64), {})
+        local_pos = offsets[3].get(len(rows))
+        if local_pos is None:       # the rest offsets of len(rows) characters, kept: only the roots change
+            local_pos = offsets[3][len(rows)] = np.empty((len(rows), *offsets[1].shape))
+            local_pos[:] = offsets[1]
         local_pos[:, 0] = [pose.root_position for _, _, pose, _ in rows]
-        g_rot, g_pos = kinematics.forward(np.array([pose.rotations for _, _, pose, _ in rows], dtype=float),
-                                          local_pos, skel.parents, skel.levels)
+        local_rot = np.array([pose.rotations for _, _, pose, _ in rows], dtype=float)
+        if kernels.AVAILABLE and local_rot.shape[1] > 0:
+            # kinematics.forward's kernel call on arrays already in its shape (it copies its inputs,
+            # so the kept local_pos is never handed out), without its checks and reshapes
+            g_rot, g_pos = kernels.forward(local_rot, local_pos, offsets[2])
+        else:
+            g_rot, g_pos = kinematics.forward(local_rot, local_pos.copy(), skel.parents, skel.levels)
         out = [(g_rot[k], g_pos[k]) for k in range(len(rows))]
         if s.enabled:
             locking = []
@@ -133,8 +141,14 @@ class FootLockSystem(esper.Processor):
         s = self.settings
         fields = ("locked", "anchor", "weight", "velocity", "previous", "spent")
         if kernels.AVAILABLE:                  # the same step in one compiled call (kernels.foot_lock)
-            batch = FootLock(*(_stacked([getattr(lock, f) for _, lock, _, _ in locking]) for f in fields))
-            contacts = _stacked([np.asarray(c, dtype=bool) for *_, c in locking])
+            if len(locking) == 1:               # _stacked of one: each array with the batch axis
+                lock, c = locking[0][1], locking[0][3]
+                batch = FootLock(lock.locked[None], lock.anchor[None], lock.weight[None], lock.velocity[None],
+                                 lock.previous[None], lock.spent[None])
+                contacts = np.asarray(c, dtype=bool)[None]
+            else:
+                batch = FootLock(*(_stacked([getattr(lock, f) for _, lock, _, _ in locking]) for f in fields))
+                contacts = _stacked([np.asarray(c, dtype=bool) for *_, c in locking])
             self._lock_feet_compiled(locking, skel, g_rot, g_pos, out, dt, batch, contacts)
             return
         batch = FootLock(*(np.array([getattr(lock, f) for _, lock, _, _ in locking]) for f in fields))
