@@ -10,7 +10,6 @@ from __future__ import annotations
 import math
 
 import esper
-import numpy as np
 
 from components.sensor import SensorInput, SensorLink
 from typing import TYPE_CHECKING
@@ -48,7 +47,8 @@ class SensorSystem(esper.Processor):
                 if usable:
                     prev = inp.frame
                     inp.dt = frame_dt(None if prev is None else prev.timestamp, frame.timestamp, dt)
-                    same = prev is not None and np.array_equal(prev.positions, frame.positions)
+                    # both (15, 3) floats (SensorFrame): np.array_equal's shape checks skipped
+                    same = prev is not None and bool((prev.positions == frame.positions).all())
                     inp.frozen_for = inp.frozen_for + inp.dt if same else 0.0
                     inp.frame, inp.fresh, inp.frames, inp.last_usable_t = frame, True, inp.frames + 1, t
                 else:

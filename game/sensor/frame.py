@@ -10,6 +10,7 @@ Joints follow NiTE2's JointType order. Left and right are the user's own.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
@@ -34,6 +35,11 @@ BONES: tuple[tuple[str, str], ...] = (
     ("torso", "right_hip"), ("right_hip", "right_knee"), ("right_knee", "right_foot"),
 )
 BONE_INDEX = np.array([[INDEX[a], INDEX[b]] for a, b in BONES], dtype=int)
+
+# The joints a usable frame must have: torso, left_hip, right_hip, consecutive in NiTE's order, so
+# `SensorFrame.usable` reads them as one slice.
+_CORE = slice(INDEX["torso"], INDEX["right_hip"] + 1)
+assert JOINTS[_CORE] == ("torso", "left_hip", "right_hip")
 
 # Confidence levels as NiTE reports them.
 CONFIDENCE_NONE, CONFIDENCE_INFERRED, CONFIDENCE_TRACKED = 0.0, 0.5, 1.0
@@ -67,11 +73,21 @@ class SensorFrame:
         if self.orientations is not None:
             self.orientations = np.asarray(self.orientations, dtype=float).reshape(NUM_JOINTS, 4)
 
+    @classmethod
+    def _of_rows(cls, timestamp: float, positions: np.ndarray, confidence: np.ndarray,
+                 orientations: np.ndarray | None, tracked: bool, user_id: int, valid: bool) -> SensorFrame:
+        """A frame of arrays known to be float (15, 3), (15,) and (15, 4) or None already (the rows
+        of a checked FrameSequence): the constructor without __post_init__'s conversions."""
+        f = object.__new__(cls)
+        f.timestamp, f.positions, f.confidence, f.orientations = timestamp, positions, confidence, orientations
+        f.tracked, f.user_id, f.valid = tracked, user_id, valid
+        return f
+
     @property
     def usable(self) -> bool:
         """A frame the pipeline may act on: valid, tracked, and with finite torso and hips."""
-        core = self.positions[[INDEX["torso"], INDEX["left_hip"], INDEX["right_hip"]]]
-        return self.valid and self.tracked and bool(np.all(np.isfinite(core)))
+        # math.isfinite over the nine floats: ~10x cheaper than np.isfinite on a fancy-indexed copy
+        return self.valid and self.tracked and all(map(math.isfinite, self.positions[_CORE].ravel().tolist()))
 
 
 @runtime_checkable
@@ -117,6 +133,9 @@ class FrameSequence:
     valid: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
     meta: dict = field(default_factory=dict)
     user_ids: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    # (positions, confidence, orientations, whether their rows are frames as SensorFrame makes them):
+    # `frame` checks the arrays once, not per frame, while the same arrays stay in place
+    _checked: tuple | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
         f = len(self.timestamps)
@@ -131,9 +150,13 @@ class FrameSequence:
         return len(self.timestamps)
 
     def frame(self, i: int) -> SensorFrame:
-        o = None if self.orientations is None else self.orientations[i]
-        return SensorFrame(float(self.timestamps[i]), self.positions[i], self.confidence[i], o,
-                           bool(self.tracked[i]), int(self.user_ids[i]), bool(self.valid[i]))
+        p, c, o = self.positions, self.confidence, self.orientations
+        if self._checked is None or self._checked[0] is not p or self._checked[1] is not c \
+                or self._checked[2] is not o:
+            self._checked = (p, c, o, _float_rows(p, 3) and _float_rows(c) and (o is None or _float_rows(o, 4)))
+        make = SensorFrame._of_rows if self._checked[3] else SensorFrame     # noqa: SLF001 (rows known valid)
+        return make(float(self.timestamps[i]), p[i], c[i], None if o is None else o[i],
+                    bool(self.tracked[i]), int(self.user_ids[i]), bool(self.valid[i]))
 
     @classmethod
     def from_frames(cls, frames: list[SensorFrame], meta: dict | None = None) -> FrameSequence:
@@ -150,3 +173,8 @@ class FrameSequence:
             meta=dict(meta or {}),
             user_ids=np.array([f.user_id for f in frames], dtype=int),
         )
+
+
+def _float_rows(a: object, *width: int) -> bool:
+    """Whether every a[i] is a float array of the shape SensorFrame gives it: (15, *width)."""
+    return isinstance(a, np.ndarray) and a.dtype == np.float64 and a.shape[1:] == (NUM_JOINTS, *width)

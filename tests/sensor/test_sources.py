@@ -99,3 +99,45 @@ def test_open_source_rejects_bad_specs(spec, options, reason):
         return
     with pytest.raises(InputError, match=reason):
         open_source(spec, **options)
+
+
+def test_sequence_frames_equal_the_constructors_whatever_the_arrays():
+    """FrameSequence.frame skips SensorFrame's conversions only for rows that need none."""
+    from game.sensor.frame import SensorFrame
+
+    rng = np.random.default_rng(3)
+    pos = rng.normal(size=(4, NUM_JOINTS, 3))
+    conf = rng.random((4, NUM_JOINTS))
+    ori = rng.normal(size=(4, NUM_JOINTS, 4))
+    for p, c, o in ((pos, conf, ori), (pos, conf, None), (pos.astype(np.float32), conf, None),
+                    (pos.reshape(4, -1), conf, ori), (pos, (conf > 0.5).astype(int), ori)):
+        seq = FrameSequence(np.arange(4.0), p, c, o, user_ids=np.arange(4))
+        for i in range(4):
+            got = seq.frame(i)
+            ref = SensorFrame(float(i), p[i], c[i], None if o is None else o[i], True, i, True)
+            for name in ("positions", "confidence", "orientations"):
+                a, b = getattr(got, name), getattr(ref, name)
+                assert (a is None and b is None) or (a.dtype == b.dtype and a.shape == b.shape and np.array_equal(a, b))
+            assert (got.timestamp, got.tracked, got.user_id, got.valid) == (ref.timestamp, True, i, True)
+    seq = FrameSequence(np.arange(4.0), pos, conf)
+    seq.frame(0)
+    seq.positions = pos.astype(np.float32)           # arrays replaced after a frame: checked again
+    assert seq.frame(1).positions.dtype == np.float64
+
+
+@pytest.mark.parametrize("value", [np.nan, np.inf, -np.inf])
+def test_usable_needs_finite_torso_and_hips(value):
+    from game.sensor.frame import INDEX, SensorFrame
+
+    base = standing_joints()
+    assert SensorFrame(0.0, base, np.ones(NUM_JOINTS)).usable
+    for joint in ("torso", "left_hip", "right_hip"):
+        for axis in range(3):
+            p = base.copy()
+            p[INDEX[joint], axis] = value
+            assert not SensorFrame(0.0, p, np.ones(NUM_JOINTS)).usable
+    p = base.copy()
+    p[INDEX["head"]] = value                          # other joints may be missing
+    assert SensorFrame(0.0, p, np.ones(NUM_JOINTS)).usable
+    assert not SensorFrame(0.0, base, np.ones(NUM_JOINTS), tracked=False).usable
+    assert not SensorFrame(0.0, base, np.ones(NUM_JOINTS), valid=False).usable
