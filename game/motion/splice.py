@@ -110,11 +110,14 @@ def user_phase(last_landing: np.ndarray, t: float, step_time: float, max_ahead: 
     phase is just short of that foot's. NaN without a landing, or when the next landing is overdue
     by more than `max_ahead` steps past the last one (the user is stopping, or lost: the phase is
     not known, and step sync gives way to the speed)."""
-    ll = np.asarray(last_landing, dtype=float).tolist()
-    known = [(x, k) for k, x in enumerate(ll) if math.isfinite(x)]
-    if not known:
+    left, right = ll = np.asarray(last_landing, dtype=float).tolist()
+    # np.nanargmax on two floats: the first of the latest finite ones
+    if math.isfinite(left):
+        f = 1 if math.isfinite(right) and right > left else 0
+    elif math.isfinite(right):
+        f = 1
+    else:
         return float("nan")
-    f = max(known, key=lambda xk: (xk[0], -xk[1]))[1]      # np.nanargmax: the first of the latest
     if not step_time > 0:
         return float(f)
     ahead = (t - ll[f]) / step_time

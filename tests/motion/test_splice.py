@@ -54,6 +54,14 @@ def test_user_phase_advances_from_the_last_landing_and_is_unknown_when_overdue()
     assert np.isnan(sp.user_phase(np.full(2, np.nan), 1.0, 0.5))
 
 
+
+def test_user_phase_takes_the_foot_np_nanargmax_takes():
+    """The foot of the last landing as np.nanargmax picks it: the later finite one, the left on a tie."""
+    for ll in ([10.0, 10.5], [10.5, 10.0], [10.0, 10.0], [np.nan, 10.0], [10.0, np.nan], [10.0, -np.inf]):
+        f = int(np.nanargmax(ll))
+        assert sp.user_phase(np.array(ll), ll[f], 0.5) == f
+        assert sp.user_phase(np.array(ll), 0.0, float("nan")) == f
+
 def test_user_phase_is_continuous_before_a_landing_stamped_after_t():
     """A landing detected this tick is stamped this tick while the phase is compared at the last
     one: just before it the user is just short of that foot's phase, not already on it (the
