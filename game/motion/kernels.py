@@ -324,19 +324,60 @@ def _segments_valid(P, conf, threshold, kind, seg_a, seg_b, third, special, ok):
         ok[k] = v
 
 
+# -- retargeting: the plan and the settings packed -------------------------------------------------
+# Each argument costs ~0.2 us to pass to a compiled function, so the retargeting kernels take a
+# plan's static arrays as two flat arrays (made once with the plan: retarget.compile_plan) and the
+# settings' numbers as one (made once per settings), unpacked into views inside.
+
+def pack_plan(kind, seg_a, seg_b, third, parent_seg, upper_of, orient_joint, special, owner, parents, root, feet,
+              rest_primary, rest_hinge, offsets, p0, sole):
+    """(ints, floats): a retargeting plan for `retarget_pose` and `retarget_place` (`_plan` reads
+    them). Per segment (N): kind, seg_a, seg_b, third, parent_seg, upper_of, orient_joint,
+    rest_primary (N, 3), rest_hinge (N, 3); the pose's special sensor joints (5,); per joint (J):
+    owner, parents, offsets (J, 3); the root, the feet (2,), p0 (3,), the soles (2,)."""
+    n, J = len(kind), len(owner)
+    ints = np.concatenate([[n, J, root], kind, seg_a, seg_b, third, parent_seg, upper_of, orient_joint, special,
+                           owner, parents, feet]).astype(np.int64)
+    floats = np.concatenate([np.ravel(a) for a in (rest_primary, rest_hinge, offsets, p0, sole)]).astype(float)
+    return ints, floats
+
+
+def pack_settings(use_filter, min_cutoff, beta, threshold, R, r_quat):
+    """The retargeting settings' numbers for `retarget_pose` and `retarget_place`: (17,) floats."""
+    return np.concatenate([[float(use_filter), min_cutoff, beta, threshold], np.ravel(R), r_quat]).astype(float)
+
+
 @_njit
-def retarget_pose(P_raw, conf, Q, x_prev, dx_prev, dt, last_local, has_last, use_filter, min_cutoff, beta,
-                  threshold, R, r_quat, C, orient_joint, owner, parents,
-                  kind, seg_a, seg_b, third, parent_seg, upper_of, rest_primary, rest_hinge, special):
+def _plan(ints, floats):
+    """`pack_plan`'s arrays as views: (kind, seg_a, seg_b, third, parent_seg, upper_of, orient_joint,
+    special, owner, parents, root, feet, rest_primary, rest_hinge, offsets, p0, sole)."""
+    n, J = ints[0], ints[1]
+    s = 3 + 7 * n                  # the 7 per-segment arrays start at 3, then special, owner, parents, feet
+    j = s + 5
+    m, f = 3 * n, 6 * n + 3 * J
+    return (ints[3:3 + n], ints[3 + n:3 + 2 * n], ints[3 + 2 * n:3 + 3 * n], ints[3 + 3 * n:3 + 4 * n],
+            ints[3 + 4 * n:3 + 5 * n], ints[3 + 5 * n:3 + 6 * n], ints[3 + 6 * n:s], ints[s:j],
+            ints[j:j + J], ints[j + J:j + 2 * J], ints[2], ints[j + 2 * J:j + 2 * J + 2],
+            floats[0:m].reshape((n, 3)), floats[m:2 * m].reshape((n, 3)), floats[2 * m:f].reshape((J, 3)),
+            floats[f:f + 3], floats[f + 3:f + 5])
+
+
+@_njit
+def retarget_pose(P_raw, conf, Q, x_prev, dx_prev, dt, last_local, has_last, C, settings, plan_ints, plan_floats):
     """The pose part of retarget.retarget_frame over a batch of B frames of one plan (the NumPy
     reference is retarget.retarget_pose_numpy): the jitter filter, sensor -> character space (R),
     segment validity, segment rotations (positions, and orientations r Q r^-1 C where the frame
     has them: Q (B, 15, 4), or (B, 0, 4) for none), eq. (1) locals, confidence gating.
+    settings: `pack_settings`; plan_ints, plan_floats: `pack_plan`.
 
     Returns (positions (4, B, 15, 3): P_s the filtered sensor positions, x_prev, dx_prev (the
     filter state), P_safe the character-space positions with NaN as 0; ok (B, N); local (B, J, 4)):
     three arrays, as each array a kernel returns costs ~0.6 us to hand back.
     """
+    (kind, seg_a, seg_b, third, parent_seg, upper_of, orient_joint, special, owner, parents, _root, _feet,
+     rest_primary, rest_hinge, _offsets, _p0, _sole) = _plan(plan_ints, plan_floats)
+    use_filter, min_cutoff, beta, threshold = settings[0] != 0.0, settings[1], settings[2], settings[3]
+    R, r_quat = settings[4:13].reshape((3, 3)), settings[13:17]
     nb, nj, n = P_raw.shape[0], P_raw.shape[1], kind.shape[0]
     J = owner.shape[0]
     positions = np.empty((4, nb, nj, 3))
@@ -651,16 +692,20 @@ def place_legs(g_rot, g_pos, hips, knees, feet, knee_off, foot_off, target, belo
 
 
 @_njit
-def retarget_place(local, P_s, P_safe, P0, ratio, R, p0, offsets, parents, root, feet, sole, special):
+def retarget_place(local, P_s, P_safe, P0, ratio, settings, plan_ints, plan_floats, special):
     """The placement part of retarget.retarget_frames over B frames (its NumPy reference is
     retarget._place_numpy): eq. (3) root p_t = p_0 + r R (P_t - P_0) from the hips' middle (p_0 if
     that is not finite), FK, the lower sole snapped to y = 0, and the raw body angle (Fig. 7)
     from the lateral line special[2] - special[3] against the direction to the sensor.
-    special: sensor indices (left_hip, right_hip, lateral_left, lateral_right).
+    special: sensor indices (left_hip, right_hip, lateral_left, lateral_right); settings:
+    `pack_settings` (R read from it); plan_ints, plan_floats: `pack_plan`.
 
     Returns (per frame (B, 8): the hips' middle [0:3], root [3:6], lowest sole [6], raw body angle
     [7]; g_rot (B, J, 4), g_pos (B, J, 3)): three arrays, not six (~0.6 us each to hand back).
     """
+    (_kind, _a, _b, _third, _parent_seg, _upper_of, _orient, _special, _owner, parents, root, feet,
+     _rest_primary, _rest_hinge, offsets, p0, sole) = _plan(plan_ints, plan_floats)
+    R = settings[4:13].reshape((3, 3))
     nb, J = local.shape[0], local.shape[1]
     per_frame = np.empty((nb, 8))
     hips, roots = per_frame[:, 0:3], per_frame[:, 3:6]

@@ -226,8 +226,7 @@ class RetargetPlan:
     sole_height: np.ndarray = field(default_factory=lambda: np.zeros(2))  # foot joints above the soles
     p0: np.ndarray = field(default_factory=lambda: np.zeros(3))  # rest root, soles on the ground
     kernel_args: tuple = field(default=(), repr=False)  # the plan for kernels.solve_segments
-    kernel_pose_args: tuple = field(default=(), repr=False)  # (orient_joint, owner, parents) as int64
-    kernel_place_args: tuple = field(default=(), repr=False)  # (p0, offsets, parents, root, feet, soles)
+    kernel_plan: tuple = field(default=(), repr=False)  # kernels.pack_plan: (ints, floats) of the whole plan
 
 
 def _rest_point(sk: Skeleton, rest_pos: np.ndarray, name: str) -> np.ndarray:
@@ -317,15 +316,15 @@ def compile_plan(skeleton: Skeleton, jmap: JointMap, sole_height: float | None =
                       for f in feet])
     p0 = np.array([0.0, rest_pos[root, 1] - float(np.min(rest_pos[feet, 1] - soles)), 0.0])
     special = np.array([S[n] for n in ("left_hip", "right_hip", "torso", "left_shoulder", "right_shoulder")])
-    kernel_pose_args = (orient.astype(np.int64), owner.astype(np.int64), np.asarray(sk.parents, dtype=np.int64))
-    kernel_args = (np.array([kernels.KIND_CODE[k] for k in kinds], dtype=np.int64),
+    kind_code = np.array([kernels.KIND_CODE[k] for k in kinds], dtype=np.int64)
+    kernel_args = (kind_code,
                    *(np.ascontiguousarray(a, dtype=np.int64) for a in (seg_a, seg_b, third, parent_seg, upper_of)),
                    np.ascontiguousarray(primary), np.ascontiguousarray(hinge), special.astype(np.int64))
-    kernel_place_args = (np.array(p0, dtype=float), np.ascontiguousarray(sk.offsets, dtype=float),
-                         kernel_pose_args[2], int(root), np.asarray(feet, dtype=np.int64), np.array(soles, dtype=float))
+    kernel_plan = kernels.pack_plan(kind_code, seg_a, seg_b, third, parent_seg, upper_of, orient, special, owner,
+                                    sk.parents, root, feet, primary, hinge, sk.offsets, p0, soles)
     return RetargetPlan(sk, jmap, seg_joint, seg_a, seg_b, primary, hinge, kinds, groups, passes, third,
                         upper_of, parent_seg, owner, orient, rest_pos, root, hips, feet, leg, soles, p0,
-                        kernel_args, kernel_pose_args, kernel_place_args)
+                        kernel_args, kernel_plan)
 
 
 # --------------------------------------------------------------------------------------------
@@ -728,15 +727,23 @@ def _calibration(plan: RetargetPlan, mirror: bool, pitch_deg: float) -> np.ndarr
     return _calibration_cached(id(plan), plan, mirror, pitch_deg)
 
 
+@lru_cache(maxsize=16)
+def _kernel_settings(settings: RetargetSettings) -> np.ndarray:
+    """The settings' numbers and sensor basis packed for the retargeting kernels (kernels.pack_settings)."""
+    R, r_quat = _world_basis(settings.mirror, settings.pitch_deg)
+    return kernels.pack_settings(settings.filter, settings.filter_min_cutoff, settings.filter_beta,
+                                 settings.confidence, R, r_quat)
+
+
 def retarget_pose_kernel(plan: RetargetPlan, settings: RetargetSettings, R: np.ndarray, r_quat: np.ndarray,
                          P_s: np.ndarray, conf: np.ndarray, Q: np.ndarray, x_prev: np.ndarray,
                          dx_prev: np.ndarray, dt: np.ndarray, last: np.ndarray, has_last: np.ndarray,
                          C: np.ndarray) -> tuple:
-    """`retarget_pose_numpy` by the compiled kernel (game.motion.kernels.retarget_pose)."""
-    positions, ok, local = kernels.retarget_pose(
-        P_s, conf, Q, x_prev, dx_prev, dt, last, has_last, bool(settings.filter), float(settings.filter_min_cutoff),
-        float(settings.filter_beta), float(settings.confidence), R, r_quat, C, *plan.kernel_pose_args,
-        *plan.kernel_args)
+    """`retarget_pose_numpy` by the compiled kernel (game.motion.kernels.retarget_pose). R and r_quat
+    are the settings' basis (`_world_basis`), which the packed settings carry."""
+    del R, r_quat
+    positions, ok, local = kernels.retarget_pose(P_s, conf, Q, x_prev, dx_prev, dt, last, has_last, C,
+                                                 _kernel_settings(settings), *plan.kernel_plan)
     return positions[0], positions[1], positions[2], ok, positions[3], local
 
 
@@ -783,10 +790,12 @@ def _lateral(settings: RetargetSettings) -> tuple[str, str]:
 
 def _place_kernel(plan: RetargetPlan, settings: RetargetSettings, R: np.ndarray, local: np.ndarray, P_s: np.ndarray,
                   P_safe: np.ndarray, P0: np.ndarray, ratio: np.ndarray) -> tuple:
-    """`_place_numpy` by the compiled kernel (game.motion.kernels.retarget_place)."""
+    """`_place_numpy` by the compiled kernel (game.motion.kernels.retarget_place); R is the settings'
+    basis, which the packed settings carry."""
+    del R
     per_frame, g_rot, g_pos = kernels.retarget_place(
-        np.ascontiguousarray(local), P_s, P_safe, np.ascontiguousarray(P0, dtype=float), ratio, R,
-        *plan.kernel_place_args, _PLACE_SPECIAL[settings.facing_from == "hips"])
+        np.ascontiguousarray(local), P_s, P_safe, np.ascontiguousarray(P0, dtype=float), ratio,
+        _kernel_settings(settings), *plan.kernel_plan, _PLACE_SPECIAL[settings.facing_from == "hips"])
     return per_frame[:, 0:3], per_frame[:, 3:6], g_rot, g_pos, per_frame[:, 6], per_frame[:, 7]
 
 
