@@ -330,9 +330,15 @@ def in_step_bounds(lengths: np.ndarray, durations: np.ndarray, cadence: float,
     per lead). Cycles alternate leads, so a speed only one lead's blends reach is not walked in
     step: the larger of the leads' lows, the smaller of their highs (Bandai's left-leading walks
     reach 0.8 m steps at 1.6 steps/s, the right-leading only 0.68 m)."""
-    lows, highs = zip(*(reachable_speeds(lengths[k], durations[k], cadence, max_time_scale)
-                        for k in range(len(lengths))), strict=True)
-    hi = min(highs)
+    # reachable_speeds of every lead in one pass over the (2, C) arrays (the same element-wise
+    # operations; a masked min / max is the min / max of the selected elements): ~1/2 the calls
+    length, duration = np.asarray(lengths, dtype=float), np.asarray(durations, dtype=float)
+    step = np.clip(1.0 / cadence, duration / max_time_scale, duration * max_time_scale)
+    in_step = np.abs(np.log(duration * cadence)) <= np.log(max_time_scale) + 1e-9
+    v = length / step
+    chosen = in_step | ~in_step.any(axis=-1, keepdims=True)      # no blend in step: all of them
+    lows = np.where(chosen, v, np.inf).min(axis=-1).tolist()
+    hi = min(np.where(chosen, v, -np.inf).max(axis=-1).tolist())
     return min(max(lows), hi), hi
 
 

@@ -243,6 +243,18 @@ def test_in_step_bounds_take_the_range_both_leads_walk():
     assert sp.in_step_bounds(np.array([[0.4, 0.5], [0.6, 0.7]]), durations, 1.5, 1.3) == pytest.approx((0.75, 0.75))
 
 
+
+def test_in_step_bounds_equal_reachable_speeds_per_lead():
+    """The one pass over both leads gives reachable_speeds' values exactly, also where one lead
+    has no blend in step (then all its blends count)."""
+    rng = np.random.default_rng(3)
+    for _ in range(300):
+        lengths, durations = rng.uniform(0.2, 0.9, (2, 17)), rng.uniform(0.3, 1.2, (2, 17))
+        cadence = float(rng.uniform(0.2, 5.0))
+        lows, highs = zip(*(sp.reachable_speeds(lengths[k], durations[k], cadence, 1.3) for k in range(2)),
+                          strict=True)
+        assert sp.in_step_bounds(lengths, durations, cadence, 1.3) == (min(max(lows), min(highs)), min(highs))
+
 def test_speed_bounds_fall_with_the_turn_rate_to_the_turning_examples_steps(library):
     """The reachable speed depends on the turn rate: the hull of the examples at that turn rate.
     Beyond the sharpest left turn (clamped to it) the hull is that example alone, so the bound
