@@ -46,10 +46,16 @@ class ContactSystem(esper.Processor):
             rows.append((puppet, char, contact))
         if not rows:
             return
-        legs = np.array([p.positions[self._leg_joints(c)] for p, c, _ in rows]).reshape(len(rows), 3, 2, 3)
+        if len(rows) == 1:                      # one character: its arrays with a batch axis, no list copies
+            p, c, _ = rows[0]
+            legs = p.positions[self._leg_joints(c)].reshape(1, 3, 2, 3)
+            pelvis, sole = p.global_rotations[:1], c.sole_height
+        else:
+            legs = np.array([p.positions[self._leg_joints(c)] for p, c, _ in rows]).reshape(len(rows), 3, 2, 3)
+            pelvis = np.array([p.global_rotations[0] for p, _, _ in rows])
+            sole = np.array([c.sole_height for _, c, _ in rows])
         feet, hips, knees = legs[:, 0], legs[:, 1], legs[:, 2]
-        knee, swapped = ct.leg_cues(feet, hips, knees, np.array([p.global_rotations[0] for p, _, _ in rows]))
-        sole = np.array([c.sole_height for _, c, _ in rows])
+        knee, swapped = ct.leg_cues(feet, hips, knees, pelvis)
         steps = [p.t - k.t if k.prev_foot is not None else dt for p, _, k in rows]
         new = ct.contact_updates([k for _, _, k in rows], self.settings, feet, feet[:, :, 1] - sole, knee,
                                  [p.airborne for p, _, _ in rows], [p.t for p, _, _ in rows],

@@ -434,24 +434,54 @@ def contact_updates(states: list[ContactState], settings: ContactSettings, foot:
             stack([st.knee_threshold for st in states]), stack([st.run_start for st in states]),
             np.asarray(airborne, dtype=float), np.array(t_list), np.asarray(dt, dtype=float))
     if kernels.AVAILABLE:
-        r = kernels.contact_results(*kernels.contact_update(*args, _params(s), s.mode == "faithful"))
-    else:
-        r = contact_arrays(*args, s)
+        return _states_of_rows(states, *kernels.contact_update(*args, _params(s), s.mode == "faithful"), foot, args,
+                               t_list, ok)
+    r = contact_arrays(*args, s)
     v, lift, base, peak, contact, p_max, v_max, k_thr, landed, lifted, run_start, travel, flight = r
     p_list, v_list, f_list, a_list = p_max.tolist(), v_max.tolist(), flight.tolist(), args[11].tolist()
     out = []
     for c, st in enumerate(states):
         if not ok[c]:
-            none = np.zeros(2, dtype=bool)
-            out.append(replace(st, landed=none, lifted=none, travel=np.zeros(2), t=t_list[c], prev_foot=foot[c],
-                               trusted=False))
+            out.append(_held(st, foot[c], t_list[c]))
             continue
-        out.append(ContactState(height=args[2][c], speed=v[c], travel=travel[c], feet=foot[c], knee=args[3][c],
-                                lift=lift[c], in_contact=contact[c], p_max=p_list[c], v_max=v_list[c],
-                                knee_threshold=k_thr[c], knee_base=base[c], knee_peak=peak[c], prev_foot=foot[c],
-                                run_start=run_start[c], landed=landed[c], lifted=lifted[c], flight=f_list[c],
-                                airborne=a_list[c], t=t_list[c], trusted=True))
+        out.append(_state(height=args[2][c], speed=v[c], travel=travel[c], feet=foot[c], knee=args[3][c],
+                          lift=lift[c], in_contact=contact[c], p_max=p_list[c], v_max=v_list[c],
+                          knee_threshold=k_thr[c], knee_base=base[c], knee_peak=peak[c], prev_foot=foot[c],
+                          run_start=run_start[c], landed=landed[c], lifted=lifted[c], flight=f_list[c],
+                          airborne=a_list[c], t=t_list[c], trusted=True))
     return out
+
+
+def _states_of_rows(states: list[ContactState], out_f: np.ndarray, out_b: np.ndarray, foot: np.ndarray,
+                    args: tuple, t_list: list[float], ok: list[bool]) -> list[ContactState]:
+    """The new states from kernels.contact_update's packed results, each field a view of its
+    character's row (the layout of kernels.contact_results, read row by row: fewer slices)."""
+    a_list = args[11].tolist()
+    out = []
+    for c, st in enumerate(states):
+        if not ok[c]:
+            out.append(_held(st, foot[c], t_list[c]))
+            continue
+        f, b = out_f[c], out_b[c]
+        out.append(_state(height=args[2][c], speed=f[0:2], travel=f[13:15], feet=foot[c], knee=args[3][c],
+                          lift=f[2:4], in_contact=b[0:2], p_max=float(f[15]), v_max=float(f[16]),
+                          knee_threshold=f[9:11], knee_base=f[4:7], knee_peak=f[7:9], prev_foot=foot[c],
+                          run_start=f[11:13], landed=b[2:4], lifted=b[4:6], flight=bool(b[6]),
+                          airborne=a_list[c], t=t_list[c], trusted=True))
+    return out
+
+
+def _state(**fields: Any) -> ContactState:
+    """ContactState(**fields) of every field: the instance dict filled at once (no __init__ defaults)."""
+    st = object.__new__(ContactState)
+    vars(st).update(fields)
+    return st
+
+
+def _held(st: ContactState, foot: np.ndarray, t: float) -> ContactState:
+    """The state of a held (untrusted) frame: no run starts or ends, only the clock moves on."""
+    none = np.zeros(2, dtype=bool)
+    return replace(st, landed=none, lifted=none, travel=np.zeros(2), t=t, prev_foot=foot, trusted=False)
 
 
 _NO_BASE = np.full(3, np.nan)

@@ -193,3 +193,20 @@ def test_contact_update_does_not_change_its_input():
 def test_unknown_mode_is_an_error():
     with pytest.raises(ValueError, match="adaptive"):
         ct.ContactSettings(mode="fancy")
+
+
+def test_contact_updates_fill_every_field_like_the_constructor():
+    """contact_updates builds its states without __init__: every field present, nothing more."""
+    import dataclasses
+
+    from game.motion import contact as ct
+
+    s = ct.ContactSettings()
+    st = ct.ContactState.initial(s)
+    foot = np.array([[[0.1, 0.05, 0.0], [-0.1, 0.0, 0.0]]])
+    for trusted in (True, False):
+        new = ct.contact_updates([st], s, foot, foot[:, :, 1], np.zeros((1, 2)), [0.0], [0.1], [1 / 30], [trusted])[0]
+        assert set(vars(new)) == {f.name for f in dataclasses.fields(ct.ContactState)}
+        assert new.trusted is trusted
+        assert isinstance(new.p_max, float)
+        assert isinstance(new.flight, bool)
