@@ -180,6 +180,21 @@ def _hull_edges(basis: CardinalBasis) -> tuple:
             tuple(basis.lo.tolist()), tuple(basis.hi.tolist()))
 
 
+@functools.lru_cache(maxsize=64)
+def kernel_basis(basis: CardinalBasis) -> tuple[np.ndarray, ...]:
+    """A basis as kernels.blend_candidates reads it: centres (N, D), a (D + 1, N), r (N, N),
+    alpha (N,), lo, hi (D,), the hull's normals (E, 2), offsets (E,) and edges (V, 4) (start x, y,
+    extent to the next vertex; no rows without a 2D hull), each C-contiguous float64. Static: once
+    per basis (the bases hash by identity)."""
+    if basis.dims == 2 and basis.hull is not None and basis.hull_points is not None:
+        normals, offsets, edges = _hull_edges(basis)[:3]
+        hull = (normals, offsets, np.array(edges, dtype=float).reshape(-1, 4))
+    else:
+        hull = (np.zeros((0, 2)), np.zeros(0), np.zeros((0, 4)))
+    return tuple(np.ascontiguousarray(x, dtype=float)
+                 for x in (basis.centres, basis.a, basis.r, basis.alpha, basis.lo, basis.hi, *hull))
+
+
 def blend_weights(basis: CardinalBasis, params: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Weights (N,) for physical parameters (D,): projected onto the hull, eq. (6), clamped.
 

@@ -1040,3 +1040,129 @@ def track_delta(a, b, w):
     out = np.empty(3)
     out[0], out[1], out[2] = x, 0.0, z
     return out, yaw
+
+
+# -- the blend space's candidate blends ----------------------------------------------------------------
+
+@_njit
+def _pmax(a, b):
+    """Python's max(a, b) of two floats (a unless b > a, so a NaN a stays)."""
+    return b if b > a else a
+
+
+@_njit
+def _pmin(a, b):
+    """Python's min(a, b) of two floats (a unless b < a)."""
+    return b if b < a else a
+
+
+@_njit
+def _clip(x, lo, hi):
+    """np.clip of a float (NaN stays NaN)."""
+    if math.isnan(x):
+        return x
+    return _pmin(_pmax(x, lo), hi)
+
+
+@_njit
+def _project_to_hull(px, py, lo, hi, normals, offsets, edges, out):
+    """blend.project_to_hull of (px, py) (py unused in 1D) into out (D,): the box clamp in 1D or
+    without a hull (no rows in `normals`), else the turn rate clamped, then the speed to the hull's
+    extent at it. edges (V, 4): each edge's start x, y and extent to the next vertex."""
+    D = lo.shape[0]
+    if D == 1 or normals.shape[0] == 0:
+        out[0] = _clip(px, lo[0], hi[0])
+        if D == 2:
+            out[1] = _clip(py, lo[1], hi[1])
+        return
+    inside = True
+    for e in range(normals.shape[0]):
+        if not normals[e, 0] * px + normals[e, 1] * py + offsets[e] <= 1e-12:
+            inside = False
+    if inside:
+        out[0], out[1] = px, py
+        return
+    y = _pmin(_pmax(py, lo[1]), hi[1])
+    found = False
+    x_lo, x_hi = 0.0, 0.0
+    for v in range(edges.shape[0]):              # the edges crossing the line at y, where they cross it
+        ax, ay, ex, ey = edges[v, 0], edges[v, 1], edges[v, 2], edges[v, 3]
+        if not (_pmin(ay, ay + ey) <= y + 1e-12 and y - 1e-12 <= _pmax(ay, ay + ey)):
+            continue
+        for end in range(2):
+            if abs(ey) > 1e-12:
+                if end == 1:
+                    break
+                x = ax + _pmin(_pmax((y - ay) / ey, 0.0), 1.0) * ex
+            else:                                 # along the line: both ends
+                x = ax + 0.0 * ex if end == 0 else ax + ex
+            if not math.isfinite(x):
+                continue
+            if not found:
+                x_lo, x_hi, found = x, x, True
+            else:                                 # min(xs), max(xs): the first of equals
+                x_lo, x_hi = _pmin(x_lo, x), _pmax(x_hi, x)
+    if not found:
+        out[0] = _pmin(_pmax(px, lo[0]), hi[0])
+    else:
+        out[0] = _pmin(_pmax(px, x_lo), x_hi)
+    out[1] = y
+
+
+@_njit
+def blend_candidates(turn, grid, centres, a, r, alpha, lo, hi, normals, offsets, edges, length, duration):
+    """splice.BlendSpace.candidates and the candidates' steps for one lead (its NumPy reference is
+    BlendSpace.candidates_numpy with w @ length, w @ duration): the C = len(grid) blends evenly over
+    the hull's speed extent at turn rate `turn` (scaled): blend.project_to_hull of both ends, eq. (6)
+    (blend.eq6_weights: the linear part, then the cubic B-spline radial part), the negative-weight
+    clamp and renormalisation (blend.clamp_weights).
+
+    grid (C,) np.linspace(0, 1, C); the basis: centres (N, D), a (D + 1, N), r (N, N), alpha (N,),
+    lo, hi (D,), the hull's normals (E, 2), offsets (E,), edges (V, 4) (no rows: no hull); the
+    examples' step lengths and durations (N,). Returns (parameters (C, D) scaled, weights (C, N),
+    step lengths w . length (C,), step times w . duration (C,)).
+    """
+    C, N, D = grid.shape[0], centres.shape[0], centres.shape[1]
+    ends = np.empty((2, D))
+    _project_to_hull(lo[0], turn, lo, hi, normals, offsets, edges, ends[0])
+    _project_to_hull(hi[0], turn, lo, hi, normals, offsets, edges, ends[1])
+    p = np.empty((C, D))
+    w = np.empty((C, N))
+    steps = np.empty(C)
+    times = np.empty(C)
+    phi = np.empty(N)
+    for c in range(C):
+        for d in range(D):
+            p[c, d] = ends[0, d] + grid[c] * (ends[1, d] - ends[0, d])
+        for j in range(N):
+            s = 0.0
+            for d in range(D):
+                e = p[c, d] - centres[j, d]
+                s += e * e
+            x = abs(math.sqrt(s) / alpha[j])
+            if x < 1.0:
+                phi[j] = 2.0 / 3.0 - x * x + 0.5 * x ** 3.0
+            elif x < 2.0:
+                phi[j] = (2.0 - x) ** 3.0 / 6.0
+            else:
+                phi[j] = 0.0
+        total = 0.0
+        for m in range(N):
+            lin = a[0, m]
+            for d in range(D):
+                lin += p[c, d] * a[d + 1, m]
+            rad = 0.0
+            for j in range(N):
+                rad += phi[j] * r[j, m]
+            v = lin + rad
+            v = v if v > 0.0 else 0.0
+            w[c, m] = v
+            total += v
+        L = 0.0
+        T = 0.0
+        for m in range(N):
+            w[c, m] = w[c, m] / max(total, 1e-12) if total > 1e-12 else 1.0 / N
+            L += w[c, m] * length[m]
+            T += w[c, m] * duration[m]
+        steps[c], times[c] = L, T
+    return p, w, steps, times

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from game.motion import blend, quat
+from game.motion import blend, kernels, quat
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
@@ -253,17 +253,37 @@ class BlendSpace:
         """(scaled parameters (C, D), clamped eq. (6) weights (C, N)) of the blends of `lead` at turn
         rate `turn` (rad/s) that the step-length query and the speed bound choose from: `candidates`
         points evenly over the hull's speed extent at that turn rate (`blend.project_to_hull`:
-        the turn rate clamped to the examples' range, then the speed to the hull there)."""
+        the turn rate clamped to the examples' range, then the speed to the hull there). One
+        compiled call where numba is installed (kernels.blend_candidates; the NumPy reference is
+        `candidates_numpy`, tests/motion/test_kernels.py checks both agree)."""
+        if kernels.AVAILABLE:
+            return self._compiled_candidates(lead, turn, candidates)[:2]
+        return self.candidates_numpy(lead, turn, candidates)
+
+    def candidates_numpy(self, lead: int, turn: float, candidates: int = 17) -> tuple[np.ndarray, np.ndarray]:
+        """`candidates` in NumPy: blend.project_to_hull of the speed extent's ends, eq. (6)
+        (blend.eq6_weights) at the points between, blend.clamp_weights."""
         b = self.bases[lead]
         lo = blend.project_to_hull(b, np.array([b.lo[0], turn / b.scale[-1]][: b.dims]))
         hi = blend.project_to_hull(b, np.array([b.hi[0], turn / b.scale[-1]][: b.dims]))
-        p = lo + np.linspace(0.0, 1.0, candidates)[:, None] * (hi - lo)
+        p = lo + _grid(candidates)[:, None] * (hi - lo)
         return p, blend.clamp_weights(blend.eq6_weights(b, p))
+
+    def _compiled_candidates(self, lead: int, turn: float, candidates: int
+                             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """kernels.blend_candidates for `lead`: (parameters (C, D), weights (C, N), step lengths
+        w . length (C,), step times w . duration (C,))."""
+        turn_scale, *static = _kernel_args(self, lead)
+        return kernels.blend_candidates(float(turn) / turn_scale, _grid(candidates), *static)
 
     def candidate_steps(self, turn: float, candidates: int = 17) -> tuple[np.ndarray, np.ndarray]:
         """(step lengths L(w) = w . length (2, C) m, step times D(w) = w . duration (2, C) s) of the
         `candidates` blends of each lead at turn rate `turn` (rad/s): what the character can step at
         that turn rate (independent of the user's cadence, so it can be remembered per turn rate)."""
+        if kernels.AVAILABLE:
+            left = self._compiled_candidates(0, turn, candidates)
+            right = self._compiled_candidates(1, turn, candidates)
+            return np.stack((left[2], right[2])), np.stack((left[3], right[3]))
         lengths, durations = [], []
         for lead, ex in enumerate(self.examples):
             w = self.candidates(lead, turn, candidates)[1]
@@ -294,14 +314,36 @@ class BlendSpace:
         gesture's bound on the target speed, `speed_bounds`: a target it asks for is one some
         blend here can walk) are avoided, as they could not keep in step."""
         max_time_scale = IN_STEP_TIME_SCALE if max_time_scale is None else max_time_scale
-        ex = self.examples[lead]
-        p, w = self.candidates(lead, turn, candidates)                   # (C, D), (C, N)
-        score = np.abs(w @ ex.length - length) / max(length, 1e-6)
+        if kernels.AVAILABLE:
+            p, w, lengths, durations = self._compiled_candidates(lead, turn, candidates)
+        else:
+            ex = self.examples[lead]
+            p, w = self.candidates_numpy(lead, turn, candidates)           # (C, D), (C, N)
+            lengths, durations = w @ ex.length, w @ ex.duration
+        score = np.abs(lengths - length) / max(length, 1e-6)
         if step_time > 0:
             limit = np.log(max_time_scale)
-            score = score + 10.0 * np.maximum(0.0, np.abs(np.log((w @ ex.duration) / step_time)) - limit)
+            score = score + 10.0 * np.maximum(0.0, np.abs(np.log(durations / step_time)) - limit)
         k = int(np.argmin(score))
         return w[k], p[k] * self.bases[lead].scale
+
+
+@functools.lru_cache(maxsize=8)
+def _grid(candidates: int) -> np.ndarray:
+    """(C,) np.linspace(0, 1, C), read-only: the candidates' places along the speed extent."""
+    g = np.linspace(0.0, 1.0, candidates)
+    g.setflags(write=False)
+    return g
+
+
+@functools.lru_cache(maxsize=16)
+def _kernel_args(space: BlendSpace, lead: int) -> tuple:
+    """What kernels.blend_candidates reads of one lead of a space besides the query: the turn
+    rate's scale (float), the basis (blend.kernel_basis), the examples' step lengths and durations
+    (N,). Static: once per space and lead (the spaces hash by identity)."""
+    b, ex = space.bases[lead], space.examples[lead]
+    return (float(b.scale[-1]), *blend.kernel_basis(b), np.ascontiguousarray(ex.length, dtype=float),
+            np.ascontiguousarray(ex.duration, dtype=float))
 
 
 def reachable_speeds(length: np.ndarray, duration: np.ndarray, cadence: float,

@@ -418,3 +418,74 @@ def test_rotation_offset_kernel_equals_numpy(rng):
     ref = springs.rotation_offset_numpy(src, dst)
     assert_allclose(got, ref, rtol=0, atol=1e-13)
     assert_same_rotation(springs.apply_rotation_offset(got, dst), src, atol=1e-9)
+
+
+def _assert_candidates_equal(space, turns, rng, monkeypatch):
+    """BlendSpace.candidates, candidate_steps and query_step_length with the kernel against the
+    NumPy path (kernels off), over turn rates and random step-length queries."""
+    queries = [(int(rng.integers(2)), float(rng.uniform(0.1, 1.2)), float(t), float(rng.uniform(0.3, 1.0)))
+               for t in turns]
+    def run():
+        cands = [space.candidates(lead, t) for lead in (0, 1) for t in turns]
+        steps = [space.candidate_steps(t) for t in turns]
+        picks = [space.query_step_length(lead, length, t, step) for lead, length, t, step in queries]
+        picks += [space.query_step_length(lead, length, t) for lead, length, t, _ in queries[:20]]
+        return cands, steps, picks
+
+    fast = run()
+    with monkeypatch.context() as m:
+        m.setattr(kernels, "AVAILABLE", False)
+        slow = run()
+    for f, s in zip(fast, slow, strict=True):
+        for a, b in zip(f, s, strict=True):
+            for x, y in zip(a, b, strict=True):
+                assert x.shape == y.shape
+                assert_allclose(x, y, rtol=0, atol=1e-12)
+
+
+def _turns(space, rng):
+    """Turn rates inside, outside and at the ends of the examples' range (rad/s), and straight."""
+    b = space.bases[0]
+    lo, hi = (b.lo[-1] * b.scale[-1], b.hi[-1] * b.scale[-1]) if space.dims == 2 else (-1.0, 1.0)
+    return [0.0, lo, hi, *rng.uniform(lo - 0.5 * (hi - lo), hi + 0.5 * (hi - lo), 150)]
+
+
+def test_blend_candidates_kernel_equals_numpy_on_the_default_character(rng, monkeypatch):
+    from game.character import default_character
+    from game.motion.splice import library_for
+
+    lib = library_for(default_character())
+    assert any(s.dims == 2 for s in lib.spaces.values())          # a hull is projected onto
+    for space in lib.spaces.values():
+        _assert_candidates_equal(space, _turns(space, rng), rng, monkeypatch)
+
+
+@pytest.mark.realdata
+def test_blend_candidates_kernel_equals_numpy_on_the_bandai_character(rng, monkeypatch):
+    from game.character import bandai_character
+    from game.motion.splice import library_for
+
+    folder = shared("mocap", "bandai", "dataset-2")
+    lib = library_for(bandai_character(sorted(folder.glob("dataset-2_walk_*.bvh"))))
+    for space in lib.spaces.values():
+        _assert_candidates_equal(space, _turns(space, rng), rng, monkeypatch)
+
+
+def test_blend_candidates_kernel_equals_numpy_on_hulls_with_edges_along_the_query(rng, monkeypatch):
+    """Hand-made 2D spaces whose hull has edges at constant turn rate (both ends count), collinear
+    examples (no hull: the box) and a triangle, queried at and around those turn rates."""
+    from types import SimpleNamespace
+
+    from game.motion import blend
+    from game.motion.splice import BlendSpace
+
+    sets = [np.array([[0.5, 0.0], [1.5, 0.0], [1.6, 0.25], [1.4, 0.5], [0.6, 0.5], [0.4, 0.25]]),  # flat ends
+            np.array([[0.5, 0.0], [1.0, 0.2], [1.5, 0.4]]),                               # collinear
+            np.array([[0.6, -0.4], [1.4, 0.1], [0.8, 0.6]])]
+    for params in sets:
+        n = len(params)
+        basis = blend.fit_cardinal(params, scale=np.array([1.0, 0.5]))
+        ex = SimpleNamespace(length=rng.uniform(0.3, 0.8, n), duration=rng.uniform(0.4, 0.7, n))
+        space = BlendSpace("walk", (ex, ex), (basis, basis), 2, False)
+        turns = [*params[:, 1], -0.3, 0.0, 0.5, 0.6, *rng.uniform(-1.0, 1.0, 60)]
+        _assert_candidates_equal(space, turns, rng, monkeypatch)
