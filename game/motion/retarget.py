@@ -683,37 +683,60 @@ def retarget_frames(plan: RetargetPlan, settings: RetargetSettings, states: list
     ground. Frames with and without orientations may be mixed."""
     R, r_quat = _world_basis(settings.mirror, settings.pitch_deg)
     B = len(states)
-    P_s = np.array(positions, dtype=float).reshape(B, NUM_JOINTS, 3)
-    conf = np.array(confidence, dtype=float).reshape(B, NUM_JOINTS)
+    stack = _stack_one if B == 1 else _stack      # (one character: views of its arrays, no copies)
+    P_s = stack(positions).reshape(B, NUM_JOINTS, 3)
+    conf = stack(confidence).reshape(B, NUM_JOINTS)
     with_q = [q is not None for q in orientations]
     use_q = settings.use_orientations and any(with_q)
-    Q = (np.array([q if q is not None else quat.identity((NUM_JOINTS,)) for q in orientations], dtype=float)
+    Q = (stack([q if q is not None else quat.identity((NUM_JOINTS,)) for q in orientations])
          if use_q else np.zeros((B, 0, 4)))
     if settings.mirror:
         P_s, conf = mirror_labels(P_s), conf[:, MIRROR_PERMUTATION]
         Q = Q[:, MIRROR_PERMUTATION] if use_q else Q
-    x_prev = np.array([P_s[b] if st.x_prev is None else st.x_prev for b, st in enumerate(states)])
-    dx_prev = np.array([np.zeros((NUM_JOINTS, 3)) if st.dx_prev is None else st.dx_prev for st in states])
+    x_prev = stack([P_s[b] if st.x_prev is None else st.x_prev for b, st in enumerate(states)])
+    dx_prev = stack([np.zeros((NUM_JOINTS, 3)) if st.dx_prev is None else st.dx_prev for st in states])
     J = len(plan.skeleton)
     has_last = np.array([st.last_local is not None for st in states])
-    last = np.array([st.last_local if st.last_local is not None else quat.identity((J,)) for st in states])
+    last = stack([st.last_local if st.last_local is not None else quat.identity((J,)) for st in states])
+    dt = np.array(dts, dtype=float)
     C = next((st.C for st in states if st.C is not None), None)
     if C is None and use_q:
         C = _calibration(plan, settings.mirror, settings.pitch_deg)
     pose = retarget_pose_kernel if kernels.AVAILABLE and plan.kernel_args else retarget_pose_numpy
     P_f, x_new, dx_new, ok, P_safe, local = pose(
-        plan, settings, R, r_quat, P_s, conf, Q, x_prev, dx_prev, np.asarray(dts, dtype=float), last, has_last,
+        plan, settings, R, r_quat, P_s, conf, Q, x_prev, dx_prev, dt, last, has_last,
         C if C is not None else np.zeros((len(plan.seg_joint), 4)))
     if use_q and not all(with_q):          # frames without orientations: solved from positions
         plain = np.flatnonzero(~np.array(with_q))
         _, _, _, _, _, local[plain] = pose(
             plan, settings, R, r_quat, P_s[plain], conf[plain], np.zeros((len(plain), 0, 4)), x_prev[plain],
-            dx_prev[plain], np.asarray(dts, dtype=float)[plain], last[plain], has_last[plain],
+            dx_prev[plain], dt[plain], last[plain], has_last[plain],
             np.zeros((len(plan.seg_joint), 4)))
     if not settings.filter:
         x_new, dx_new = [st.x_prev for st in states], [st.dx_prev for st in states]
     return _finish_frames(plan, settings, R, states, P_f, x_new, dx_new, ok, P_safe, local,
-                          np.asarray(dts, dtype=float), [C if with_q[b] and use_q else states[b].C for b in range(B)])
+                          dt, [C if with_q[b] and use_q else states[b].C for b in range(B)])
+
+
+def _stack(arrays: list) -> np.ndarray:
+    """The frames' (or states') arrays stacked on a batch axis, as floats."""
+    return np.array(arrays, dtype=float)
+
+
+def _stack_one(arrays: list) -> np.ndarray:
+    """`_stack` of one character's array: a view with the batch axis where it is a contiguous,
+    writable float array already (the pose and placement kernels and their NumPy references only
+    read their inputs; a writable C-contiguous view keeps the kernels' one compiled signature),
+    else a copy."""
+    a = arrays[0]
+    if type(a) is np.ndarray and a.dtype == _FLOAT:
+        flags = a.flags
+        if flags.c_contiguous and flags.writeable:
+            return a[None]
+    return np.array(arrays, dtype=float)
+
+
+_FLOAT = np.dtype(np.float64)
 
 
 @lru_cache(maxsize=16)
@@ -843,7 +866,7 @@ def _finish_frames(plan: RetargetPlan, settings: RetargetSettings, R: np.ndarray
     P0 = [st.P0 for st in states]
     calibrated = [st.calibrated for st in states]
     if all(calibrated) and all(p is not None for p in P0):     # every frame after the first second
-        P0_arr = np.array(P0)
+        P0_arr = (_stack_one if B == 1 else _stack)(P0)
     else:                                               # eq. (2) over the calibration window
         hips_mid = 0.5 * (P_s[:, S["left_hip"]] + P_s[:, S["right_hip"]])         # (B, 3)
         hips_finite: list[bool] = np.asarray(np.isfinite(hips_mid).all(axis=-1)).tolist()
@@ -878,8 +901,17 @@ def _finish_frames(plan: RetargetPlan, settings: RetargetSettings, R: np.ndarray
             if calibrated[b]:
                 samples = ()
         yaw = float((raw_yaw - zero + math.pi) % (2 * math.pi) - math.pi)
-        out.append((RetargetOutput(local[b], root[b], g_rot[b], g_pos[b], yaw, ok[b], ratio[b], calibrated[b],
-                                   airborne),
-                    RetargetState(calib[b], calib_time[b], ratio[b], P0[b], calibrated[b], x_prev[b], dx_prev[b],
-                                  local[b], offset, yaw, Cs[b], samples, zero)))
+        # the two frozen dataclasses by filling their instance dicts (every field; neither has a
+        # __post_init__): the objects their constructors would build, without __init__'s frozen
+        # setattr per field (~4 us a frame)
+        pose = object.__new__(RetargetOutput)
+        pose.__dict__.update(rotations=local[b], root_position=root[b], global_rotations=g_rot[b],
+                             positions=g_pos[b], facing_yaw=yaw, segment_ok=ok[b], ratio=ratio[b],
+                             calibrated=calibrated[b], airborne=airborne)
+        state = object.__new__(RetargetState)
+        state.__dict__.update(calib=calib[b], calib_time=calib_time[b], ratio=ratio[b], P0=P0[b],
+                              calibrated=calibrated[b], x_prev=x_prev[b], dx_prev=dx_prev[b], last_local=local[b],
+                              ground_offset=offset, facing_yaw=yaw, C=Cs[b], facing_samples=samples,
+                              facing_zero=zero)
+        out.append((pose, state))
     return out

@@ -249,3 +249,22 @@ def test_eq1_local_is_the_parent_inverse_times_the_global():
     assert_same_rotation(quat.mul(parent, local), child_global, atol=1e-12)
     # the parent maps its +Z onto the world +X: the local turn is 90° about the parent's +Z
     assert_same_rotation(local, quat.from_axis_angle([0, 0, 1], np.pi / 2), atol=1e-12)
+
+
+def test_retarget_frame_builds_output_and_state_like_their_constructors(plan, humanoid):
+    """_finish_frames fills the frozen dataclasses' instance dicts: every field, nothing more,
+    the same values as the constructors give, and still frozen."""
+    import dataclasses
+
+    P = rt.reference_tpose()
+    state = rt.RetargetState()
+    for _ in range(40):                   # through the calibration window and past it
+        out, state = rt.retarget_frame(plan, rt.RetargetSettings(), state, P, np.ones(NUM_JOINTS), None, 1 / 30)
+    assert state.calibrated
+    for obj, cls in ((out, rt.RetargetOutput), (state, rt.RetargetState)):
+        names = [f.name for f in dataclasses.fields(cls)]
+        assert list(vars(obj)) == names
+        ref = cls(**vars(obj))
+        assert all(getattr(ref, n) is getattr(obj, n) for n in names)
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            obj.ratio = 2.0
