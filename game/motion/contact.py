@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -114,7 +113,9 @@ def leg_cues(feet: np.ndarray, hips: np.ndarray, knees: np.ndarray,
     of the feet or of the knees) (C,) bool. One compiled call where numba is installed
     (kernels.leg_cues), else `leg_cues_numpy`."""
     if kernels.AVAILABLE:
-        return kernels.leg_cues(*(np.ascontiguousarray(a, dtype=float) for a in (feet, hips, knees, root_rotations)))
+        asc = np.ascontiguousarray
+        return kernels.leg_cues(asc(feet, dtype=float), asc(hips, dtype=float), asc(knees, dtype=float),
+                                asc(root_rotations, dtype=float))
     return leg_cues_numpy(feet, hips, knees, root_rotations)
 
 
@@ -425,14 +426,17 @@ def contact_updates(states: list[ContactState], settings: ContactSettings, foot:
     foot = np.ascontiguousarray(foot, dtype=float)
     t_list = [float(x) for x in t]
     ok = [bool(x) for x in trusted]
-    stack = _stack_one if len(states) == 1 and kernels.AVAILABLE else np.array     # (the kernel only reads)
-    prev = stack([f if st.prev_foot is None else st.prev_foot for st, f in zip(states, foot, strict=True)])
-    args = (foot, prev, np.ascontiguousarray(height, dtype=float), np.ascontiguousarray(knee, dtype=float),
-            stack([_NO_BASE if st.knee_base is None else st.knee_base for st in states]),
-            stack([st.knee_peak for st in states]), stack([st.in_contact for st in states]),
-            np.array([float(st.p_max) for st in states]), np.array([float(st.v_max) for st in states]),
-            stack([st.knee_threshold for st in states]), stack([st.run_start for st in states]),
-            np.asarray(airborne, dtype=float), np.array(t_list), np.asarray(dt, dtype=float))
+    height, knee = np.ascontiguousarray(height, dtype=float), np.ascontiguousarray(knee, dtype=float)
+    if len(states) == 1 and kernels.AVAILABLE:
+        args = _one_character_args(states[0], foot, height, knee, float(airborne[0]), t_list[0], float(dt[0]))
+    else:
+        prev = np.array([f if st.prev_foot is None else st.prev_foot for st, f in zip(states, foot, strict=True)])
+        args = (foot, prev, height, knee,
+                np.array([_NO_BASE if st.knee_base is None else st.knee_base for st in states]),
+                np.array([st.knee_peak for st in states]), np.array([st.in_contact for st in states]),
+                np.array([float(st.p_max) for st in states]), np.array([float(st.v_max) for st in states]),
+                np.array([st.knee_threshold for st in states]), np.array([st.run_start for st in states]),
+                np.asarray(airborne, dtype=float), np.array(t_list), np.asarray(dt, dtype=float))
     if kernels.AVAILABLE:
         return _states_of_rows(states, *kernels.contact_update(*args, _params(s), s.mode == "faithful"), foot, args,
                                t_list, ok)
@@ -487,21 +491,43 @@ def _held(st: ContactState, foot: np.ndarray, t: float) -> ContactState:
 _NO_BASE = np.full(3, np.nan)
 
 
-def _stack_one(arrays: list) -> np.ndarray:
-    """np.array(arrays) of one character's array: a view with the batch axis where it is a
-    contiguous array of a kernel dtype already (the kernel only reads it), else a copy."""
-    a = arrays[0]
-    if isinstance(a, np.ndarray) and a.flags.c_contiguous and a.dtype in (np.float64, np.bool_):
+def _one_character_args(st: ContactState, foot: np.ndarray, height: np.ndarray, knee: np.ndarray, airborne: float,
+                        t: float, dt: float) -> tuple:
+    """kernels.contact_update's arguments for one character (the batch's, C = 1): its state's
+    arrays with the batch axis as views (`_one`), its five numbers as rows of one array."""
+    numbers = np.array([float(st.p_max), float(st.v_max), airborne, t, dt])
+    return (foot, foot if st.prev_foot is None else _one(st.prev_foot), height, knee,
+            _one(_NO_BASE if st.knee_base is None else st.knee_base), _one(st.knee_peak), _one(st.in_contact),
+            numbers[0:1], numbers[1:2], _one(st.knee_threshold), _one(st.run_start), numbers[2:3], numbers[3:4],
+            numbers[4:5])
+
+
+_FLOAT, _BOOL = np.dtype(np.float64), np.dtype(np.bool_)
+
+
+def _one(a: np.ndarray) -> np.ndarray:
+    """np.array([a]): a view with the batch axis where `a` is a contiguous array of a kernel dtype
+    already (the kernel only reads it), else a copy."""
+    if type(a) is np.ndarray and (a.dtype == _FLOAT or a.dtype == _BOOL) and a.flags.c_contiguous:
         return a[None]
-    return np.array(arrays)
+    return np.array([a])
 
 
-@lru_cache(maxsize=16)
+_PARAMS: dict[int, tuple[ContactSettings, np.ndarray]] = {}
+
+
 def _params(s: ContactSettings) -> np.ndarray:
-    """The settings' numbers in the order kernels.contact_update reads them."""
-    return np.array([s.decimals, s.delta_p, s.delta_v, s.p_floor, s.v_floor, s.threshold_halflife,
-                     float(s.use_speed), float(s.knee), s.knee_floor, s.knee_cap, s.knee_fraction, s.knee_release,
-                     s.knee_peak_halflife, s.knee_base_halflife, s.knee_low_halflife, s.flight_height], dtype=float)
+    """The settings' numbers in the order kernels.contact_update reads them (made once per settings
+    object: found by identity, as hashing the nineteen fields for an lru_cache costs ~0.5 us)."""
+    hit = _PARAMS.get(id(s))
+    if hit is None:                 # (the entry holds s, so its id is not reused while the entry lives)
+        if len(_PARAMS) >= 16:
+            _PARAMS.clear()
+        hit = _PARAMS[id(s)] = (s, np.array([
+            s.decimals, s.delta_p, s.delta_v, s.p_floor, s.v_floor, s.threshold_halflife, float(s.use_speed),
+            float(s.knee), s.knee_floor, s.knee_cap, s.knee_fraction, s.knee_release, s.knee_peak_halflife,
+            s.knee_base_halflife, s.knee_low_halflife, s.flight_height], dtype=float))
+    return hit[1]
 
 
 def contact_arrays(foot, prev, h, knee, base, peak, was, p_max, v_max, k_thr_prev, run_start, airborne, t, dt,

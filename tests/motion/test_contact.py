@@ -210,3 +210,18 @@ def test_contact_updates_fill_every_field_like_the_constructor():
         assert new.trusted is trusted
         assert isinstance(new.p_max, float)
         assert isinstance(new.flight, bool)
+
+
+def test_kernel_params_follow_each_settings_object():
+    """_params is found by the settings' identity: equal settings give equal numbers, other settings
+    their own, whatever was asked before."""
+    from game.motion import contact as ct
+
+    a, b = ct.ContactSettings(), ct.ContactSettings(knee_floor=0.03)
+    assert ct._params(a) is ct._params(a)
+    assert np.array_equal(ct._params(a), ct._params(ct.ContactSettings()))
+    assert ct._params(b)[8] == 0.03
+    assert ct._params(a)[8] == 0.022
+    for i in range(40):                   # more settings than the memo keeps
+        assert ct._params(ct.ContactSettings(decimals=i % 3))[0] == i % 3
+    assert ct._params(b)[8] == 0.03
