@@ -132,9 +132,9 @@ def footwork(view: GestureView, lift_source: str, fresh: bool) -> gs.Footwork:
     c = view.contact
     joints = _cue_joints(esper.component_for_entity(view.entity, Character),
                          esper.component_for_entity(view.entity, Skeleton))
-    kl, kr, fl, fr, root, top = view.puppet.positions[joints].tolist()
+    kl, kr, fl, fr, root, top = view.puppet.positions.take(joints, axis=0).tolist()   # (take: ~0.6 us less)
     yaw, flexion, tilt = gs.pose_cues(view.puppet.global_rotations[0].tolist(), (kl, kr), (fl, fr), root, top)
-    return gs.Footwork(
+    return gs.footwork_of(
         t=view.t, in_contact=c.in_contact, landed=c.landed if fresh else NO_FEET,
         lifted=c.lifted if fresh else NO_FEET, lift=c.lift if lift_source == "knee" else c.height,
         height=c.height, feet=c.feet, travel=c.travel if fresh else NO_TRAVEL, flexion=np.array(flexion),

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import math
 import statistics
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
@@ -148,6 +148,15 @@ class Footwork:
     tilt: float = 0.0
     lost_for: float = 0.0
     trusted: bool = True
+
+
+def footwork_of(**fields: object) -> Footwork:
+    """Footwork(**fields) of every field, by filling the instance dict: the object the frozen
+    __init__ would build (Footwork has no __post_init__ and no init=False fields; tested), made
+    once per tick by the walking system without __init__'s setattr per field (~2.2 -> ~0.5 us)."""
+    obs = object.__new__(Footwork)
+    obs.__dict__.update(fields)
+    return obs
 
 
 def _zeros2() -> np.ndarray:
@@ -454,9 +463,10 @@ def stop_reason(state: WalkState, in_contact: np.ndarray, t: float, lost_for: fl
 
 
 def _next_frame(state: WalkState, **changes: object) -> WalkState:
-    """`dataclasses.replace(state, **changes)` for the copy walk_update makes every frame, without
-    the frozen __init__ over sixteen fields (~4 us -> ~1 us): WalkState has no __post_init__ and no
-    init=False fields, so the copied instance dict is the object replace would build."""
+    """`dataclasses.replace(state, **changes)` for the copies walk_update makes (every frame, and
+    more on a landing or a start), without the frozen __init__ over sixteen fields (~4 us -> ~1 us):
+    WalkState has no __post_init__ and no init=False fields, so the copied instance dict is the
+    object replace would build (changes must name fields: replace would reject any other)."""
     new = object.__new__(WalkState)
     new.__dict__.update(state.__dict__, **changes)
     return new
@@ -465,11 +475,11 @@ def _next_frame(state: WalkState, **changes: object) -> WalkState:
 def _idle(w: WalkState) -> WalkState:
     if w.phase == "idle" and w.armed_foot == -1 and math.isnan(w.armed_t) and not w.chain:
         return w                        # already idle (every frame while the user is lost)
-    return replace(w, phase="idle", armed_foot=-1, armed_t=np.nan, chain=())
+    return _next_frame(w, phase="idle", armed_foot=-1, armed_t=np.nan, chain=())
 
 
 def _start(w: WalkState) -> WalkState:
-    return replace(w, phase="walking", started_t=w.t, event="start")
+    return _next_frame(w, phase="walking", started_t=w.t, event="start")
 
 
 def _evidence(chain: tuple) -> float:
@@ -480,22 +490,22 @@ def _on_landing(w: WalkState, foot: int, step: Step, obs: Footwork, s: WalkSetti
     """A landing of `foot` ending `step`: check it, then step, start, or arm."""
     landings = (*w.landings, (w.t, foot))[-s.history:]
     if s.start_rule == "landing":                     # the paper: every contact run counts
-        w = replace(w, landings=landings, last_step=step)
+        w = _next_frame(w, landings=landings, last_step=step)
         if w.phase == "walking":
-            return replace(w, event=w.event or "step")
+            return _next_frame(w, event=w.event or "step")
         other = float(w.land_t[1 - foot]) if np.isfinite(w.land_t[1 - foot]) else np.nan
         return _start(w) if paper_alternation(w.t, other, s.T) and obs.lost_for == 0.0 else w
     if step_check(step, s):
-        w = replace(w, chain=())
+        w = _next_frame(w, chain=())
         return _idle(w) if w.phase == "armed" else w
     chain = extend_chain(w.chain, step, step_weight(step, s), s.T)
-    w = replace(w, chain=chain, landings=landings, last_step=step)
+    w = _next_frame(w, chain=chain, landings=landings, last_step=step)
     if w.phase == "walking":
-        return replace(w, event=w.event or "step")
+        return _next_frame(w, event=w.event or "step")
     if (s.start_rule in ("step", "lift") and len(chain) >= 2 and _evidence(chain) >= s.evidence
             and step.support >= s.start_support):
         return _start(w)                              # the paper's timing: the second alternating step lands
-    return replace(w, phase="armed", armed_foot=foot, armed_t=w.t)
+    return _next_frame(w, phase="armed", armed_foot=foot, armed_t=w.t)
 
 
 def _on_lift(w: WalkState, s: WalkSettings, upright: bool, lost: bool) -> WalkState:
@@ -550,7 +560,7 @@ def walk_update(state: WalkState, settings: WalkSettings, obs: Footwork) -> Walk
     if w.phase == "walking" and w.event != "start":
         reason = stop_reason(w, in_contact, t, obs.lost_for, s)
         if reason:
-            w = replace(_idle(w), event=f"stop:{reason}", landings=())
+            w = _next_frame(_idle(w), event=f"stop:{reason}", landings=())
     return w
 
 

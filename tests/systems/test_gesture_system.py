@@ -268,3 +268,23 @@ def test_in_step_speed_asks_a_turning_character_for_the_shorter_steps_it_can_wal
     assert turning < 0.92 * straight
     assert in_step_speed(view, "walk", c, 0.1) == pytest.approx(walk_space.speed_bounds(c, 1.3, 0.7)[0], abs=0.01)
     assert in_step_speed(view, "walk", 0.0, 0.3) == 0.3              # no cadence: no bound
+
+
+def test_footwork_fills_every_field_like_the_constructor(world):
+    """footwork builds its Footwork without __init__ (gs.footwork_of): every field given, the
+    constructor's values, still frozen."""
+    import dataclasses
+
+    from systems.gesture import GestureView, footwork
+
+    ent = _character()
+    view = GestureView(ent, 0.5, DT, esper.component_for_entity(ent, Puppet), esper.component_for_entity(ent, Contact),
+                       esper.component_for_entity(ent, SensorInput), esper.component_for_entity(ent, Gestures), True)
+    for fresh in (True, False):
+        obs = footwork(view, "knee", fresh)
+        names = [f.name for f in dataclasses.fields(gs.Footwork)]
+        assert sorted(vars(obs)) == sorted(names)
+        ref = gs.Footwork(**vars(obs))
+        assert all(getattr(ref, n) is getattr(obs, n) for n in names)
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            obs.t = 1.0
