@@ -27,13 +27,20 @@ class RetargetSystem(esper.Processor):
         self.clock = clock
 
     def process(self, dt: float) -> None:
-        groups: dict[tuple, list] = {}
+        rows = []
         for _ent, (inp, rtg, puppet) in esper.get_components(SensorInput, Retargeting, Puppet):
             puppet.updated = False
             if inp.fresh:
-                groups.setdefault((id(rtg.plan), rtg.settings), []).append((inp, rtg, puppet))
+                rows.append((inp, rtg, puppet))
+        if len(rows) > 1:
+            groups: dict[tuple, list] = {}
+            for row in rows:
+                groups.setdefault((id(row[1].plan), row[1].settings), []).append(row)
+            batches = list(groups.values())
+        else:                               # (no character or one: nothing to group, no settings to hash)
+            batches = [rows] if rows else []
         t = self.clock.t
-        for batch in groups.values():
+        for batch in batches:
             plan, settings = batch[0][1].plan, batch[0][1].settings
             frames = [inp.frame for inp, _, _ in batch]
             results = rt.retarget_frames(plan, settings, [rtg.state for _, rtg, _ in batch],

@@ -750,12 +750,21 @@ def _calibration(plan: RetargetPlan, mirror: bool, pitch_deg: float) -> np.ndarr
     return _calibration_cached(id(plan), plan, mirror, pitch_deg)
 
 
-@lru_cache(maxsize=16)
+_PACKED: dict[int, tuple[RetargetSettings, np.ndarray]] = {}
+
+
 def _kernel_settings(settings: RetargetSettings) -> np.ndarray:
-    """The settings' numbers and sensor basis packed for the retargeting kernels (kernels.pack_settings)."""
-    R, r_quat = _world_basis(settings.mirror, settings.pitch_deg)
-    return kernels.pack_settings(settings.filter, settings.filter_min_cutoff, settings.filter_beta,
-                                 settings.confidence, R, r_quat)
+    """The settings' numbers and sensor basis packed for the retargeting kernels (kernels.pack_settings),
+    made once per settings object: found by identity (asked twice a frame; an lru_cache would hash
+    the eleven fields each time, ~0.25 us)."""
+    hit = _PACKED.get(id(settings))
+    if hit is None:                 # (the entry holds the settings, so their id is not reused while it lives)
+        if len(_PACKED) >= 16:
+            _PACKED.clear()
+        R, r_quat = _world_basis(settings.mirror, settings.pitch_deg)
+        hit = _PACKED[id(settings)] = (settings, kernels.pack_settings(
+            settings.filter, settings.filter_min_cutoff, settings.filter_beta, settings.confidence, R, r_quat))
+    return hit[1]
 
 
 def retarget_pose_kernel(plan: RetargetPlan, settings: RetargetSettings, R: np.ndarray, r_quat: np.ndarray,

@@ -268,3 +268,20 @@ def test_retarget_frame_builds_output_and_state_like_their_constructors(plan, hu
         assert all(getattr(ref, n) is getattr(obj, n) for n in names)
         with pytest.raises(dataclasses.FrozenInstanceError):
             obj.ratio = 2.0
+
+
+def test_kernel_settings_follow_each_settings_object():
+    """_kernel_settings is found by the settings' identity: equal settings pack equal numbers,
+    other settings their own, whatever was asked before."""
+    from game.motion import kernels
+
+    a, b = rt.RetargetSettings(), rt.RetargetSettings(confidence=0.9, pitch_deg=10.0)
+    assert rt._kernel_settings(a) is rt._kernel_settings(a)
+    assert np.array_equal(rt._kernel_settings(a), rt._kernel_settings(rt.RetargetSettings()))
+    assert not np.array_equal(rt._kernel_settings(a), rt._kernel_settings(b))
+    for i in range(40):                   # more settings than the memo keeps
+        c = rt.RetargetSettings(filter_beta=0.1 * i)
+        assert rt._kernel_settings(c)[2] == c.filter_beta
+    R, r_quat = rt._world_basis(b.mirror, b.pitch_deg)
+    ref = kernels.pack_settings(b.filter, b.filter_min_cutoff, b.filter_beta, b.confidence, R, r_quat)
+    assert np.array_equal(rt._kernel_settings(b), ref)
