@@ -466,12 +466,14 @@ def _states_of_rows(states: list[ContactState], out_f: np.ndarray, out_b: np.nda
         if not ok[c]:
             out.append(_held(st, foot[c], t_list[c]))
             continue
-        f, b = out_f[c], out_b[c]
-        out.append(_state(height=args[2][c], speed=f[0:2], travel=f[13:15], feet=foot[c], knee=args[3][c],
-                          lift=f[2:4], in_contact=b[0:2], p_max=float(f[15]), v_max=float(f[16]),
-                          knee_threshold=f[9:11], knee_base=f[4:7], knee_peak=f[7:9], prev_foot=foot[c],
-                          run_start=f[11:13], landed=b[2:4], lifted=b[4:6], flight=bool(b[6]),
-                          airborne=a_list[c], t=t_list[c], trusted=True))
+        f, b, feet = out_f[c], out_b[c], foot[c]
+        new = object.__new__(ContactState)              # (`_state`, inline: once per character and frame)
+        new.__dict__.update(height=args[2][c], speed=f[0:2], travel=f[13:15], feet=feet, knee=args[3][c],
+                            lift=f[2:4], in_contact=b[0:2], p_max=float(f[15]), v_max=float(f[16]),
+                            knee_threshold=f[9:11], knee_base=f[4:7], knee_peak=f[7:9], prev_foot=feet,
+                            run_start=f[11:13], landed=b[2:4], lifted=b[4:6], flight=bool(b[6]),
+                            airborne=a_list[c], t=t_list[c], trusted=True)
+        out.append(new)
     return out
 
 
