@@ -19,6 +19,8 @@ class Locomotion:
     state:         "puppetry", "walking", "running" (what the lower body is doing)
     collided:      True when an obstacle stopped or deflected the motion this tick
     facing:        the user's body angle relative to the sensor, smoothed (rad)
+    facing_raw:    the last body angle followed (rad); flip_for: how long the puppet's has been a
+                   jump away from it (s; 0 when none): lm.reject_facing_flip
     frame_yaw:     yaw carrying the puppet into the level (heading = frame_yaw + facing)
     speed_state, accel: the reported speed smoothed by a spring, and its rate (m/s, m/s^2)
     turn_rate:     the turn rate the heading mapping asks for this tick (rad/s; + turns left);
@@ -34,6 +36,8 @@ class Locomotion:
     state: str = "puppetry"
     collided: bool = False
     facing: float = 0.0
+    facing_raw: float = 0.0
+    flip_for: float = 0.0
     frame_yaw: float = 0.0
     speed_state: float = 0.0
     accel: float = 0.0

@@ -53,6 +53,9 @@ class LocomotionSettings:
     heading_halflife: smoothing of the body angle (s)
     heading_time:   absolute mode: the heading closes its gap to the body angle at gap / this (s)
     max_turn_rate:  the character never turns faster than this (rad/s)
+    max_facing_step_deg: a body angle that jumps by more than this between two ticks is a tracker
+                    flip (NiTE's front/back confusion), not a turn, and is not followed (degrees)
+    flip_accept_s:  ... unless it stays there this long: then it is the user's (s)
     speed_halflife: smoothing of the reported speed (s)
     radius:         the character's collision radius (m)
     """
@@ -64,6 +67,8 @@ class LocomotionSettings:
     heading_halflife: float = 0.15
     heading_time: float = 0.4
     max_turn_rate: float = 1.5
+    max_facing_step_deg: float = 60.0
+    flip_accept_s: float = 1.0
     speed_halflife: float = 0.2
     radius: float = 0.25
 

@@ -56,7 +56,9 @@ class LocomotionSystem(esper.Processor):
     def update(self, pose: Pose, puppet: Puppet, nav: Navigation, gait: Gait, loc: Locomotion,
                dt: float) -> None:
         s = self.settings
-        loc.facing = lm.smooth_angle(loc.facing, puppet.facing_yaw, dt, s.heading_halflife)
+        loc.facing_raw, loc.flip_for = lm.reject_facing_flip(
+            loc.facing_raw, puppet.facing_yaw, loc.flip_for, dt, math.radians(s.max_facing_step_deg), s.flip_accept_s)
+        loc.facing = lm.smooth_angle(loc.facing, loc.facing_raw, dt, s.heading_halflife)
         w = gait.weight
         # per tick on floats (three or four at a time): the values of the NumPy forms, without
         # the per-call overhead that dominates on arrays this small

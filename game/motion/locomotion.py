@@ -33,6 +33,22 @@ def smooth_angle(current: float, target: float, dt: float, halflife: float) -> f
     return wrap_angle(current + d * (1.0 - 2.0 ** (-dt / max(halflife, 1e-6))))
 
 
+def reject_facing_flip(followed: float, raw: float, flip_for: float, dt: float, max_step: float,
+                       accept_after: float) -> tuple[float, float]:
+    """(the body angle to follow, how long a jump has lasted) for a new body angle `raw` (rad).
+
+    A person turns at most a few rad/s (~0.2 rad a 30 Hz frame); a jump of more than `max_step`
+    from the angle followed so far is the tracker flipping front and back (NiTE's 180 degree
+    confusion), so the old angle is kept, unless the new one lasts `accept_after` seconds (then it
+    is the user's: tracking came back with the user turned). A non-finite angle is ignored."""
+    if not math.isfinite(raw):
+        return followed, flip_for
+    if abs(wrap_angle(raw - followed)) <= max_step:
+        return raw, 0.0
+    flip_for += dt
+    return (raw, 0.0) if flip_for >= accept_after else (followed, flip_for)
+
+
 def turn_rate(facing: float, gain: float, dead_zone: float) -> float:
     """Rate mapping: rad/s of turning for a body angle `facing`, zero inside the dead zone."""
     excess = max(abs(facing) - dead_zone, 0.0)

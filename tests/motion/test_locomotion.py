@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -68,3 +70,24 @@ def test_float_forms_give_the_array_forms_values(rng):
         np.testing.assert_allclose(qf, q, rtol=0, atol=1e-15)
         d = lm.clip_delta_to_world(delta, yaw)
         assert lm.clip_delta_to_world_floats(float(delta[0]), float(delta[2]), yaw) == (d[0], d[2])
+
+
+def test_a_body_angle_jump_is_a_tracker_flip_unless_it_lasts():
+    from game.motion.locomotion import reject_facing_flip
+
+    step, after, dt = math.radians(60.0), 1.0, 1 / 30
+    assert reject_facing_flip(0.1, 0.3, 0.0, dt, step, after) == (0.3, 0.0)             # a turn: followed
+    followed, held = reject_facing_flip(0.1, 0.1 + math.pi, 0.0, dt, step, after)       # a flip: held
+    assert (followed, held) == (0.1, pytest.approx(dt))
+    for _ in range(10):                                                                  # 1/3 s of flip
+        followed, held = reject_facing_flip(followed, 0.1 + math.pi, held, dt, step, after)
+    assert followed == 0.1
+    assert reject_facing_flip(followed, 0.15, held, dt, step, after) == (0.15, 0.0)     # back: followed
+    # the same angle for accept_after: the user really faces there now (tracking came back turned)
+    followed, held = 0.0, 0.0
+    for _ in range(31):
+        followed, held = reject_facing_flip(followed, 2.0, held, dt, step, after)
+    assert (followed, held) == (2.0, 0.0)
+    # across +-pi: a small turn, not a jump
+    assert reject_facing_flip(math.pi - 0.05, -math.pi + 0.05, 0.0, dt, step, after)[0] == -math.pi + 0.05
+    assert reject_facing_flip(0.4, float("nan"), 0.2, dt, step, after) == (0.4, 0.2)

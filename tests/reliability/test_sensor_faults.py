@@ -114,3 +114,18 @@ def test_foot_swaps_do_not_turn_a_few_real_weight_shifts_into_walking():
     case = CASES["left/right foot swap 0.3 s"]
     starts = [run_case(case, ctx, seed=seed).starts for seed in (0, 1, 3)]
     assert starts == [0, 0, 0]
+
+
+@pytest.mark.realdata
+def test_a_facing_flip_does_not_turn_the_walking_character(real_walk):
+    """NiTE's front/back confusion turns the skeleton 180 degrees for a few frames: the heading
+    must not follow (before the guard: up to 55 degrees of turn in the fault matrix)."""
+    o = run_case(CASES["180° facing flip 0.5 s"], real_walk)
+    _ran_cleanly(o)
+    assert o.starts == 0 or o.navigating_at_fault
+    assert math.degrees(o.heading_change) < 10.0
+    p = run_case(CASES["180° facing flip 0.5 s"], performer_context("performer walking", True, seconds=12.0,
+                                                                     fault_at=6.0))
+    _ran_cleanly(p)
+    assert p.navigating_at_fault
+    assert math.degrees(p.heading_change) < 10.0
