@@ -266,6 +266,33 @@ def _frame_line(text: str, k: int) -> int | None:
     return None
 
 
+def _frame_values(frames: list, n: int, path: Path, char_name: str) -> np.ndarray:
+    """The "Frames" list as an (F, n) float array, or ClipError naming the first bad frame's line:
+    a wrong length, a non-numeric, non-finite or huge (beyond ±MAX_VALUE) value."""
+    source = str(path)
+
+    def fail(k: int, reason: str) -> ClipError:
+        return ClipError(source, reason, _frame_line(path.read_text(encoding="utf-8", errors="replace"), k))
+
+    for k, fr in enumerate(frames):
+        if not isinstance(fr, list) or len(fr) != n:
+            got = len(fr) if isinstance(fr, list) else "no"
+            raise fail(k, f"frame {k} has {got} values, {char_name} needs {n}")
+        if not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in fr):
+            raise fail(k, f"frame {k}: non-numeric value")
+    try:
+        data = np.array(frames, dtype=float)
+    except (OverflowError, ValueError):
+        raise ClipError(source, "a frame value is beyond the range of a float") from None
+    if not np.all(np.isfinite(data)):
+        k = int(np.flatnonzero(~np.all(np.isfinite(data), axis=1))[0])
+        raise fail(k, f"frame {k}: non-finite value")
+    if np.any(np.abs(data) > MAX_VALUE):
+        k = int(np.flatnonzero(np.any(np.abs(data) > MAX_VALUE, axis=1))[0])
+        raise fail(k, f"frame {k}: a value beyond ±{MAX_VALUE:g}")
+    return data
+
+
 def load_deepmimic(path: str | Path, character: str | Path | None = None, face_z: bool = True) -> Clip:
     """Read a DeepMimic JSON motion into a Clip in metres (see the module docstring).
 
@@ -284,30 +311,7 @@ def load_deepmimic(path: str | Path, character: str | Path | None = None, face_z
     frames = doc.get("Frames") if isinstance(doc, dict) else None
     if not isinstance(frames, list) or not frames:
         raise ClipError(source, "no \"Frames\" list (not a DeepMimic motion)")
-    text = None
-    n = char.frame_length
-    for k, fr in enumerate(frames):
-        bad = None
-        if not isinstance(fr, list) or len(fr) != n:
-            got = len(fr) if isinstance(fr, list) else "no"
-            bad = f"frame {k} has {got} values, {char_path.name} needs {n}"
-        elif not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in fr):
-            bad = f"frame {k}: non-numeric value"
-        if bad:
-            text = text or path.read_text(encoding="utf-8", errors="replace")
-            raise ClipError(source, bad, _frame_line(text, k))
-    try:
-        data = np.array(frames, dtype=float)
-    except (OverflowError, ValueError):
-        raise ClipError(source, "a frame value is beyond the range of a float") from None
-    if not np.all(np.isfinite(data)):
-        k = int(np.flatnonzero(~np.all(np.isfinite(data), axis=1))[0])
-        raise ClipError(source, f"frame {k}: non-finite value",
-                        _frame_line(path.read_text(encoding="utf-8", errors="replace"), k))
-    if np.any(np.abs(data) > MAX_VALUE):
-        k = int(np.flatnonzero(np.any(np.abs(data) > MAX_VALUE, axis=1))[0])
-        raise ClipError(source, f"frame {k}: a value beyond ±{MAX_VALUE:g}",
-                        _frame_line(path.read_text(encoding="utf-8", errors="replace"), k))
+    data = _frame_values(frames, char.frame_length, path, char_path.name)
     dt = data[:-1, 0] if len(data) > 1 else data[:, 0]
     if np.any(dt <= 0) or np.ptp(dt) > 0.01 * dt.mean():
         raise ClipError(source, "frame durations must be positive and equal (variable dt is not supported)")

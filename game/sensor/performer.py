@@ -22,16 +22,18 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
 from game.errors import ScenarioError
 from game.motion import quat
 from game.sensor import body, gait
-from game.motion.skeleton import Skeleton
 from game.sensor.frame import NUM_JOINTS, FrameSequence, SensorFrame
 from game.sensor.noise import KINDS, Noise, SensorNoise
+
+if TYPE_CHECKING:
+    from game.motion.skeleton import Skeleton
 
 LN2 = math.log(2.0)
 HALF_FOV = math.radians(28.5)       # Kinect v1: 57 degrees horizontal field of view
