@@ -438,9 +438,9 @@ def contact_updates(states: list[ContactState], settings: ContactSettings, foot:
                 np.array([st.knee_threshold for st in states]), np.array([st.run_start for st in states]),
                 np.asarray(airborne, dtype=float), np.array(t_list), np.asarray(dt, dtype=float))
     if kernels.AVAILABLE:
-        return _states_of_rows(states, *kernels.contact_update(*args, _params(s), s.mode == "faithful"), foot, args,
-                               t_list, ok)
-    r = contact_arrays(*args, s)
+        out_f, out_b = kernels.contact_update(*args, _params(s), s.mode == "faithful")
+        return _states_of_rows(states, out_f, out_b, foot, args, t_list, ok)
+    r = contact_arrays(*args, s)  # type: ignore[call-arg]  # args: the 14 arrays, either branch
     v, lift, base, peak, contact, p_max, v_max, k_thr, landed, lifted, run_start, travel, flight = r
     p_list, v_list, f_list, a_list = p_max.tolist(), v_max.tolist(), flight.tolist(), args[11].tolist()
     out = []

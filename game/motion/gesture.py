@@ -34,6 +34,7 @@ import math
 import statistics
 from dataclasses import dataclass, field
 from functools import lru_cache
+from typing import Any
 
 import numpy as np
 
@@ -541,7 +542,7 @@ def walk_update(state: WalkState, settings: WalkSettings, obs: Footwork) -> Walk
     dev, yaw_avg = heading_deviation(state.yaw_avg, obs.yaw, dt, s.twist_halflife)
     upright = abs(dev) <= s.max_twist and obs.tilt <= s.max_tilt
     both = down_l and down_r
-    events = {}                         # most frames have neither a lift-off nor a landing
+    events: dict[str, Any] = {}         # most frames have neither a lift-off nor a landing
     if lift_l or lift_r:
         new_lifts = ((t, LEFT),) * lift_l + ((t, RIGHT),) * lift_r
         events.update(lift_t=np.where(lifted, t, state.lift_t), lifts=(*state.lifts, *new_lifts)[-s.history:])
