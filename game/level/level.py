@@ -13,7 +13,7 @@ import os
 import zipfile
 from dataclasses import dataclass
 from functools import cached_property
-from importlib import metadata
+from importlib import util
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -163,7 +163,7 @@ def build_level(spec: LevelSpec, cache: bool = True) -> Level:
     """Meshes, footprints and checks for a parsed level (start/goal/waypoints not inside obstacles).
 
     The footprints are cached in paths.cache_dir() under a key of the obstacles, the collision
-    band, the mesh files' contents, trimesh's version and FOOTPRINT_VERSION; an unreadable entry
+    band, the mesh files' contents, the installed trimesh and FOOTPRINT_VERSION; an unreadable entry
     is ignored and rebuilt. With a cache hit the meshes wait until something draws them."""
     obstacles: tuple[Obstacle, ...] = spec.obstacles
     if spec.ground.boundary:
@@ -196,12 +196,14 @@ FOOTPRINT_VERSION = 1     # bump when geometry.footprints or the cache layout ch
 
 def _footprint_key(spec: LevelSpec, obstacles: tuple[Obstacle, ...]) -> str:
     """What the footprints depend on: the obstacles (their repr: frozen dataclasses of numbers and
-    names), the collision band, each mesh file's bytes, trimesh's version (its tessellation)."""
+    names), the collision band, each mesh file's bytes, and the installed trimesh (its
+    tessellation): its package file's path, size and time, which an upgrade changes (0.5 ms;
+    importlib.metadata.version takes ~40 ms, a twentieth of the start-up)."""
     h = hashlib.sha256(repr((FOOTPRINT_VERSION, spec.collision, obstacles)).encode())
-    try:
-        h.update(metadata.version("trimesh").encode())
-    except metadata.PackageNotFoundError:
-        pass
+    spec_tm = util.find_spec("trimesh")
+    if spec_tm is not None and spec_tm.origin:
+        st = os.stat(spec_tm.origin)
+        h.update(f"{spec_tm.origin}:{st.st_size}:{st.st_mtime_ns}".encode())
     for ob in obstacles:
         if isinstance(ob, Mesh):
             try:
