@@ -443,10 +443,6 @@ class Summary:
     def hard_rate(self) -> float:
         return self.hard_false / self.hard if self.hard else float("nan")
 
-    def meets_targets(self) -> bool:
-        return bool(self.detection >= TARGET_DETECTION and self.latency_median <= TARGET_LATENCY_S
-                    and self.still_false == 0 and self.hard_rate <= TARGET_HARD_FALSE)
-
 
 def fast_vs_normal(outcomes: Sequence[Outcome]) -> dict[str, dict[str, tuple[float, float]]]:
     """Per participant, per gait: (normal, as fast as you can) mean target speed (NaN if absent)."""

@@ -94,12 +94,6 @@ def _basis_quat(R: np.ndarray) -> np.ndarray:
     return quat.from_matrix(-R if np.linalg.det(R) < 0.0 else R)
 
 
-def orientations_to_world_matrices(Q: np.ndarray, R: np.ndarray) -> np.ndarray:
-    """`orientations_to_world` computed on matrices (the reference of the quaternion form)."""
-    m = quat.to_matrix(Q)
-    return quat.from_matrix(R @ m @ R.T)
-
-
 # --------------------------------------------------------------------------------------------
 # The joint map: which sensor joints drive which character segments
 

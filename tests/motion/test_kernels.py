@@ -68,7 +68,7 @@ def test_orientations_to_world_by_quaternions_equals_matrices(rng):
     Q = random_quats(rng, (15,))
     for R in (rt.sensor_to_world(), rt.sensor_to_world(mirror=True), rt.sensor_to_world(pitch=0.3)):
         got = rt.orientations_to_world(Q, R)
-        assert_same_rotation(got, rt.orientations_to_world_matrices(Q, R), atol=1e-9)
+        assert_same_rotation(got, quat.from_matrix(R @ quat.to_matrix(Q) @ R.T), atol=1e-9)   # R Q R^T
         assert np.all(got[..., 0] >= 0.0)
 
 
