@@ -168,9 +168,13 @@ def test_interactive_loop_ticks_in_real_time_and_draws(display):
 
         class Timed(DemoDriver):
             draws = 0
+            wall_at_1s = None
             def tick(self, dt):
+                if Timed.wall_at_1s is not None:
+                    return                  # exit requested; catch-up steps in the same callback
                 super().tick(dt)
-                if self.time >= 1.0:
+                if self.time >= 1.0 - 1e-9:
+                    Timed.wall_at_1s = time.perf_counter() - start
                     pyglet.app.exit()
             def snapshot(self):
                 Timed.draws += 1
@@ -179,12 +183,14 @@ def test_interactive_loop_ticks_in_real_time_and_draws(display):
         driver = Timed(load_level("corridor"), motion="procedural")
         start = time.perf_counter()
         run(driver, width=320, height=240, headless=False)
-        print(json.dumps({"wall": time.perf_counter() - start, "sim": driver.time, "draws": Timed.draws}))
+        print(json.dumps({"wall": Timed.wall_at_1s, "sim": driver.time, "draws": Timed.draws}))
     """)
     r = run_python(["-c", script], {"DISPLAY": display})
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout.strip().splitlines()[-1])
-    assert out["sim"] == pytest.approx(1.0, abs=0.05)
+    # The fixed steps stop at the first one reaching 1 s (a stalled frame's catch-up steps after
+    # the exit request are ignored: they made this flaky, 1.05 on a busy CI machine).
+    assert out["sim"] == pytest.approx(1.0, abs=1.5 / 60)
     assert 0.8 < out["wall"] < 6.0                       # real time (plus start-up), not as fast as possible
     assert out["draws"] > 10
 
