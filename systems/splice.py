@@ -215,13 +215,17 @@ class SpliceSystem(esper.Processor):
         """Blend weights by the sync priority: "speed": for the target speed, every tick (eq. 6 is
         continuous in it); "phase": once per cycle, for the step length that gives the target
         speed at the user's step time (a discrete choice, so never changed halfway through a
-        cycle); by speed until the user's step time is known."""
+        cycle, not even when the step time becomes known or is forgotten as walking fades out:
+        that jump, mid-stance, spun the Bandai hips at 1.9x the mocap's 99th percentile); by
+        speed while the user's step time is unknown."""
         s = self.settings
-        if s.sync_priority == "phase" and s.step_sync and step_time > 0:
+        if s.sync_priority == "phase" and s.step_sync:
             n = len(space.examples[lead])
-            if new_cycle or state.weights is None or len(state.weights) != n:
+            if not new_cycle and state.weights is not None and len(state.weights) == n:
+                return state.weights
+            if step_time > 0:
                 state.weights = space.query_step_length(lead, state.speed * step_time, state.turn, step_time)[0]
-            return state.weights
+                return state.weights
         state.weights = space.query(lead, state.speed, state.turn)[0]
         return state.weights
 

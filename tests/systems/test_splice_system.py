@@ -136,7 +136,8 @@ def _report(name: str, f: dict) -> None:
 
 @pytest.fixture(scope="module")
 def straight_run(spec):
-    return sc.run([(0.0, "stand"), (1.0, *WALK), (9.0, "stand")], 9.5, character=spec)
+    # to 10.5 s: the fade back to puppetry after the stop is in the transition figures
+    return sc.run([(0.0, "stand"), (1.0, *WALK), (9.0, "stand")], 10.5, character=spec)
 
 
 @pytest.fixture(scope="module")
@@ -223,7 +224,9 @@ def test_straight_walk_bandai_multi_speed_set():
 
     folder = shared("mocap", "bandai", "dataset-2")
     bandai = bandai_character(sorted(folder.glob("dataset-2_walk_*.bvh")))
-    rec = sc.run([(0.0, "stand"), (1.0, *WALK), (9.0, "stand")], 9.5, character=bandai)
+    # to 10.5 s, with the fade out: the blend weights re-queried by speed when the user's step
+    # time was forgotten, mid-stance, spun the hips at 1.65x the mocap's 99th percentile there
+    rec = sc.run([(0.0, "stand"), (1.0, *WALK), (9.0, "stand")], 10.5, character=bandai)
     # steady state from 2 s of walking: this performer's first steps are slower (its onset) and the
     # gesture's cadence, hence the target, settles over its first landings
     f = sc.figures(rec, settle=2.0, until=8.9)
