@@ -397,14 +397,27 @@ def lift_confirmed(sw: Swings, foot: int, t: float, settings: WalkSettings) -> b
     return bool(math.isfinite(since) and t - since >= settings.confirm - 1e-9)
 
 
+# a gap this far (a factor either way) from the median is a missed or an extra event, not a step
+PERIOD_BAND = 1.12
+
+
 @lru_cache(maxsize=64)
-def step_period(landings: tuple) -> float:
-    """Median time between consecutive events of opposite feet (s), NaN if fewer than two.
+def step_period(landings: tuple, band: float = PERIOD_BAND) -> float:
+    """The time between consecutive events of opposite feet (s): the mean of those gaps within
+    `band` (a factor either way) of their median, NaN if there are none.
 
     landings: ((t, foot), ...) oldest first (landings, or lift-offs before two landings exist).
+    The median alone rejects a missed or an extra event but, as events come on sensor frames,
+    is itself a whole number of frames: stepping at 2.7 steps/s gives gaps of 11 and 12 frames
+    at 30 Hz, and the median read 2.5 steps/s (the run's target 8% short of the pace the splice
+    steps at); the mean of the gaps near it is not quantised.
     """
     gaps = [t1 - t0 for (t0, f0), (t1, f1) in zip(landings, landings[1:], strict=False) if f0 != f1]
-    return float(statistics.median(gaps)) if gaps else float("nan")    # np.median's value, 10x cheaper
+    if not gaps:
+        return float("nan")
+    m = statistics.median(gaps)                 # np.median's value, 10x cheaper
+    kept = [g for g in gaps if m / band <= g <= m * band] or [m]     # (m <= 0: events on one frame)
+    return float(sum(kept) / len(kept))
 # (remembered: a pure function of the tuple, asked three times per tick while the landings stay)
 
 

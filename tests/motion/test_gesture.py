@@ -206,6 +206,26 @@ def test_step_period_uses_opposite_feet_only():
     assert gs.current_period(st) == pytest.approx(0.4)      # before two landings: from lift-offs
 
 
+@pytest.mark.parametrize("cadence", [1.7, 2.2, 2.4, 2.63])
+def test_step_period_is_not_quantised_to_sensor_frames(cadence):
+    """Landings come on 30 Hz frames: at 2.63 steps/s the gaps are 11 and 12 frames, and their
+    median (the old estimate) is one of the two, 2-4% off at these cadences; the mean of the gaps
+    near it is within 1%."""
+    t = np.ceil(np.arange(6) / cadence * 30.0 + 0.5) / 30.0 + 5.0
+    landings = tuple((float(x), k % 2) for k, x in enumerate(t))
+    assert 1.0 / gs.step_period(landings) == pytest.approx(cadence, rel=0.01)
+
+
+def test_step_period_ignores_a_missed_or_an_extra_landing():
+    t = [0.0, 0.4, 0.8, 1.2, 2.0, 2.4]            # one landing missed between 1.2 and 2.0
+    landings = tuple((x, k % 2) for k, x in enumerate(t))
+    assert gs.step_period(landings) == pytest.approx(0.4)
+    t = [0.0, 0.4, 0.8, 0.85, 1.2, 1.6]           # a spurious one at 0.85
+    landings = tuple((x, k % 2) for k, x in enumerate(t))
+    assert gs.step_period(landings) == pytest.approx(0.4)
+    assert gs.step_period(((1.0, 0), (1.0, 1))) == 0.0      # two events on one frame: no division by 0
+
+
 def test_extend_chain_keeps_alternating_steps_of_the_last_t_window():
     def step(t, foot):
         return gs.Step(foot=foot, t=t, duration=0.3, support=1, peak=0.1, height=0.0, twist=0, tilt=0, reach=0,
