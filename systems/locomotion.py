@@ -12,7 +12,8 @@ Puppetry: the character stays where it is and shows the live pose, the puppet's 
 carried by frame_yaw. In between, the two placements are blended by the transition weight. While
 navigating, a probe step along the heading tells whether an obstacle blocks the way
 (Locomotion.blocked): SpliceSystem then blends back to puppetry (the character steps in place with
-the user, its feet planted) instead of walking on the spot against the wall.
+the user, its feet planted) instead of walking on the spot against the wall; with "rate" heading the
+body angle still turns it there, on the spot, so the user can turn away and walk on.
 """
 
 from __future__ import annotations
@@ -75,6 +76,11 @@ class LocomotionSystem(esper.Processor):
             disp = [w * dx, w * 0.0, w * dz]
         else:
             loc.turn_rate = 0.0
+            if nav.active and loc.blocked and s.heading_mode == "rate":
+                # stopped at an obstacle, stepping on: turn on the spot as the body angle asks,
+                # as walking would (the user could not otherwise turn away from it: deadlock)
+                loc.turn_rate = lm.desired_turn_rate(loc.heading, loc.frame_yaw, loc.facing, s)
+                loc.frame_yaw = lm.wrap_angle(loc.frame_yaw + loc.turn_rate * dt)
             loc.heading = lm.idle_heading(loc.frame_yaw, loc.facing, s)
             disp = [0.0, 0.0, 0.0]
         if self.level is not None:
