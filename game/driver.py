@@ -122,7 +122,7 @@ class SimDriver:
         sim.tick(dt)
         loc = sim.locomotion
         if self.pilot is not None:
-            self.pilot.update(sim.t, loc.position, loc.heading)
+            self.pilot.update(sim.t, loc.position, loc.heading, loc.speed)
         for e in sim.events():
             if e.kind != "step":
                 self.last_event = f"{e.name} {e.kind} at {e.t:.1f} s"

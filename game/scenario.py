@@ -37,6 +37,7 @@ import numpy as np
 
 from game.config import SimConfig, from_dict
 from game.errors import InputError, ScenarioError
+from game.level.level import CHARACTER_RADIUS
 from game.paths import asset
 
 if TYPE_CHECKING:
@@ -51,6 +52,10 @@ SCENARIOS_DIR = asset("scenarios")
 FORMAT = 1
 REST_SPEED = 0.05          # m/s: under this the character is at rest (SPEC §4's stop threshold)
 REST_TIME = 0.5            # s at rest inside the goal before a run that ends at the goal ends
+LOOKAHEAD_MIN_M = 1.5      # m: the pilot looks at least this far ahead for obstacles
+LOOKAHEAD_STEP_M = 0.25    # m between the points it tests along a bearing
+AVOID_STEP_DEG = 10.0      # degrees between the bearings it tries round an obstacle
+AVOID_MAX_DEG = 90.0       # and at most this far either side of the target's
 METRIC_KEYS = ("reached_goal", "collisions", "skating_ratio", "skating_ratio_planted", "stance_drift_cm",
                "speed_rmse_mps", "speed_rmse_steady_mps", "upper_body_max_error_deg", "start_latency_s",
                "stop_latency_s", "path_length_m", "ticks", "wall_s")
@@ -68,12 +73,20 @@ class PilotSettings:
                   None: 0.3 (absolute) or 1.0 (rate)
     max_yaw_deg:  the furthest the pilot turns the torso (the performer twists 60 degrees at most)
     stop_at_goal: stop walking in place on entering the goal region
+    avoid:        steer round obstacles on the way to the target (`Pilot.clear_bearing`), as a
+                  player would, rather than into them and along them
+    lookahead_s:  how far ahead it looks for them: this many seconds at the character's speed
+                  (at least LOOKAHEAD_MIN_M, at most to the target)
+    margin_m:     the clearance it keeps from them beyond the character's radius
     """
 
     period: float = 0.2
     gain: float | None = None
     max_yaw_deg: float = 60.0
     stop_at_goal: bool = True
+    avoid: bool = True
+    lookahead_s: float = 1.5
+    margin_m: float = 0.3
 
 
 @dataclass(frozen=True, eq=False)
@@ -402,7 +415,11 @@ class _Parser:
                              gain=gain,
                              max_yaw_deg=self.number(table, "max_yaw_deg", "pilot.max_yaw_deg", d.max_yaw_deg,
                                                      positive=True),
-                             stop_at_goal=self.boolean(table, "stop_at_goal", "pilot.stop_at_goal", d.stop_at_goal))
+                             stop_at_goal=self.boolean(table, "stop_at_goal", "pilot.stop_at_goal", d.stop_at_goal),
+                             avoid=self.boolean(table, "avoid", "pilot.avoid", d.avoid),
+                             lookahead_s=self.number(table, "lookahead_s", "pilot.lookahead_s", d.lookahead_s,
+                                                     positive=True),
+                             margin_m=self.number(table, "margin_m", "pilot.margin_m", d.margin_m, positive=True))
 
     def start(self, data: dict, level: Level, config: SimConfig) -> tuple[np.ndarray | None, float | None]:
         table = self.table(data, "start")
@@ -521,8 +538,9 @@ class Pilot:
 
     def __init__(self, level: Level, performer: Any, settings: PilotSettings | None = None,
                  heading_mode: str = "absolute", dead_zone_deg: float = 5.0,
-                 start: np.ndarray | None = None) -> None:
+                 start: np.ndarray | None = None, radius: float = CHARACTER_RADIUS) -> None:
         self.level = level
+        self.radius = radius
         self.performer = performer
         self.settings = settings or PilotSettings()
         self.mode = heading_mode
@@ -538,14 +556,16 @@ class Pilot:
         self.sent = math.nan
         self.next_update = 0.0
         self.arrived = False
+        self.side = 1.0              # the side it last went round an obstacle (+ left), tried first
 
     @property
     def target(self) -> np.ndarray | None:
         """The point steered for now, or None (no route, or arrived)."""
         return None if self.index >= len(self.route) else self.route[self.index]
 
-    def update(self, t: float, position: np.ndarray, heading: float) -> None:
-        """Advance along the route and, every `period` seconds, correct the torso angle."""
+    def update(self, t: float, position: np.ndarray, heading: float, speed: float = 1.0) -> None:
+        """Advance along the route and, every `period` seconds, correct the torso angle (speed, m/s:
+        the character's, for how far ahead to look for obstacles)."""
         if self.arrived:
             return
         if self.level.goal_center is not None and self.level.in_goal(position):
@@ -562,8 +582,47 @@ class Pilot:
         if self.target is None or t + 1e-9 < self.next_update:
             return
         self.next_update = t + self.settings.period
-        error = math.degrees(wrap_angle(bearing(position, self.target) - heading))
+        way = bearing(position, self.target)
+        if self.settings.avoid:
+            way = self.clear_bearing(position, way, speed)
+        error = math.degrees(wrap_angle(way - heading))
         self._send(self.correction(error))
+
+    def clear_bearing(self, position: np.ndarray, way: float, speed: float) -> float:
+        """The bearing (rad) to walk for the target at bearing `way`: the target's own if the way
+        ahead is clear, else the nearest bearing that is (up to AVOID_MAX_DEG either side, the side
+        last taken first, so it does not dither), else `way`.
+
+        A bearing is clear if the straight line ahead along it, out to `lookahead_s` at `speed`
+        (at least LOOKAHEAD_MIN_M, no further than the target), keeps the character's disc
+        `margin_m` off every obstacle, or at least no closer to one than it already is (so a
+        character already brushing an obstacle can still leave it). Without it the pilot walked
+        the demo tour's fast run wide and then into the boulder, sliding along it for a second.
+        """
+        s = self.settings
+        if self.level.polygons.count == 0 or self.target is None:
+            return way
+        here = np.asarray(position, dtype=float)
+        far = float(np.linalg.norm((self.target - here)[[0, 2]]))
+        reach = min(max(LOOKAHEAD_MIN_M, speed * s.lookahead_s), far)
+        if reach <= 1e-6:
+            return way
+        steps = np.arange(1, int(math.ceil(reach / LOOKAHEAD_STEP_M)) + 1) * LOOKAHEAD_STEP_M
+        steps = np.minimum(steps, reach)
+        mags = np.arange(0.0, AVOID_MAX_DEG + 1e-9, AVOID_STEP_DEG)
+        offsets = np.radians(np.concatenate([[0.0], np.ravel(np.column_stack([mags[1:] * self.side,
+                                                                             -mags[1:] * self.side]))]))
+        angles = way + offsets                                                   # (K,)
+        d = np.stack([np.sin(angles), np.zeros_like(angles), np.cos(angles)], axis=-1)   # (K, 3)
+        points = here[None, None] + steps[None, :, None] * d[:, None, :]        # (K, S, 3)
+        need = min(self.radius + s.margin_m, float(self.level.clearance(here)))
+        clear = np.all(self.level.clearance(points) >= need - 1e-9, axis=1)     # (K,)
+        if not clear.any():
+            return way
+        k = int(np.argmax(clear))                                                # the first clear one
+        if offsets[k] != 0.0:
+            self.side = math.copysign(1.0, offsets[k])
+        return float(angles[k])
 
     def correction(self, error: float) -> float:
         """The torso angle (degrees) for a seen heading error (degrees, + the target is to the left)."""
@@ -588,7 +647,8 @@ def make_pilot(scenario: Scenario, performer: Any) -> Pilot | None:
         return None
     loc = scenario.config.locomotion
     dz = loc.dead_zone_deg if loc.heading_mode == "rate" else loc.absolute_dead_zone_deg
-    return Pilot(scenario.level, performer, scenario.pilot, loc.heading_mode, dz, scenario.start_position)
+    return Pilot(scenario.level, performer, scenario.pilot, loc.heading_mode, dz, scenario.start_position,
+                 radius=loc.radius)
 
 
 # ------------------------------------------------------------------------------------ the runner
@@ -632,7 +692,7 @@ def run_scenario(scenario: Scenario, *, gestures: Iterable[Any] = (),
             sim.tick(scenario.dt)
             loc = sim.locomotion
             if pilot is not None:
-                pilot.update(sim.t, loc.position, loc.heading)
+                pilot.update(sim.t, loc.position, loc.heading, loc.speed)
             recorder.record(sim)
             if progress is not None:
                 progress(sim.t, scenario.duration)

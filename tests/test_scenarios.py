@@ -17,7 +17,8 @@ import pytest
 
 from game.errors import ScenarioError
 from game.scenario import (METRIC_KEYS, Pilot, PilotSettings, bearing, check_expectations, first_target,
-                           load_scenario, passed, route, run_scenario, save_result, shipped_scenarios)
+                           load_scenario, passed, route, run_scenario, save_result, scenario_from_dict,
+                           shipped_scenarios)
 from game.trace import NPZ_KEYS, compute_metrics, start_latency, stepping_bouts, stop_latency
 from tests.conftest import shared
 
@@ -228,6 +229,61 @@ def test_absolute_pilot_integrates_the_error_and_stops_at_the_goal():
     assert pilot.arrived
     assert ("stop", (), {}) in p.commands
     assert p.commands[-1][2]["yaw_deg"] == 0.0
+
+
+def test_pilot_steers_round_an_obstacle_in_its_way_and_straight_when_the_way_is_clear():
+    from game.level import load_level
+
+    demo = load_level("demo")                  # the pillar: a 0.45 m cylinder at (2, -1)
+    pilot = Pilot(demo, FakePerformer(), PilotSettings())
+    pilot.route, pilot.index = np.array([[2.0, 0.0, 2.0]]), 0
+    here = np.array([2.0, 0.0, -2.8])             # the pillar 1.35 m ahead, within the look-ahead
+    way = bearing(here, pilot.target)
+    chosen = pilot.clear_bearing(here, way, 1.0)
+    assert chosen != pytest.approx(way)
+    need = pilot.radius + pilot.settings.margin_m
+
+    def ahead(b):
+        return here + np.arange(0.25, 1.6, 0.25)[:, None] * np.array([math.sin(b), 0.0, math.cos(b)])
+
+    assert demo.clearance(ahead(chosen)).min() >= need - 1e-9
+    closer = chosen - math.copysign(math.radians(10.0), chosen - way)
+    assert demo.clearance(ahead(closer)).min() < need          # the nearest clear bearing, not any
+    pilot.route = np.array([[0.0, 0.0, -9.0]])                # open ground ahead: the target's bearing
+    here = np.array([0.0, 0.0, -11.0])
+    assert pilot.clear_bearing(here, bearing(here, pilot.target), 1.0) == bearing(here, pilot.target)
+    off = Pilot(demo, FakePerformer(), PilotSettings(avoid=False))
+    off.route, off.index = np.array([[2.0, 0.0, 2.0]]), 0
+    off.update(0.0, np.array([2.0, 0.0, -2.8]), way)
+    assert off.performer.commands[-1][2]["yaw_deg"] == pytest.approx(0.0)   # it would walk into the pillar
+
+
+@pytest.mark.slow
+def test_demo_tour_never_touches_an_obstacle():
+    """The demo tour used to run wide into the boulder and slide along it (a second at half
+    speed): its run leg now ends before the turn there, and the pilot looks ahead for obstacles."""
+    tr = result_of("demo").trace
+    assert not tr.collided.any()
+
+
+def test_a_blocked_character_turns_on_the_spot_with_rate_heading(tmp_path):
+    """Stopped at the wall, stepping on with the torso turned: rate heading turns the character
+    where it stands until the way is clear, and it walks on along the wall (before: it stood
+    facing the wall for good)."""
+    sc = scenario_from_dict({
+        "format": 1, "name": "turn_away", "level": "wall", "duration": 14.0, "end_at_goal": False,
+        "source": {"spec": "performer:3", "timeline": [
+            {"t": 0.0, "action": "stand"}, {"t": 1.0, "action": "walk", "cadence": 1.7},
+            {"t": 9.0, "action": "turn", "yaw_deg": 40.0}]},
+        "settings": {"locomotion": {"heading_mode": "rate"}}})
+    res = run_scenario(sc)
+    tr = res.trace
+    at_wall = (tr.t > 8.0) & (tr.t < 9.0)
+    assert np.all(tr.state[at_wall] == "puppetry")                     # stopped at the wall first
+    late = tr.t > 12.0
+    assert np.any(tr.state[late] == "walking")                          # and walks again
+    assert abs(tr.root_position[-1, 0] - tr.root_position[at_wall][-1, 0]) > 1.0   # along the wall
+    assert res.metrics["collisions"] == 0
 
 
 def test_expectations():
