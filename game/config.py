@@ -148,12 +148,19 @@ class FootLockSettings:
     settle_speed:    a stance foot locks once its animated speed is under this (m/s); the
                      default locks at the landing itself, before the mocap's heel roll (and the
                      shipped walk's 7 cm sideways jump of the landed foot)
+    ground:          the ground contact: a sole the animation puts below the ground (y = 0; the
+                     shipped run clip lands 4 cm deep) is lifted by the leg IK onto a soft floor
+                     (`ik.soft_floor`), locked or not; soles above the ground are left as they are
+    ground_allowance: how deep that soft floor lets a sole go at most (m): the lift eases in
+                     (C1) from the ground down, so it starts without a kink; 0 is a hard clamp
     """
 
     enabled: bool = True
     halflife: float = 0.06
     unlock_distance: float = 0.12
     settle_speed: float = 3.0
+    ground: bool = True
+    ground_allowance: float = 0.005
 
 
 @dataclass(frozen=True)

@@ -12,6 +12,12 @@ animated world rotation. An anchor further than `unlock_distance` from the anima
 turn, an inertialized switch) is dragged after it by the excess, so the leg never stretches. The
 foot is released when the mocap lifts it: the lock's weight then springs to zero with the
 halflife, so the foot glides back onto the animation (no pop); it locks again in its next stance.
+
+The ground contact (settings.ground), locked or not: a foot whose sole (the foot joint less the
+character's sole_height) the animation puts below the ground (the shipped run clip lands 4 cm
+deep, and a gait switch's inertialization adds to it) has its target raised onto
+`ik.soft_floor` and its leg solved by the same IK: the knee bends to absorb the landing. Soles on
+or above the ground are untouched, and the lift eases in from zero, so it never pops.
 """
 
 from __future__ import annotations
@@ -28,7 +34,8 @@ from game.motion import ik, kernels, kinematics, springs
 
 
 def foot_lock_update(lock: FootLock, contacts: np.ndarray, anim: np.ndarray, dt: float,
-                     settings: FootLockSettings) -> tuple[FootLock, np.ndarray]:
+                     settings: FootLockSettings, sole_height: np.ndarray | None = None
+                     ) -> tuple[FootLock, np.ndarray]:
     """Pure: the new lock state and the (2, 3) foot targets, from the mocap's stance feet
     `contacts` (2,) and the animated foot joint positions `anim` (2, 3); or of C characters at once
     (a FootLock of (C, 2) arrays, contacts (C, 2), anim (C, 2, 3)).
@@ -37,7 +44,9 @@ def foot_lock_update(lock: FootLock, contacts: np.ndarray, anim: np.ndarray, dt:
     lock starts without a jump; it is held while the mocap keeps it down, and released when the
     mocap lifts it. An anchor more than unlock_distance from the animated foot is dragged after it
     (by the excess), so the leg never has to stretch. The lock holds the foot's ground position;
-    its height follows the animation (the heel still rises before toe-off).
+    its height follows the animation (the heel still rises before toe-off). With `sole_height`
+    ((2,) or (C, 2): the feet's rest heights over their soles) and settings.ground, a target whose
+    sole is below the ground is raised onto ik.soft_floor.
     """
     contacts = np.asarray(contacts, dtype=bool)
     prev = np.where(np.isfinite(lock.previous), lock.previous, anim)
@@ -58,6 +67,9 @@ def foot_lock_update(lock: FootLock, contacts: np.ndarray, anim: np.ndarray, dt:
     weight = np.where(locked, 1.0, np.clip(w_dec, 0.0, 1.0))
     velocity = np.where(locked | held, 0.0, v_dec)
     target = anim + (anchor - anim) * weight[..., None] * np.array([1.0, 0.0, 1.0])
+    if sole_height is not None and settings.ground:
+        sole = np.asarray(sole_height, dtype=float)
+        target[..., 1] = sole + ik.soft_floor(target[..., 1] - sole, settings.ground_allowance)
     return FootLock(locked, anchor, weight, velocity, anim.copy(), spent), target
 
 
@@ -119,7 +131,7 @@ class FootLockSystem(esper.Processor):
         else:
             g_rot, g_pos = kinematics.forward(local_rot, local_pos.copy(), skel.parents, skel.levels)
         out = [(g_rot[k], g_pos[k]) for k in range(len(rows))]
-        if s.enabled:
+        if s.enabled or s.ground:
             locking = []
             for k, (ent, _, _, _) in enumerate(rows):
                 lock = esper.try_component(ent, FootLock)
@@ -127,7 +139,8 @@ class FootLockSystem(esper.Processor):
                     continue
                 char = esper.component_for_entity(ent, Character)
                 gait = esper.try_component(ent, Gait)
-                contacts = gait.contacts if gait is not None and gait.weight > 0.5 else np.zeros(2, bool)
+                contacts = (gait.contacts if s.enabled and gait is not None and gait.weight > 0.5
+                            else np.zeros(2, bool))
                 locking.append((k, lock, char, contacts))
             if locking:
                 self.lock_feet(locking, skel, g_rot, g_pos, out, dt)
@@ -137,7 +150,8 @@ class FootLockSystem(esper.Processor):
     def lock_feet(self, locking: list, skel: Skeleton, g_rot: np.ndarray, g_pos: np.ndarray, out: list,
                   dt: float) -> None:
         """The lock update of every locking character at once (foot_lock_update over (L, 2)), then
-        the legs of those with a lock in force solved onto their targets (ik.place_legs)."""
+        the legs of those with a lock in force or a sole lifted off the ground's soft floor solved
+        onto their targets (ik.place_legs)."""
         s = self.settings
         fields = ("locked", "anchor", "weight", "velocity", "previous", "spent")
         if kernels.AVAILABLE:                  # the same step in one compiled call (kernels.foot_lock)
@@ -154,8 +168,9 @@ class FootLockSystem(esper.Processor):
         batch = FootLock(*(np.array([getattr(lock, f) for _, lock, _, _ in locking]) for f in fields))
         contacts = np.array([c for *_, c in locking], dtype=bool)
         anim = np.array([g_pos[k, char.feet] for k, _, char, _ in locking])
-        new, target = foot_lock_update(batch, contacts, anim, dt, s)
-        weight_on = (new.weight > 1e-4).any(axis=-1).tolist()
+        sole = np.array([np.asarray(char.sole_height, dtype=float) for _, _, char, _ in locking])
+        new, target = foot_lock_update(batch, contacts, anim, dt, s, sole)
+        weight_on = ((new.weight > 1e-4) | (target[..., 1] > anim[..., 1])).any(axis=-1).tolist()
         for i, (k, lock, char, _) in enumerate(locking):
             lock.locked, lock.anchor, lock.weight = new.locked[i], new.anchor[i], new.weight[i]
             lock.velocity, lock.previous, lock.spent = new.velocity[i], new.previous[i], new.spent[i]
@@ -171,13 +186,15 @@ class FootLockSystem(esper.Processor):
         character in one call (tests/motion/test_kernels.py checks it against them)."""
         s = self.settings
         rows = [k for k, *_ in locking]
-        hips, knees, feet, knee_off, foot_off, below, side = self._leg_batch(skel, [char for _, _, char, _ in locking])
+        hips, knees, feet, knee_off, foot_off, sole, below, side = self._leg_batch(
+            skel, [char for _, _, char, _ in locking])
         if rows != list(range(len(g_pos))):       # (the kernel copies what it is given: all, as they are)
             g_rot, g_pos = g_rot[rows], g_pos[rows]
         rot, pos, *state = kernels.foot_lock(
             g_rot, g_pos, hips, knees, feet, knee_off, foot_off, below, side,
             batch.locked, batch.anchor, batch.weight, batch.velocity, batch.previous, batch.spent,
-            contacts, float(dt), float(s.settle_speed), float(s.unlock_distance), float(s.halflife))
+            contacts, float(dt), float(s.settle_speed), float(s.unlock_distance), float(s.halflife),
+            sole, bool(s.ground), float(s.ground_allowance))
         locked, anchor, weight, velocity, previous, spent = state
         for i, (k, lock, _, _) in enumerate(locking):
             lock.locked, lock.anchor, lock.weight = locked[i], anchor[i], weight[i]
@@ -186,7 +203,7 @@ class FootLockSystem(esper.Processor):
 
     def _leg_batch(self, skel: Skeleton, chars: list[Character]) -> tuple:
         """The static leg arrays of these characters stacked for the kernel (hips, knees, feet, knee
-        offsets, foot offsets: (C, 2) and (C, 2, 3)) and the skeleton's below/side: made once per
+        offsets, foot offsets, sole heights: (C, 2) and (C, 2, 3)) and the skeleton's below/side: made once per
         skeleton and set of characters (the entry holds them, so their ids stay theirs)."""
         key = (id(skel), *map(id, chars))
         hit = self._leg_batches.get(key)
@@ -194,19 +211,20 @@ class FootLockSystem(esper.Processor):
             if len(self._leg_batches) >= 64:
                 self._leg_batches.clear()
             legs = [self._leg_arrays(skel, char) for char in chars]
-            arrays = (*(np.array([leg[i] for leg in legs]) for i in range(5)), legs[0][5], legs[0][6])
+            arrays = (*(np.array([leg[i] for leg in legs]) for i in range(6)), legs[0][6], legs[0][7])
             hit = self._leg_batches[key] = (skel, list(chars), arrays)
         return hit[2]
 
     def _leg_arrays(self, skel: Skeleton, char: Character) -> tuple:
         """The static leg arrays kernels.foot_lock reads, made once per skeleton and character:
-        hips, knees, feet (int64), the knees' and feet's rest offsets, the joints below the feet
-        and which foot each follows."""
+        hips, knees, feet (int64), the knees' and feet's rest offsets, the feet's sole heights, the
+        joints below the feet and which foot each follows."""
         key = (id(skel), id(char))
         if key not in self._legs:
             knees, feet = np.asarray(char.knees, dtype=np.int64), np.asarray(char.feet, dtype=np.int64)
             offsets = np.asarray(skel.offsets, dtype=float)
             below, side = self._subtrees(skel, char.feet)
             self._legs[key] = (np.asarray(skel.parents, dtype=np.int64)[knees], knees, feet, offsets[knees],
-                               offsets[feet], below.astype(np.int64), side.astype(np.int64))
+                               offsets[feet], np.asarray(char.sole_height, dtype=float).reshape(2),
+                               below.astype(np.int64), side.astype(np.int64))
         return self._legs[key]

@@ -68,6 +68,17 @@ def two_bone_ik_numpy(a: np.ndarray, b: np.ndarray, c: np.ndarray, t: np.ndarray
     return quat.normalize(quat.mul(r2, g_a)), quat.normalize(quat.mul(r2, quat.mul(r1, g_b)))
 
 
+def soft_floor(sole: np.ndarray, allowance: float) -> np.ndarray:
+    """Sole heights (...) above the ground (y = 0) put onto a soft floor: unchanged at or above the
+    ground; below it -a (1 - exp(s / a)), which meets the identity with the same slope at s = 0
+    (C1: a foot sinking into the ground is caught without a kink) and never goes below -a
+    (a = `allowance`, m; a <= 0 clamps hard at 0)."""
+    s = np.asarray(sole, dtype=float)
+    if allowance <= 0.0:
+        return np.maximum(s, 0.0)
+    return np.where(s >= 0.0, s, -allowance * -np.expm1(np.minimum(s, 0.0) / allowance))
+
+
 def place_legs(g_rot: np.ndarray, g_pos: np.ndarray, hips: np.ndarray, knees: np.ndarray, feet: np.ndarray,
                offsets: np.ndarray, target: np.ndarray, below: np.ndarray, side: np.ndarray
                ) -> tuple[np.ndarray, np.ndarray]:

@@ -900,13 +900,16 @@ def decay_and_apply(offset_rot, offset_vel, offset_pos, offset_pos_vel, y, e, dt
 
 @_njit
 def foot_lock(g_rot, g_pos, hips, knees, feet, knee_off, foot_off, below, side, locked, anchor, weight, velocity,
-              previous, spent, contacts, dt, settle_speed, unlock_distance, halflife):
+              previous, spent, contacts, dt, settle_speed, unlock_distance, halflife, sole, ground, allowance):
     """systems.footlock's lock step for C characters of one skeleton (its NumPy reference is
     foot_lock_update then ik.place_legs): each stance foot locks once slower than settle_speed,
     its anchor dragged after the animation beyond unlock_distance, the lock weight a decaying
-    spring once released; the legs with a lock in force solved onto their targets.
+    spring once released; with `ground`, a target whose sole (the foot joint less `sole`) is below
+    y = 0 raised onto ik.soft_floor (`allowance`); the legs with a lock in force or a lifted foot
+    solved onto their targets.
     Per character: g_rot (C, J, 4), g_pos (C, J, 3) world, hips/knees/feet (C, 2), knee_off and
-    foot_off (C, 2, 3) rest offsets; lock state (C, 2) and (C, 2, 3); contacts (C, 2) bool.
+    foot_off (C, 2, 3) rest offsets, sole (C, 2) the feet's rest heights over their soles; lock
+    state (C, 2) and (C, 2, 3); contacts (C, 2) bool.
 
     Returns (g_rot, g_pos, locked, anchor, weight, velocity, previous, spent), new arrays.
     """
@@ -947,6 +950,10 @@ def foot_lock(g_rot, g_pos, hips, knees, feet, knee_off, foot_off, below, side, 
             n_velocity[c, f] = 0.0 if (now or held) else v_dec
             target[f, 0] = anim[0] + (n_anchor[c, f, 0] - anim[0]) * n_weight[c, f]
             target[f, 1] = anim[1]
+            h = anim[1] - sole[c, f]
+            if ground and h < 0.0:            # ik.soft_floor
+                target[f, 1] = sole[c, f] + (-allowance * -math.expm1(h / allowance) if allowance > 0.0 else 0.0)
+                on = on or target[f, 1] > anim[1]
             target[f, 2] = anim[2] + (n_anchor[c, f, 2] - anim[2]) * n_weight[c, f]
             n_previous[c, f] = anim
             on = on or n_weight[c, f] > 1e-4

@@ -69,3 +69,17 @@ def test_knee_keeps_bending_forward_when_the_target_comes_closer():
     np.testing.assert_allclose(c2, t, atol=1e-6)
     knee_side = np.sign(np.dot(np.cross(c - a, b - a), [1, 0, 0]))
     assert np.sign(np.dot(np.cross(c2 - a, b2 - a), [1, 0, 0])) == knee_side
+
+
+def test_soft_floor_leaves_soles_above_the_ground_and_catches_sinking_ones_smoothly():
+    a = 0.005
+    s = np.linspace(-0.1, 0.05, 3001)
+    f = ik.soft_floor(s, a)
+    np.testing.assert_array_equal(f[s >= 0], s[s >= 0])               # on or above the ground: untouched
+    assert f.min() >= -a                                              # never deeper than the allowance
+    assert f[0] == pytest.approx(-a, abs=1e-9)
+    assert np.all(f >= s)                                             # only lifts
+    assert np.all(np.diff(f) > 0)                                     # keeps the order
+    slope = np.diff(f) / np.diff(s)
+    assert np.max(np.abs(np.diff(slope))) < 0.01                      # C1: no kink at the ground
+    np.testing.assert_array_equal(ik.soft_floor(s, 0.0), np.maximum(s, 0.0))

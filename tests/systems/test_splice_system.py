@@ -125,6 +125,37 @@ def test_footlock_system_holds_a_planted_foot_while_the_body_moves_on(world, spe
     np.testing.assert_allclose(bones, rest, atol=1e-9)
 
 
+def test_footlock_system_lifts_a_sole_below_the_ground_onto_the_floor_by_bending_the_knee(world, spec):
+    sk = spec.skeleton
+    j = len(sk)
+    rot = quat.identity((j,))
+    rot[spec.hips] = quat.from_axis_angle(np.array([1.0, 0, 0]), 0.3)
+    rot[spec.knees] = quat.from_axis_angle(np.array([1.0, 0, 0]), -0.6)
+    pose = Pose(rot, spec.plan.p0.copy())
+    ent = esper.create_entity(sk, pose, GlobalPose(quat.identity((j,)), np.zeros((j, 3))), FootLock(),
+                              Gait(weight=1.0), Character("t", spec.feet, spec.hips, spec.knees, spec.sole_height,
+                                                          spec.lower_body))
+    esper.add_processor(FootLockSystem(FootLockSettings()))
+    esper.process(DT)
+    gp = esper.component_for_entity(ent, GlobalPose)
+    rest = gp.positions[spec.feet].copy()
+    sole = rest[:, 1] - spec.sole_height
+    for depth in (0.005, 0.04):           # the pelvis sinks: the animated soles 0.5 and 4 cm into the ground
+        pose.root_position = spec.plan.p0 - np.array([0.0, depth + sole.max(), 0.0])
+        esper.process(DT)
+        feet = gp.positions[spec.feet]
+        got = feet[:, 1] - spec.sole_height
+        assert np.all(got < 0.0)                                          # eased in, not snapped up
+        assert np.all(got >= -FootLockSettings().ground_allowance)
+        np.testing.assert_allclose(feet[:, [0, 2]], rest[:, [0, 2]], atol=1e-3)   # lifted, not moved
+        assert not esper.component_for_entity(ent, FootLock).locked.any()
+        bones = np.linalg.norm(gp.positions[1:] - gp.positions[sk.parents[1:]], axis=-1)
+        np.testing.assert_allclose(bones, np.linalg.norm(sk.offsets[1:], axis=-1), atol=1e-9)
+    pose.root_position = spec.plan.p0.copy()                  # above the ground again: the animation
+    esper.process(DT)
+    np.testing.assert_allclose(gp.positions[spec.feet], rest, atol=1e-12)
+
+
 # -- scenarios ------------------------------------------------------------------------------------
 
 def _report(name: str, f: dict) -> None:
@@ -332,9 +363,14 @@ def test_stop_and_go(spec):
     assert f["skate_planted"] <= 0.005
 
 
-def test_running_in_place_switches_to_the_run_blend_space_without_a_pop(spec):
-    rec = sc.run([(0.0, "stand"), (1.0, *WALK), (4.0, "run", {"cadence": 3.0}), (8.0, "stand")], 8.0,
-                 character=spec)
+@pytest.fixture(scope="module")
+def walk_run(spec):
+    return sc.run([(0.0, "stand"), (1.0, *WALK), (4.0, "run", {"cadence": 3.0}), (8.0, "stand")], 8.0,
+                  character=spec)
+
+
+def test_running_in_place_switches_to_the_run_blend_space_without_a_pop(walk_run):
+    rec = walk_run
     a = rec.arrays()
     running = a["gait"] == "run"
     assert running[-30:].all()
@@ -349,3 +385,18 @@ def test_running_in_place_switches_to_the_run_blend_space_without_a_pop(spec):
     _report("walk-run", f)
     assert f["upper_deg"] <= 0.5
     assert f["seam_ratio"] <= 1.15                                          # the switch is inertialized
+
+
+def test_running_in_place_keeps_the_soles_on_the_ground(walk_run):
+    """The shipped run clip lands its ankles 4 cm under its own ground (and a walk-to-run switch's
+    inertialization adds ~1.5 cm): the foot IK's ground contact holds every sole within its soft
+    floor's allowance of the ground (was -3.9 cm here, -7.2 cm in the hour-long soak)."""
+    a = walk_run.arrays()
+    sole = a["feet"][..., 1] - walk_run.sole_height
+    running = a["gait"] == "run"
+    assert running.sum() > 30
+    assert sole[running].min() >= -0.01
+    assert sole.min() >= -0.01
+    # the knee bend that lifts the landing foot is no pop: the lower body's angular speed at the
+    # avatar's landings stays within the mocap's own (as test_running_in_place_... checks, <= 1.15)
+    assert sc.figures(walk_run)["seam_ratio"] <= 1.15
