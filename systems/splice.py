@@ -74,7 +74,15 @@ class SpliceSystem(esper.Processor):
         s = self.settings
         blocked = loc is not None and loc.blocked
         navigating = nav.active and lib is not None and bool(lib.spaces) and not blocked
-        state.ramp = sp.transition_ramp(state.ramp, navigating, dt, s.transition_s)
+        if navigating:
+            state.fading = False
+        elif not state.fading and state.active and state.mocap is not None and lib is not None:
+            # the fade out starts: its time from how far the legs must travel (fade_out_time)
+            state.fading = True
+            state.fade_s = sp.fade_out_time(puppet.rotations[lib.joints], state.mocap,
+                                            lib.reference_speed[:-1], s.transition_s, s.fade_out_max_s)
+        fade = s.transition_s if navigating else max(state.fade_s, s.transition_s)
+        state.ramp = sp.transition_ramp(state.ramp, navigating, dt, fade)
         gait.weight = float(sp.smoothstep(state.ramp))
         gait.landed, gait.landed_t = -1, float("nan")
         pose.root_position = puppet.root_position
@@ -119,8 +127,10 @@ class SpliceSystem(esper.Processor):
         rate = sp.playback_rate(target, S, D, cadence, err, max_time_scale=s.max_time_scale,
                                 sync_band=s.sync_band, horizon=horizon, sync=s.step_sync and navigating,
                                 priority=s.sync_priority, phase_band=s.phase_band)
-        if not navigating:
-            rate = min(rate, gait.clip_speed / max(S, 1e-6))
+        if navigating:
+            state.fade_rate = rate
+        else:                   # fading out: never faster than when it started, slowing with the weight
+            rate = min(rate, state.fade_rate) * gait.weight
         g_new = g + dt * rate / max(D, 1e-6)
         # the heading frames at g: last tick's sample when it was taken for this cycle and blend
         same = state.track is not None and state.track_key == (lead, id(w), round(g, 12))
