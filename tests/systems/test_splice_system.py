@@ -250,6 +250,25 @@ def test_a_dropout_stop_never_speeds_the_character_up(spec):
 
 
 @pytest.mark.realdata
+def test_bandai_curved_walk_fades_back_to_puppetry_without_a_spike():
+    """Stopping out of a curved walk, the Bandai hips used to spin at 1.37x the mocap's 99th
+    percentile as a fixed 0.3 s fade swung them from mid-stride to the user's standing legs; the
+    fade now takes as long as that travel needs and the stride slows with it."""
+    from game.character import bandai_character
+
+    folder = shared("mocap", "bandai", "dataset-2")
+    bandai = bandai_character(sorted(folder.glob("dataset-2_walk_*.bvh")))
+    rec = sc.run([(0.0, "stand"), (1.0, *WALK), (3.5, "turn", {"yaw_deg": 35.0}), (9.0, "stand")], 11.0,
+                 character=bandai)
+    f = sc.figures(rec, settle=1.0, until=8.9)
+    _report("curve-stop/bandai", f)
+    assert f["transition_ratio"] <= 1.1
+    a = rec.arrays()
+    t, v = a["t"], a["speed"]
+    assert t[(t > 9.0) & (v < 0.05)][0] < 10.2                  # and it still comes to rest promptly
+
+
+@pytest.mark.realdata
 def test_straight_walk_bandai_multi_speed_set():
     from game.character import bandai_character
 
