@@ -64,7 +64,8 @@ class Gestures:
 class Stepping:
     """Measures of the user's stepping (paper §3.3.2). Written by WalkInPlaceSystem.
 
-    cadence:     steps per second (from the median interval between landings of opposite feet)
+    cadence:     steps per second (from the intervals between landings of opposite feet:
+                 game.motion.gesture.step_period)
     lift:        peak lift of the last step (m; knee lift in adaptive contact mode, sole height in
                  faithful mode)
     height:      peak sole height of the last step (m)
