@@ -83,9 +83,9 @@ class SpliceSettings:
 
     transition_s:   blend time between puppetry and walking, in and out (s); the weight is a
                     smoothstep over it, so it starts and ends with zero slope
-    fade_out_max_s: the fade back to puppetry takes longer where the two poses differ, so the
-                    blend turns no leg joint faster than half the mocap's own 99th-percentile
-                    speed (game.motion.splice.fade_out_time), up to this long (s)
+    transition_max_s: a transition takes longer where the two poses differ, so the blend
+                    turns no leg joint (nor the pelvis) faster than 0.3 x the mocap's own
+                    99th-percentile speed (game.motion.splice.transition_time), up to this long (s)
     max_time_scale: outside the examples' speeds, playback is time-scaled by at most this factor
                     (and at least its inverse) to reach the target speed; beyond it the character
                     walks at the scaled clip's speed (slower or faster than asked)
@@ -114,7 +114,7 @@ class SpliceSettings:
     """
 
     transition_s: float = 0.3
-    fade_out_max_s: float = 0.6
+    transition_max_s: float = 0.8
     max_time_scale: float = 1.4
     step_sync: bool = True
     sync_priority: str = "phase"

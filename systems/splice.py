@@ -28,7 +28,7 @@ from components.pose import Pose
 from components.puppet import Puppet
 from components.splice import Gait, Motion, SpliceState
 from game.clock import Clock
-from game.motion import blend, springs
+from game.motion import blend, quat, springs
 from game.motion import splice as sp
 from typing import TYPE_CHECKING
 
@@ -75,13 +75,17 @@ class SpliceSystem(esper.Processor):
         blocked = loc is not None and loc.blocked
         navigating = nav.active and lib is not None and bool(lib.spaces) and not blocked
         if navigating:
+            if state.fading or state.ramp <= 0.0:
+                state.fade_in_s = 0.0           # a fade in starts: timed on its first pose (below)
             state.fading = False
         elif not state.fading and state.active and state.mocap is not None and lib is not None:
-            # the fade out starts: its time from how far the legs must travel (fade_out_time)
+            # the fade out starts: its time from how far the legs must travel (transition_time)
             state.fading = True
-            state.fade_s = sp.fade_out_time(puppet.rotations[lib.joints], state.mocap,
-                                            lib.reference_speed[:-1], s.transition_s, s.fade_out_max_s)
-        fade = s.transition_s if navigating else max(state.fade_s, s.transition_s)
+            state.fade_s = self._transition_time(puppet, state, lib, loc)
+        if navigating:
+            fade = state.fade_in_s if state.fade_in_s > 0.0 else s.transition_s
+        else:
+            fade = max(state.fade_s, s.transition_s)
         state.ramp = sp.transition_ramp(state.ramp, navigating, dt, fade)
         gait.weight = float(sp.smoothstep(state.ramp))
         gait.landed, gait.landed_t = -1, float("nan")
@@ -129,8 +133,12 @@ class SpliceSystem(esper.Processor):
                                 priority=s.sync_priority, phase_band=s.phase_band)
         if navigating:
             state.fade_rate = rate
-        else:                   # fading out: never faster than when it started, slowing with the weight
-            rate = min(rate, state.fade_rate) * gait.weight
+        else:
+            # fading out: never faster than when it started, and slowing to a halt over the
+            # shortest transition time even when the legs take longer to settle (so the
+            # character stops as soon as before: a lost user stops it within 0.5 s)
+            gone = (1.0 - state.ramp) * max(state.fade_s, s.transition_s) / s.transition_s
+            rate = min(rate, state.fade_rate) * float(sp.smoothstep(max(0.0, 1.0 - gone)))
         g_new = g + dt * rate / max(D, 1e-6)
         # the heading frames at g: last tick's sample when it was taken for this cycle and blend
         same = state.track is not None and state.track_key == (lead, id(w), round(g, 12))
@@ -174,6 +182,8 @@ class SpliceSystem(esper.Processor):
             state.offset_rot, state.offset_vel, state.offset_pos, state.offset_pos_vel,
             s.inertialization_halflife, dt, rot, prot, ppos)
         gait.pelvis_rotation, gait.pelvis_position = state.pelvis_rot, state.pelvis_pos
+        if navigating and state.fade_in_s == 0.0:
+            state.fade_in_s = self._transition_time(puppet, state, lib, loc)
         mocap = np.array(puppet.rotations, dtype=float)
         mocap[joints] = state.mocap
         if gait.weight >= 1.0:                  # splice_pose's result then: the legs from mocap
@@ -266,6 +276,16 @@ class SpliceSystem(esper.Processor):
         w1 = self._weights(new, lead1, state)
         self._inertialize(state, _blend(old.examples[lead0], g0, w0), _blend(new.examples[lead1], g1, w1))
         gait.lead, gait.phase = lead1, g1
+
+    def _transition_time(self, puppet: Puppet, state: SpliceState, lib, loc: Locomotion | None) -> float:
+        """sp.transition_time of the puppet's legs and pelvis (placed in the puppet's frame) and
+        the mocap's (in the walking frame) as they are now."""
+        s = self.settings
+        frame, heading = (loc.frame_yaw, loc.heading) if loc is not None else (0.0, 0.0)
+        a = np.concatenate([puppet.rotations[lib.joints],
+                            quat.mul(quat.from_yaw(frame), puppet.rotations[0])[None]], axis=0)
+        b = np.concatenate([state.mocap, quat.mul(quat.from_yaw(heading), state.pelvis_rot)[None]], axis=0)
+        return sp.transition_time(a, b, lib.reference_speed, s.transition_s, s.transition_max_s)
 
     @staticmethod
     def _inertialize(state: SpliceState, src: tuple, dst: tuple) -> None:

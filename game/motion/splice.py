@@ -56,18 +56,19 @@ def transition_ramp(ramp: float, navigating: bool, dt: float, transition_s: floa
     return float(min(max(ramp + (step if navigating else -step), 0.0), 1.0))
 
 
-def fade_out_time(puppet: np.ndarray, mocap: np.ndarray, reference: np.ndarray, shortest: float,
-                  longest: float, allowance: float = 0.5) -> float:
-    """How long (s) the fade from the mocap legs back to the puppet's should take: at least
+def transition_time(puppet: np.ndarray, mocap: np.ndarray, reference: np.ndarray, shortest: float,
+                    longest: float, allowance: float = 0.3) -> float:
+    """How long (s) a transition between the puppet's pose and the mocap's should take: at least
     `shortest`, long enough that the blend itself turns no joint faster than `allowance` times
     the mocap's own 99th-percentile speed of that joint, at most `longest`.
 
-    puppet, mocap: (Jl, 4) the two local rotations of the lower-body joints as the fade starts;
-    reference: (Jl,) rad/s. The weight smoothstep(ramp) moves at most 1.5 / T per second, so a
-    joint whose two poses differ by an angle d turns at up to 1.5 d / T on top of its own motion.
-    The user stops with the knees wherever stepping in place left them, the character mid-stride:
-    over a fixed 0.3 s that term alone reached 2-3 rad/s at the Bandai hips (1.1-1.37x the
-    mocap's 99th percentile with the puppet's own motion)."""
+    puppet, mocap: (J, 4) the two rotations of the blended joints (the legs' locals, the pelvis's
+    world rotation) as the transition starts; reference: (J,) rad/s. The weight smoothstep(ramp)
+    moves at most 1.5 / T per second, so a joint whose two poses differ by an angle d turns at up
+    to 1.5 d / T on top of its own motion. The user stops with the knees wherever stepping in
+    place left them, the character mid-stride: over a fixed 0.3 s that term alone reached
+    2-3 rad/s at the Bandai hips (1.1-1.37x the mocap's 99th percentile with the puppet's own
+    motion)."""
     d = quat.angle_between(np.asarray(puppet, dtype=float), np.asarray(mocap, dtype=float))
     need = 1.5 * d / np.maximum(allowance * np.asarray(reference, dtype=float), 1e-6)
     return float(min(max(shortest, float(need.max()) if need.size else 0.0), max(longest, shortest)))

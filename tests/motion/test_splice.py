@@ -39,18 +39,19 @@ def test_transition_ramp_takes_transition_s_and_the_weight_eases_in_and_out():
     assert sp.transition_ramp(1.0, False, 0.15, ts) == pytest.approx(0.5)
 
 
-def test_fade_out_time_is_as_long_as_the_legs_travel_needs_within_its_bounds():
+def test_transition_time_is_as_long_as_the_travel_needs_within_its_bounds():
     legs = quat.from_axis_angle(np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.1, 0.2]))
     ref = np.array([4.0, 4.0, 8.0])
-    assert sp.fade_out_time(legs, legs, ref, 0.3, 0.6) == pytest.approx(0.3)       # the same pose
-    # 0.4 rad at a 4 rad/s joint: 1.5 x 0.4 / (0.5 x 4) = 0.3 s; 0.6 rad: 0.45 s; 1.2 rad: capped
-    for angle, want in ((0.4, 0.3), (0.6, 0.45), (1.2, 0.6)):
+    assert sp.transition_time(legs, legs, ref, 0.3, 0.8) == pytest.approx(0.3)      # the same pose
+    # d rad at a 4 rad/s joint: 1.5 d / (0.3 x 4) = 1.25 d s: 0.2 rad -> the shortest, 0.4 -> 0.5,
+    # 0.8 -> 1.0, capped at the longest
+    for angle, want in ((0.2, 0.3), (0.4, 0.5), (0.8, 0.8)):
         other = quat.mul(legs, quat.from_axis_angle(np.array([0.0, 0.0, 1.0]), np.array([angle, 0.0, 0.0])))
-        assert sp.fade_out_time(legs, other, ref, 0.3, 0.6) == pytest.approx(want)
-    # the peak of the blend's own term, 1.5 d / T, stays within half the reference
+        assert sp.transition_time(legs, other, ref, 0.3, 0.8) == pytest.approx(want)
+    # uncapped, the peak of the blend's own term, 1.5 d / T, is the allowance x the reference
     other = quat.mul(legs, quat.from_axis_angle(np.array([0.0, 0.0, 1.0]), np.array([0.5, 0.0, 0.0])))
-    t = sp.fade_out_time(legs, other, ref, 0.1, 5.0)
-    assert 1.5 * 0.5 / t == pytest.approx(0.5 * 4.0)
+    t = sp.transition_time(legs, other, ref, 0.1, 5.0, allowance=0.3)
+    assert 1.5 * 0.5 / t == pytest.approx(0.3 * 4.0)
 
 
 def test_phase_error_wraps_into_plus_minus_one_step():

@@ -48,11 +48,27 @@ class Recording:
     lower: np.ndarray | None = None
     parents: np.ndarray | None = None
     reference_speed: np.ndarray | None = None
+    reference_max: np.ndarray | None = None             # the examples' own largest speeds (rad/s)
     landing_speed: np.ndarray | None = None
     joints: np.ndarray | None = None
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {k: np.array(v) for k, v in self.__dict__.items() if isinstance(v, list)}
+
+
+def reference_max(lib) -> np.ndarray:
+    """(Jl + 1,) the examples' own largest angular speeds, lower-body joints and pelvis (rad/s),
+    remembered per library (reference_angular_speed at the 100th percentile)."""
+    key = id(lib)
+    hit = _MAX.get(key)
+    if hit is None or hit[0] is not lib:
+        from game.motion.splice import reference_angular_speed
+
+        hit = _MAX[key] = (lib, reference_angular_speed(lib.spaces, lib.joints, 30.0, 100.0))
+    return hit[1]
+
+
+_MAX: dict[int, tuple] = {}
 
 
 def run(timeline: list, seconds: float, *, character=None, level=None, config: SimConfig | None = None,
@@ -67,6 +83,7 @@ def run(timeline: list, seconds: float, *, character=None, level=None, config: S
         rec.parents = sim.components()["Skeleton"].parents
         lib = sim.get(Motion).library
         rec.reference_speed, rec.joints = lib.reference_speed, lib.joints
+        rec.reference_max = reference_max(lib)
         rec.landing_speed = lib.landing_speed
         lv = sim.level
 
@@ -164,18 +181,23 @@ def figures(rec: Recording, settle: float = 1.0, until: float = np.inf) -> dict[
         idx = np.searchsorted(t, [x for x, _ in rec.avatar_landings])
         for k in (-1, 0, 1):
             landing[np.clip(idx + k, 0, n - 1)] = True
-    ref = np.where(landing[:, None], np.maximum(rec.landing_speed, rec.reference_speed)[None, :],
-                   rec.reference_speed[None, :]) * np.maximum(a["rate"], 1.0)[:, None]
-    bound = np.maximum(ref[:, :-1], metrics.angular_speeds(a["puppet"], dt)[:, joints])
     # the pelvis (root world rotation, the spine seam's base): over the mocap's pelvis percentile
     # at the rate plus the heading's own turning, or the puppet pelvis's speed
     turn = np.abs(np.diff(np.unwrap(a["heading"]), prepend=a["heading"][0])) / dt
     root = metrics.angular_speeds(a["g_rot"][:, :1], dt)
-    root_bound = np.maximum(ref[:, -1] + turn,
-                            metrics.angular_speeds(a["puppet"][:, :1], dt)[:, 0])
     ang = np.concatenate([ang, root], axis=1)
-    bound = np.concatenate([bound, root_bound[:, None]], axis=1)
-    ratio = ang / bound
+    puppet_speed = metrics.angular_speeds(a["puppet"], dt)
+
+    def ratios(reference: np.ndarray, at_landings: np.ndarray) -> np.ndarray:
+        ref = np.where(landing[:, None], np.maximum(at_landings, reference)[None, :],
+                       reference[None, :]) * np.maximum(a["rate"], 1.0)[:, None]
+        bound = np.maximum(ref[:, :-1], puppet_speed[:, joints])
+        root_bound = np.maximum(ref[:, -1] + turn, puppet_speed[:, 0])
+        return ang / np.concatenate([bound, root_bound[:, None]], axis=1)
+
+    ratio = ratios(rec.reference_speed, rec.landing_speed)
+    # against the mocap's own maximum (SPEC §4's wording; the issue's is the 99th percentile)
+    ratio_max = ratios(rec.reference_max, rec.reference_max)
     wt = a["weight"]
 
     def window(idx: np.ndarray, k: int) -> np.ndarray:
@@ -187,6 +209,8 @@ def figures(rec: Recording, settle: float = 1.0, until: float = np.inf) -> dict[
     seams = np.flatnonzero(landing)
     out["transition_ratio"] = float(np.max(ratio[trans])) if len(trans) else float("nan")
     out["seam_ratio"] = float(np.max(ratio[seams])) if len(seams) else float("nan")
+    out["transition_ratio_max"] = float(np.max(ratio_max[trans])) if len(trans) else float("nan")
+    out["seam_ratio_max"] = float(np.max(ratio_max[seams])) if len(seams) else float("nan")
     out["penetrations"] = float(metrics.penetrations(a["penetration"]))
     out["distance"] = float(np.linalg.norm(a["position"][-1] - a["position"][0]))
     return out

@@ -182,8 +182,9 @@ def _check_walk(f: dict, own_skating: float) -> None:
     assert f["skate_spec"] <= own_skating + 0.05          # SPEC's literal ratio: the clips' own plus little
     assert f["phase_detected_frames"] <= 1.0              # in step with the user's detected landings
     assert f["phase_median_frames"] <= 1.5                # and with the performer's true ones
-    assert f["transition_ratio"] <= 1.15
-    assert f["seam_ratio"] <= 1.15
+    assert f["transition_ratio"] <= 1.05                  # the mocap's 99th percentile, 5% for the
+    assert f["seam_ratio"] <= 1.05                        # puppet's own jitter the blend carries
+    assert f["transition_ratio_max"] <= 1.05              # (and its maximum, SPEC §4's wording)
     assert f["speed_rmse"] <= 0.10                        # issue 5: tracking the target, in step
 
 
@@ -253,7 +254,8 @@ def test_a_dropout_stop_never_speeds_the_character_up(spec):
 def test_bandai_curved_walk_fades_back_to_puppetry_without_a_spike():
     """Stopping out of a curved walk, the Bandai hips used to spin at 1.37x the mocap's 99th
     percentile as a fixed 0.3 s fade swung them from mid-stride to the user's standing legs; the
-    fade now takes as long as that travel needs and the stride slows with it."""
+    fade now takes as long as that travel needs (sp.transition_time), while the stride still
+    slows to a halt in 0.3 s."""
     from game.character import bandai_character
 
     folder = shared("mocap", "bandai", "dataset-2")
@@ -262,10 +264,10 @@ def test_bandai_curved_walk_fades_back_to_puppetry_without_a_spike():
                  character=bandai)
     f = sc.figures(rec, settle=1.0, until=8.9)
     _report("curve-stop/bandai", f)
-    assert f["transition_ratio"] <= 1.1
+    assert f["transition_ratio"] <= 1.05
     a = rec.arrays()
     t, v = a["t"], a["speed"]
-    assert t[(t > 9.0) & (v < 0.05)][0] < 10.2                  # and it still comes to rest promptly
+    assert t[(t > 9.0) & (v < 0.05)][0] < 10.0                  # and it still comes to rest promptly
 
 
 @pytest.mark.realdata
