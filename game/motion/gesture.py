@@ -421,10 +421,13 @@ def step_period(landings: tuple, band: float = PERIOD_BAND) -> float:
 # (remembered: a pure function of the tuple, asked three times per tick while the landings stay)
 
 
-def current_period(state: WalkState) -> float:
-    """The stepping period: from valid landings, else from lift-offs (just after a "lift" start)."""
-    p = step_period(state.landings)
-    return p if math.isfinite(p) else step_period(state.lifts)
+def current_period(state: WalkState, band: float = PERIOD_BAND) -> float:
+    """The stepping period: from valid landings, else from lift-offs (just after a "lift" start).
+    The stop rules ask with band 1, the plain median: a mean also takes in the longer steps of a
+    user slowing down to stop, and the deadlines scaled by it then stopped the character 0.1 s
+    later (the cadence, hence the speed, wants the mean)."""
+    p = step_period(state.landings, band)
+    return p if math.isfinite(p) else step_period(state.lifts, band)
 
 
 def standing_deadline(period: float, settings: WalkSettings) -> float:
@@ -439,7 +442,7 @@ def brake_factor(state: WalkState, t: float, settings: WalkSettings) -> float:
     if state.phase != "walking" or not math.isfinite(state.both_down_since):
         return 1.0
     held = t - state.both_down_since
-    end = standing_deadline(current_period(state), settings)
+    end = standing_deadline(current_period(state, 1.0), settings)
     start = min(settings.brake_after, end)
     if held <= start:
         return 1.0
@@ -457,7 +460,7 @@ def stop_reason(state: WalkState, in_contact: np.ndarray, t: float, lost_for: fl
     s = settings
     if lost_for >= s.lost_stop:
         return "lost"
-    period = current_period(state)
+    period = current_period(state, 1.0)
     period = 0.6 if not math.isfinite(period) else period
     last = state.landings[-1][0] if state.landings else state.started_t
     if math.isfinite(state.started_t):

@@ -226,6 +226,22 @@ def test_step_period_ignores_a_missed_or_an_extra_landing():
     assert gs.step_period(((1.0, 0), (1.0, 1))) == 0.0      # two events on one frame: no division by 0
 
 
+def test_the_stop_rules_time_their_deadlines_by_the_median_step():
+    """A user slowing down to stop takes longer last steps: the mean of the gaps near the median
+    takes them in, the median does not (the deadlines scaled by the mean stopped 0.1 s later)."""
+    t = [0.0, 0.5, 1.0, 1.5, 2.05, 2.6]                 # the last two steps 10% longer
+    landings = tuple((x, k % 2) for k, x in enumerate(t))
+    assert gs.step_period(landings, 1.0) == pytest.approx(0.5)            # the median
+    assert gs.step_period(landings) == pytest.approx(0.52)                # the mean near it
+    st = gs.WalkState(landings=landings)
+    assert gs.current_period(st, 1.0) == pytest.approx(0.5)
+    s = gs.WalkSettings()
+    st = dataclasses.replace(st, phase="walking", both_down_since=3.0)
+    end = gs.standing_deadline(0.5, s)
+    assert gs.brake_factor(st, 3.0 + end - 1e-3, s) > 0.0
+    assert gs.brake_factor(st, 3.0 + end + 1e-3, s) == 0.0                # at the median's deadline
+
+
 def test_extend_chain_keeps_alternating_steps_of_the_last_t_window():
     def step(t, foot):
         return gs.Step(foot=foot, t=t, duration=0.3, support=1, peak=0.1, height=0.0, twist=0, tilt=0, reach=0,
