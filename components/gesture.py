@@ -65,14 +65,16 @@ class Stepping:
     """Measures of the user's stepping (paper §3.3.2). Written by WalkInPlaceSystem.
 
     cadence:     steps per second (from the intervals between landings of opposite feet:
-                 game.motion.gesture.step_period)
+                 game.motion.gesture.step_period), within the current bout of stepping; 0 when
+                 not walking in place and no landing came in the last T (systems.gesture.stepping_cadence)
     lift:        peak lift of the last step (m; knee lift in adaptive contact mode, sole height in
                  faithful mode)
     height:      peak sole height of the last step (m)
     duration:    foot-off time of the last step (s)
     travel:      D, the foot's path length over the last step (m)
     step_speed:  D / Δt of the last step (the paper's stepping speed, §3.3.2; reported, not used)
-    target_speed: the walking speed that this stepping asks for (speed_from_cadence x brake)
+    target_speed: the walking speed that this stepping asks for (speed_from_cadence x brake,
+                 bounded to what the clips walk in step); 0 when not walking in place
     brake:       the quick stop's ramp (1 while stepping, toward 0 when both feet stay down)
     user_height: the user's height estimate (m) used by the mapping
     last_landing: (2,) time of each foot's last valid landing (s), NaN if none

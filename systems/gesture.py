@@ -169,13 +169,15 @@ class WalkInPlaceSystem(GestureSystem):
         stepping = esper.component_for_entity(view.entity, Stepping)
         if w.last_step is not None and w.last_step is not prev.last_step:
             record_step(stepping, w.last_step)
-        period = gs.current_period(w)
-        stepping.cadence = 1.0 / period if math.isfinite(period) and period > 0 else 0.0
+        stepping.cadence = stepping_cadence(w, view.t, self.settings)
         rtg = esper.component_for_entity(view.entity, Retargeting)
         stepping.user_height = user_height(rtg, view.puppet.ratio)
         stepping.brake = gs.brake_factor(w, view.t, self.settings)
-        wanted = gs.speed_from_cadence(stepping.cadence or gs.PREFERRED_CADENCE, stepping.user_height, "walk")
-        stepping.target_speed = stepping.brake * in_step_speed(view, "walk", stepping.cadence, wanted)
+        if w.phase == "walking":
+            wanted = gs.speed_from_cadence(stepping.cadence or gs.PREFERRED_CADENCE, stepping.user_height, "walk")
+            stepping.target_speed = stepping.brake * in_step_speed(view, "walk", stepping.cadence, wanted)
+        else:
+            stepping.target_speed = 0.0         # not walking: no speed is asked for
         if w.event == "start":
             self.emit(view, "start", cadence=stepping.cadence)
         elif w.event == "step":
@@ -187,6 +189,21 @@ class WalkInPlaceSystem(GestureSystem):
                                                   w.started_t, self.precedence))
         else:
             self.set_active(view, None)
+
+
+def stepping_cadence(w: gs.WalkState, t: float, settings: gs.WalkSettings) -> float:
+    """Stepping.cadence (steps/s) for walk state `w` at time t: while walking, from its landings
+    (or, just after a "lift" start, its lift-offs); otherwise from landings alone, and only while
+    the last is at most T old (0 else). A standing user's sway lifts a foot off its contact
+    every few tenths of a second, and the cadence of those lift-offs read 3-10 steps/s; one stray
+    valid step kept a stale one for good."""
+    if w.phase == "walking":
+        period = gs.current_period(w)
+    elif w.landings and t - w.landings[-1][0] <= settings.T:
+        period = gs.step_period(w.landings)
+    else:
+        period = math.nan
+    return 1.0 / period if math.isfinite(period) and period > 0 else 0.0
 
 
 def in_step_speed(view: GestureView, gait: str, cadence: float, wanted: float) -> float:

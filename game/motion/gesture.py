@@ -503,9 +503,19 @@ def _evidence(chain: tuple) -> float:
     return float(sum(weight for _, _, weight in chain))
 
 
+def recent_events(events: tuple, new: tuple, history: int, window: float) -> tuple:
+    """((t, foot), ...) with `new` appended, at most `history` of them, and none from before a gap
+    longer than `window` (s, the alternation rule's T): a step period is measured within one bout
+    of stepping, not across a pause (a stray landing 10 s before the user set off halved the
+    first cadence)."""
+    if events and new[0] - events[-1][0] > window:
+        return (new,)
+    return (*events, new)[-history:]
+
+
 def _on_landing(w: WalkState, foot: int, step: Step, obs: Footwork, s: WalkSettings) -> WalkState:
     """A landing of `foot` ending `step`: check it, then step, start, or arm."""
-    landings = (*w.landings, (w.t, foot))[-s.history:]
+    landings = recent_events(w.landings, (w.t, foot), s.history, s.T)
     if s.start_rule == "landing":                     # the paper: every contact run counts
         w = _next_frame(w, landings=landings, last_step=step)
         if w.phase == "walking":
@@ -561,7 +571,10 @@ def walk_update(state: WalkState, settings: WalkSettings, obs: Footwork) -> Walk
     events: dict[str, Any] = {}         # most frames have neither a lift-off nor a landing
     if lift_l or lift_r:
         new_lifts = ((t, LEFT),) * lift_l + ((t, RIGHT),) * lift_r
-        events.update(lift_t=np.where(lifted, t, state.lift_t), lifts=(*state.lifts, *new_lifts)[-s.history:])
+        lifts = state.lifts
+        for ev in new_lifts:
+            lifts = recent_events(lifts, ev, s.history, s.T)
+        events.update(lift_t=np.where(lifted, t, state.lift_t), lifts=lifts)
     if land_l or land_r:
         events["land_t"] = np.where(landed, t, state.land_t)
     w = _next_frame(state, t=t, yaw_avg=yaw_avg, event="", swings=swing_update(state.swings, obs, abs(dev)),

@@ -288,3 +288,33 @@ def test_footwork_fills_every_field_like_the_constructor(world):
         assert all(getattr(ref, n) is getattr(obs, n) for n in names)
         with pytest.raises(dataclasses.FrozenInstanceError):
             obs.t = 1.0
+
+
+def test_a_standing_user_has_no_cadence_and_asks_for_no_speed():
+    """The performer standing with realistic noise sways a foot off its contact every few tenths
+    of a second; the cadence of those lift-offs read 3-10 steps/s and the target 1.27 m/s, with
+    one stray valid step kept for good. Standing, both are 0; stepping, the first cadence is
+    measured within the bout (not from that stray step 10 s before)."""
+    from game.sensor.sources import open_source
+    from game.simulation import Simulation
+
+    cadence, target, t = [], [], []
+    with Simulation(open_source("performer:7", timeline=[(0.0, "stand"), (12.0, "walk")])) as sim:
+        for _ in range(30 * 16):
+            sim.tick(1 / 30)
+            st = sim.get(Stepping)
+            cadence.append(st.cadence), target.append(st.target_speed), t.append(sim.t)
+    cadence, target, t = np.array(cadence), np.array(target), np.array(t)
+    standing = t < 12.0
+    assert np.all(cadence[standing] == 0.0)
+    assert np.all(target[standing] == 0.0)
+    stepping = cadence[t > 13.5]
+    assert np.all((stepping > 1.3) & (stepping < 2.1))        # the performer's 1.7 steps/s, not 0.16
+
+
+def test_recent_events_keep_one_bout_of_stepping():
+    ev = ((1.0, 0), (1.5, 1))
+    assert gs.recent_events(ev, (2.0, 0), 6, 2.0) == ((1.0, 0), (1.5, 1), (2.0, 0))
+    assert gs.recent_events(ev, (9.0, 0), 6, 2.0) == ((9.0, 0),)          # after a pause: a new bout
+    long = tuple((0.5 * k, k % 2) for k in range(6))
+    assert gs.recent_events(long, (3.0, 0), 6, 2.0) == (*long[1:], (3.0, 0))
