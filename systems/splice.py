@@ -74,19 +74,7 @@ class SpliceSystem(esper.Processor):
         s = self.settings
         blocked = loc is not None and loc.blocked
         navigating = nav.active and lib is not None and bool(lib.spaces) and not blocked
-        if navigating:
-            if state.fading or state.ramp <= 0.0:
-                state.fade_in_s = 0.0           # a fade in starts: timed on its first pose (below)
-            state.fading = False
-        elif not state.fading and state.active and state.mocap is not None and lib is not None:
-            # the fade out starts: its time from how far the legs must travel (transition_time)
-            state.fading = True
-            state.fade_s = self._transition_time(puppet, state, lib, loc)
-        if navigating:
-            fade = state.fade_in_s if state.fade_in_s > 0.0 else s.transition_s
-        else:
-            fade = max(state.fade_s, s.transition_s)
-        state.ramp = sp.transition_ramp(state.ramp, navigating, dt, fade)
+        self._advance_ramp(state, navigating, puppet, lib, loc, dt)
         gait.weight = float(sp.smoothstep(state.ramp))
         gait.landed, gait.landed_t = -1, float("nan")
         pose.root_position = puppet.root_position
@@ -134,11 +122,7 @@ class SpliceSystem(esper.Processor):
         if navigating:
             state.fade_rate = rate
         else:
-            # fading out: never faster than when it started, and slowing to a halt over the
-            # shortest transition time even when the legs take longer to settle (so the
-            # character stops as soon as before: a lost user stops it within 0.5 s)
-            gone = (1.0 - state.ramp) * max(state.fade_s, s.transition_s) / s.transition_s
-            rate = min(rate, state.fade_rate) * float(sp.smoothstep(max(0.0, 1.0 - gone)))
+            rate = self._fading_rate(state, rate)
         g_new = g + dt * rate / max(D, 1e-6)
         # the heading frames at g: last tick's sample when it was taken for this cycle and blend
         same = state.track is not None and state.track_key == (lead, id(w), round(g, 12))
@@ -276,6 +260,33 @@ class SpliceSystem(esper.Processor):
         w1 = self._weights(new, lead1, state)
         self._inertialize(state, _blend(old.examples[lead0], g0, w0), _blend(new.examples[lead1], g1, w1))
         gait.lead, gait.phase = lead1, g1
+
+    def _advance_ramp(self, state: SpliceState, navigating: bool, puppet: Puppet, lib, loc: Locomotion | None,
+                      dt: float) -> None:
+        """The transition ramp one tick on, toward 1 while navigating, else 0, over the time of the
+        transition under way: a fade in is timed on its first pose (update, below), a fade out as
+        it starts (sp.transition_time)."""
+        s = self.settings
+        if navigating:
+            if state.fading or state.ramp <= 0.0:
+                state.fade_in_s = 0.0
+            state.fading = False
+        elif not state.fading and state.active and state.mocap is not None and lib is not None:
+            state.fading = True
+            state.fade_s = self._transition_time(puppet, state, lib, loc)
+        if navigating:
+            fade = state.fade_in_s if state.fade_in_s > 0.0 else s.transition_s
+        else:
+            fade = max(state.fade_s, s.transition_s)
+        state.ramp = sp.transition_ramp(state.ramp, navigating, dt, fade)
+
+    def _fading_rate(self, state: SpliceState, rate: float) -> float:
+        """Fading out: never faster than when the fade began, and slowing to a halt over the
+        shortest transition time even when the legs take longer to settle (so the character stops
+        as promptly as with a fixed fade: a lost user stops it within 0.5 s)."""
+        s = self.settings
+        gone = (1.0 - state.ramp) * max(state.fade_s, s.transition_s) / s.transition_s
+        return min(rate, state.fade_rate) * float(sp.smoothstep(max(0.0, 1.0 - gone)))
 
     def _transition_time(self, puppet: Puppet, state: SpliceState, lib, loc: Locomotion | None) -> float:
         """sp.transition_time of the puppet's legs and pelvis (placed in the puppet's frame) and
