@@ -19,7 +19,8 @@
 
 Everything within one tick sees this tick's sensor frame: there is no one-frame lag between
 systems, except *: SpliceSystem blends curved clips for the turn rate LocomotionSystem asked for
-on the previous tick (and stops walking when it was blocked by an obstacle then). esper runs
+on the previous tick (and stops walking when it was blocked by an obstacle then; a transition
+is timed from last tick's placement frames). esper runs
 processors by descending priority; priorities are derived from this order.
 """
 

@@ -1,7 +1,8 @@
 """SpliceSystem: the final local pose: the live upper body over (when navigating) the mocap lower
 body, blended to the user's speed and in step with the user's landings (paper §3.3, SPEC §3.5).
 
-Reads: Puppet, Navigation, Stepping, Locomotion (last tick's turn rate), Motion.
+Reads: Puppet, Navigation, Stepping, Locomotion (last tick's turn rate, blocked flag and placement
+frames), Motion.
 Writes: Pose (local rotations; root in character space, placed by LocomotionSystem), Gait,
 SpliceState.
 
@@ -9,7 +10,8 @@ Each tick while navigating (or fading out): the blend weights of the current lea
 (target speed, turn rate) (eq. 6, clamped to the hull), the playback rate (time scale to reach the
 speed, phase-locked to the user's steps), the generic time advance g += dt · rate / D(w) (eq. 8,
 9), a new cycle of the other lead at g = 1, the examples sampled at their own frames and blended;
-cycle switches, gait switches and step re-syncs are inertialized. Upper-body joints keep the
+cycle switches, gait switches and step re-syncs are inertialized; transitions to and from puppetry
+last as long as the two poses' difference needs (sp.transition_time). Upper-body joints keep the
 puppet's rotations exactly. One-tick lag: the turn rate comes from LocomotionSystem's last tick.
 """
 
