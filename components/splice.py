@@ -51,10 +51,10 @@ class SpliceState:
     """The splice's memory between ticks (SpliceSystem's own; nothing else writes it).
 
     ramp:        the linear transition ramp (Gait.weight = smoothstep(ramp))
-    fading:      a fade out is under way; fade_s its time (s; sp.transition_time, set as it
-                 starts); fade_rate the playback rate when it started (the stride then slows to a
-                 halt with the weight)
-    fade_in_s:   the time of the fade in under way (s; 0 until its first pose is known)
+    ramp_s:      the time of the transition under way (s; sp.transition_time: a fade out's as it
+                 starts, a fade in's on its first pose, 0 until then)
+    fading:      a fade out is under way; fade_rate the playback rate when it started (the stride
+                 then slows to a halt)
     active:      a mocap cycle is playing (navigating, or fading out)
     speed, turn: the blend query (target speed and turn rate, smoothed; kept while fading out);
                  query_vel their spring's velocity
@@ -73,10 +73,9 @@ class SpliceState:
     """
 
     ramp: float = 0.0
+    ramp_s: float = 0.0
     fading: bool = False
-    fade_s: float = 0.0
     fade_rate: float = 0.0
-    fade_in_s: float = 0.0
     active: bool = False
     speed: float = 0.0
     turn: float = 0.0

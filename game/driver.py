@@ -64,18 +64,12 @@ PERFORMER_KEYS: dict[str, tuple[str, tuple, dict]] = {
 }
 
 
-
-CADENCE_SHOWN_FOR = 2.0    # s after the last valid step (the paper's T): then the HUD's cadence is "-"
-
-
-def hud_cadence(nav: Navigation, stepping: Stepping, t: float) -> float:
-    """The cadence the HUD shows: the navigation's while walking; before or after, the stepping's
-    only within CADENCE_SHOWN_FOR of a valid step (a standing user's stray lift-offs give the
-    recogniser a "period" of 3-15 steps/s that means nothing), else NaN (shown as "-")."""
+def hud_cadence(nav: Navigation, stepping: Stepping) -> float:
+    """The cadence the HUD shows: the navigation's while walking, else the stepping's (0 unless the
+    user stepped within the last T: systems.gesture.stepping_cadence), NaN (shown as "-") if none."""
     if nav.active:
         return nav.cadence
-    last = np.nanmax(stepping.last_landing) if np.isfinite(stepping.last_landing).any() else -math.inf
-    return stepping.cadence if t - last <= CADENCE_SHOWN_FOR and stepping.cadence > 0 else math.nan
+    return stepping.cadence if stepping.cadence > 0 else math.nan
 
 class SimDriver:
     """A Simulation as a game.app driver (module docstring).
@@ -141,7 +135,7 @@ class SimDriver:
 
         g = self.sim.get
         nav, stepping = g(Navigation), g(Stepping)
-        hud = HudInfo(cadence=hud_cadence(nav, stepping, self.sim.t), time=self.sim.t, text=self.hud_text())
+        hud = HudInfo(cadence=hud_cadence(nav, stepping), time=self.sim.t, text=self.hud_text())
         return from_components(g(Skeleton), g(GlobalPose), g(Character), g(Contact), g(Locomotion),
                                trail=np.array(self.trail), sensor=g(SensorInput).raw, hud=hud)
 
@@ -186,7 +180,7 @@ class SimDriver:
         loc = self.config.locomotion
         dz = loc.dead_zone_deg if loc.heading_mode == "rate" else loc.absolute_dead_zone_deg
         self.pilot = Pilot(self.level, self.source, heading_mode=loc.heading_mode, dead_zone_deg=dz,
-                           start=self.sim.locomotion.position)
+                           start=self.sim.locomotion.position, radius=loc.radius)
         self.autopilot = True
         if getattr(self.source, "mode", "stand") == "stand":
             self.source.command("walk")

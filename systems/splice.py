@@ -168,8 +168,8 @@ class SpliceSystem(esper.Processor):
             state.offset_rot, state.offset_vel, state.offset_pos, state.offset_pos_vel,
             s.inertialization_halflife, dt, rot, prot, ppos)
         gait.pelvis_rotation, gait.pelvis_position = state.pelvis_rot, state.pelvis_pos
-        if navigating and state.fade_in_s == 0.0:
-            state.fade_in_s = self._transition_time(puppet, state, lib, loc)
+        if navigating and state.ramp_s == 0.0:      # a fade in's first pose: time it
+            state.ramp_s = self._transition_time(puppet, state, lib, loc)
         mocap = np.array(puppet.rotations, dtype=float)
         mocap[joints] = state.mocap
         if gait.weight >= 1.0:                  # splice_pose's result then: the legs from mocap
@@ -268,26 +268,21 @@ class SpliceSystem(esper.Processor):
         """The transition ramp one tick on, toward 1 while navigating, else 0, over the time of the
         transition under way: a fade in is timed on its first pose (update, below), a fade out as
         it starts (sp.transition_time)."""
-        s = self.settings
         if navigating:
             if state.fading or state.ramp <= 0.0:
-                state.fade_in_s = 0.0
+                state.ramp_s = 0.0
             state.fading = False
         elif not state.fading and state.active and state.mocap is not None and lib is not None:
             state.fading = True
-            state.fade_s = self._transition_time(puppet, state, lib, loc)
-        if navigating:
-            fade = state.fade_in_s if state.fade_in_s > 0.0 else s.transition_s
-        else:
-            fade = max(state.fade_s, s.transition_s)
-        state.ramp = sp.transition_ramp(state.ramp, navigating, dt, fade)
+            state.ramp_s = self._transition_time(puppet, state, lib, loc)
+        state.ramp = sp.transition_ramp(state.ramp, navigating, dt, max(state.ramp_s, self.settings.transition_s))
 
     def _fading_rate(self, state: SpliceState, rate: float) -> float:
         """Fading out: never faster than when the fade began, and slowing to a halt over the
         shortest transition time even when the legs take longer to settle (so the character stops
         as promptly as with a fixed fade: a lost user stops it within 0.5 s)."""
         s = self.settings
-        gone = (1.0 - state.ramp) * max(state.fade_s, s.transition_s) / s.transition_s
+        gone = (1.0 - state.ramp) * max(state.ramp_s, s.transition_s) / s.transition_s
         return min(rate, state.fade_rate) * float(sp.smoothstep(max(0.0, 1.0 - gone)))
 
     def _transition_time(self, puppet: Puppet, state: SpliceState, lib, loc: Locomotion | None) -> float:

@@ -3,6 +3,7 @@ figures computed from the recording (shared by the splice/locomotion/footlock te
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -16,6 +17,7 @@ from components.puppet import Puppet
 from components.splice import Gait, Motion
 from game.config import SimConfig
 from game.motion import kinematics, metrics
+from game.motion.splice import reference_angular_speed
 from game.sensor.sources import open_source
 from game.simulation import Simulation
 
@@ -56,19 +58,12 @@ class Recording:
         return {k: np.array(v) for k, v in self.__dict__.items() if isinstance(v, list)}
 
 
+@functools.lru_cache(maxsize=8)
 def reference_max(lib) -> np.ndarray:
     """(Jl + 1,) the examples' own largest angular speeds, lower-body joints and pelvis (rad/s),
-    remembered per library (reference_angular_speed at the 100th percentile)."""
-    key = id(lib)
-    hit = _MAX.get(key)
-    if hit is None or hit[0] is not lib:
-        from game.motion.splice import reference_angular_speed
-
-        hit = _MAX[key] = (lib, reference_angular_speed(lib.spaces, lib.joints, 30.0, 100.0))
-    return hit[1]
-
-
-_MAX: dict[int, tuple] = {}
+    remembered per library (reference_angular_speed at the 100th percentile; a MotionLibrary
+    hashes by identity)."""
+    return reference_angular_speed(lib.spaces, lib.joints, 30.0, 100.0)
 
 
 def run(timeline: list, seconds: float, *, character=None, level=None, config: SimConfig | None = None,
