@@ -58,6 +58,8 @@ class SpliceState:
     active:      a mocap cycle is playing (navigating, or fading out)
     speed, turn: the blend query (target speed and turn rate, smoothed; kept while fading out);
                  query_vel their spring's velocity
+    goal:        the target speed as it stands (not smoothed): the "phase" priority picks a
+                 cycle's step length for it, once, as the cycle starts
     cadence:     the user's last known cadence (steps/s)
     offset_rot:  (Jl + 1, 3) inertialization offsets (rotation vectors) of the lower-body joints
                  and, last, the pelvis; offset_vel their velocities
@@ -78,6 +80,7 @@ class SpliceState:
     fade_rate: float = 0.0
     active: bool = False
     speed: float = 0.0
+    goal: float = 0.0
     turn: float = 0.0
     query_vel: np.ndarray = field(default_factory=lambda: np.zeros(2))
     cadence: float = 0.0

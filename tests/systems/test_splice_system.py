@@ -265,6 +265,7 @@ def test_bandai_curved_walk_fades_back_to_puppetry_without_a_spike():
     f = sc.figures(rec, settle=1.0, until=8.9)
     _report("curve-stop/bandai", f)
     assert f["transition_ratio"] <= 1.05
+    assert f["speed_rmse"] <= 0.10          # on the curve too (0.109 with the smoothed target's choice)
     a = rec.arrays()
     t, v = a["t"], a["speed"]
     assert t[(t > 9.0) & (v < 0.05)][0] < 10.0                  # and it still comes to rest promptly
@@ -279,9 +280,10 @@ def test_straight_walk_bandai_multi_speed_set():
     # to 10.5 s, with the fade out: the blend weights re-queried by speed when the user's step
     # time was forgotten, mid-stance, spun the hips at 1.65x the mocap's 99th percentile there
     rec = sc.run([(0.0, "stand"), (1.0, *WALK), (9.0, "stand")], 10.5, character=bandai)
-    # steady state from 2 s of walking: this performer's first steps are slower (its onset) and the
-    # gesture's cadence, hence the target, settles over its first landings
-    f = sc.figures(rec, settle=2.0, until=8.9)
+    # steady state from 1 s of walking, as for the default clips: this performer's first steps
+    # speed up (0.47-0.75 s) and the target with them; a cycle's step length chosen for the
+    # smoothed target, a third of a step behind, tracked them to 0.101 m/s RMSE
+    f = sc.figures(rec, settle=1.0, until=8.9)
     own = sc.mocap_skating(bandai)
     _report("straight/bandai", {**f, "mocap_skating": own})
     _check_walk(f, own)
