@@ -268,7 +268,8 @@ def compute_metrics(trace: Trace, level: Level | None, truth: Any = None, *, wal
     """metrics.json (docs/scenarios.md defines each key)."""
     dt = trace.dt
     asked = trace.target_speed > 0
-    steady = asked & steady_walking(trace)
+    # an obstacle that stops or deflects the character sets its speed there, not the splice
+    steady = asked & steady_walking(trace) & ~trace.collided
     upper = ~trace.lower_body
     drift = metrics.stance_drift(trace.feet, dt)
     starts, stops = latencies(trace, truth)

@@ -420,6 +420,30 @@ def test_metrics_can_fail():
     assert m["path_length_m"] == pytest.approx(res.metrics["path_length_m"], abs=1e-3)
 
 
+def test_steady_speed_tracking_leaves_out_the_ticks_an_obstacle_stops_the_character():
+    """Walking into the wall, the tick it stops the character (speed 0, target ~1 m/s) is the
+    level's doing, not the splice's: it is not scored as steady tracking, while every other steady
+    tick is."""
+    import dataclasses
+
+    res = result_of("walk_into_wall")
+    tr = res.trace
+    level = res.scenario.level
+    m = res.metrics
+    assert tr.collided.any()
+    assert m["speed_rmse_steady_mps"] <= 0.10
+    # the same ticks scored as if nothing had hit the wall: the impact enters the steady figure
+    unhit = compute_metrics(dataclasses.replace(tr, collided=np.zeros_like(tr.collided)), level, res.truth)
+    assert unhit["speed_rmse_steady_mps"] > m["speed_rmse_steady_mps"] + 0.02
+    # a steady tick slowed by 0.5 m/s with no collision still counts
+    slowed = tr.root_speed.copy()
+    steady = np.flatnonzero((tr.weight >= 0.999) & (tr.t > tr.t[np.argmax(tr.weight >= 0.999)] + 1.5)
+                            & ~tr.collided)[:10]
+    slowed[steady] -= 0.5
+    assert compute_metrics(dataclasses.replace(tr, root_speed=slowed), level, res.truth)[
+        "speed_rmse_steady_mps"] > m["speed_rmse_steady_mps"] + 0.05
+
+
 @pytest.mark.realdata
 def test_a_real_kinect_walk_in_place_recording_drives_the_character_down_the_corridor(tmp_path):
     rec = shared("kinect", "kinder-gator-dev", "Adults", "POSE-p565_17-Walk-in-place-1469182674379.csv")
