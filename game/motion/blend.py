@@ -339,21 +339,30 @@ def track_length(track: np.ndarray, keys: np.ndarray) -> float:
 
 
 PLANT_SPEED = 0.3      # m/s: a foot joint slower than this, and
-PLANT_HEIGHT = 0.02    # m: within this of its lowest height in the cycle, is planted in the clip
+PLANT_HEIGHT = 0.02    # m: within this of its stance height (below), is planted in the clip
 
 
 def planted_feet(g_pos: np.ndarray, feet: tuple[int, int], fps: float) -> np.ndarray:
     """(F, 2) bool: the clip's own foot plants over consecutive frames of world positions (F, J, 3):
-    the foot joint is slow (PLANT_SPEED, central differences) and low (PLANT_HEIGHT above its
-    lowest point over these frames). Stricter than the key times, whose landing is the heel strike
-    while the ankle still rolls forward."""
+    the foot joint is slow (PLANT_SPEED, horizontal speed by central differences) and low
+    (PLANT_HEIGHT above its stance height: its lowest height over the slow frames). Stricter than
+    the key times, whose landing is the heel strike while the ankle still rolls forward.
+
+    Low is measured from the stance, not from the foot's lowest point: a run's heel strike dips
+    the ankle below the stance that follows while it is still moving (the shipped run clip's
+    ankle: 0.015 m at the strike, 0.037-0.046 m through the stance), and measured from that dip
+    no stance frame was low. In the walks the lowest point is itself slow, so the two agree. A
+    foot with no slow frame has no plant.
+    """
     p = g_pos[:, list(feet)]
     v = np.zeros(p.shape[:2])
     if len(p) > 2:
         v[1:-1] = np.linalg.norm((p[2:] - p[:-2])[..., [0, 2]], axis=-1) * fps / 2.0
         v[0], v[-1] = v[1], v[-2]
-    low = p[..., 1] - np.min(p[..., 1], axis=0) < PLANT_HEIGHT
-    return (v < PLANT_SPEED) & low
+    slow = v < PLANT_SPEED
+    y = p[..., 1]
+    stance = np.min(np.where(slow, y, np.inf), axis=0)          # (2,): inf for a foot never slow
+    return slow & (y - stance < PLANT_HEIGHT)
 
 
 def tabulate(cycles: Sequence, lead: int, joints: np.ndarray, hips: tuple[int, int], pelvis: int,

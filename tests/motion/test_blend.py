@@ -153,6 +153,42 @@ def test_planted_feet_labels_a_foot_that_stands_and_not_one_that_swings():
     assert not p[2:-2, 1].any()
 
 
+def test_planted_feet_measures_low_from_the_stance_not_from_a_heel_strike_dip():
+    """A run's heel strike dips the ankle under the stance that follows while it still rolls
+    forward: the stance is planted (measured from the lowest slow frame), the dip and the swing
+    are not. Measured from the lowest point, 3 cm under the stance, nothing was planted."""
+    f = np.arange(30)
+    pos = np.zeros((30, 2, 3))
+    z = np.where(f < 10, 0.05 * (f - 10), np.where(f > 20, 0.05 * (f - 20), 0.0))   # 1.5 m/s, stop, 1.5 m/s
+    pos[:, 0, 2] = z
+    pos[:, 0, 1] = np.where(f < 10, 0.03 + 0.02 * (10 - f), np.where(f > 20, 0.03 + 0.02 * (f - 20), 0.03))
+    pos[10, 0, 1] = 0.0                                                              # the dip, still moving
+    p = blend.planted_feet(pos, (0, 1), fps=30.0)
+    assert p[11:20, 0].all()                        # frame 10 (0.75 m/s) and 20 are the moving ends
+    assert not p[:11, 0].any()
+    assert not p[20:, 0].any()
+    assert p[:, 1].all()                            # the other foot stands throughout
+
+
+def test_planted_feet_of_the_run_clip_are_in_each_stance_and_never_in_flight():
+    """The shipped run clip (DeepMimic humanoid3d_run): each table holds the lead foot's stance
+    (k_0 to k_1, its own lift-off) and the other foot's landing (k_2) after the flight. Both
+    stances have plants; none is outside them (the flights before k_0 and between k_1 and k_2)."""
+    run = library_for(default_character()).spaces["run"]
+    for ex in run.examples:
+        lead, other = ex.lead, 1 - ex.lead
+        for i in range(len(ex)):
+            rows = np.arange(int(ex.rows[i]))
+            k0, k1, k2 = ex.keys[i]
+            planted = ex.planted[i, :len(rows)] > 0.5
+            in_lead = (rows >= k0) & (rows <= k1)
+            in_other = rows >= k2
+            assert planted[in_lead, lead].any(), ex.names[i]
+            assert planted[in_other, other].any(), ex.names[i]
+            assert not planted[~in_lead, lead].any(), ex.names[i]
+            assert not planted[~in_other, other].any(), ex.names[i]
+
+
 def _project_to_hull_reference(basis: blend.CardinalBasis, p: np.ndarray) -> np.ndarray:
     """project_to_hull as it was written in NumPy (the float form per query must give its values)."""
     box = np.clip(p, basis.lo, basis.hi)
