@@ -114,13 +114,18 @@ def run(timeline: list, seconds: float, *, character=None, level=None, config: S
     return rec
 
 
-def figures(rec: Recording, settle: float = 1.0, until: float = np.inf) -> dict[str, float]:
-    """The SPEC §4 figures of a recording. Walking frames: the lower body fully from mocap;
-    steady: walking for at least `settle` seconds (speed and phase figures); user landings after
-    `until` (the performer's stopping steps) are not scored for phase."""
+def figures(rec: Recording, settle: float = 1.0, until: float = np.inf, gait: str | None = None
+            ) -> dict[str, float]:
+    """The SPEC §4 figures of a recording. Walking frames: the lower body fully from mocap (and,
+    with `gait`, of that gait's blend space: "run" for the running ticks alone); steady: walking
+    for at least `settle` seconds (speed and phase figures); user landings after `until` (the
+    performer's stopping steps) are not scored for phase. The continuity ratios are over the whole
+    recording either way."""
     a = rec.arrays()
     dt = rec.dt
     walk = a["weight"] >= 0.999
+    if gait is not None:
+        walk &= a["gait"] == gait
     steady = walk.copy()
     run_len = 0
     for i, wk in enumerate(walk):

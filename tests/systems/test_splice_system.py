@@ -421,3 +421,33 @@ def test_running_in_place_keeps_the_soles_on_the_ground(walk_run):
     # the knee bend that lifts the landing foot is no pop: the lower body's angular speed at the
     # avatar's landings stays within the mocap's own (as test_running_in_place_... checks, <= 1.15)
     assert sc.figures(walk_run)["seam_ratio"] <= 1.15
+
+
+def test_running_in_place_locks_the_stance_feet(walk_run):
+    """The run clip's plants (blend.planted_feet, from its stance height: its heel strike dips the
+    ankle under the stance that follows) reach the foot lock: every running stance of the avatar
+    has its foot planted, and a planted foot stays where it was planted. Before, no run frame
+    was labelled planted, so no running foot was locked (and the planted skating of the running
+    ticks was 0 only because nothing counted); the same stances unlocked slide up to 10 cm (a
+    walk-to-run switch's inertialization carries the animated foot on), 0.017 by that ratio."""
+    a = walk_run.arrays()
+    running = (a["gait"] == "run") & (a["weight"] >= 0.999)
+    assert running.sum() > 30
+    landed = sorted(int(np.searchsorted(a["t"], t)) for t, _ in walk_run.avatar_landings)
+    stances = [(i, foot, next((j for j in landed if j > i), len(running)))
+               for i, foot in ((int(np.searchsorted(a["t"], t)), f) for t, f in walk_run.avatar_landings)
+               if running[i] and i + 10 < len(running)]
+    assert len(stances) >= 4
+    for i, foot, end in stances:                     # each stance, to the next landing: planted
+        assert a["contacts"][i:end, foot].any(), (i, foot)
+    sole = a["feet"][..., [0, 2]]
+    for foot in (0, 1):                              # held where it was planted (the lock's anchor)
+        on = a["contacts"][:, foot] & running
+        starts = np.flatnonzero(on & ~np.concatenate([[False], on[:-1]]))
+        for s0 in starts:
+            e = s0 + int(np.argmin(on[s0:])) if not on[s0:].all() else len(on)
+            slide = np.linalg.norm(sole[s0:e, foot] - sole[s0, foot], axis=-1).max()
+            assert slide <= 0.005, (s0, foot, slide)
+    f = sc.figures(walk_run, gait="run")
+    _report("walk-run, running ticks", f)
+    assert f["skate_planted"] <= 0.005
