@@ -428,8 +428,8 @@ def test_running_in_place_locks_the_stance_feet(walk_run):
     ankle under the stance that follows) reach the foot lock: every running stance of the avatar
     has its foot planted, and a planted foot stays where it was planted. Before, no run frame
     was labelled planted, so no running foot was locked (and the planted skating of the running
-    ticks was 0 only because nothing counted); the same stances unlocked slide up to 10 cm (a
-    walk-to-run switch's inertialization carries the animated foot on), 0.017 by that ratio."""
+    ticks was 0 only because nothing counted); the same stances unlocked slide up to 10 cm (the
+    first after the walk-to-run switch), 0.017 by that ratio."""
     a = walk_run.arrays()
     running = (a["gait"] == "run") & (a["weight"] >= 0.999)
     assert running.sum() > 30
