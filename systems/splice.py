@@ -227,10 +227,12 @@ class SpliceSystem(esper.Processor):
         speed while the user's step time is unknown.
 
         The phase priority's choice is for the target as it stands (state.goal), not the smoothed
-        query: the target changes at the user's landings, as the avatar's cycles start, and the
-        spring (a third of a step behind) picked most of each step for the step before's target.
-        An accelerating performer (Bandai, seed 3) was tracked to 0.101 m/s RMSE straight and
-        0.109 curved from 1 s of walking; now 0.072 and 0.095."""
+        query: the target changes at the user's landing, a tick or two before the avatar's cycle
+        starts, when the spring (halflife 0.15 s) has covered a median 4% (Bandai) to 13% (default
+        clips) of the change, so each step was walked for the step before's target.
+        Where the target moves from step to step (performer seed 3's first detected steps take
+        0.57-0.73 s, and the Bandai target goes 0.85, 1.02, 0.76, 1.02, 1.18 m/s), Bandai was
+        tracked to 0.101 m/s RMSE straight and 0.109 curved from 1 s of walking; now 0.072, 0.095."""
         s = self.settings
         if s.sync_priority == "phase" and s.step_sync:
             n = len(space.examples[lead])

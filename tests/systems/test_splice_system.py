@@ -280,9 +280,10 @@ def test_straight_walk_bandai_multi_speed_set():
     # to 10.5 s, with the fade out: the blend weights re-queried by speed when the user's step
     # time was forgotten, mid-stance, spun the hips at 1.65x the mocap's 99th percentile there
     rec = sc.run([(0.0, "stand"), (1.0, *WALK), (9.0, "stand")], 10.5, character=bandai)
-    # steady state from 1 s of walking, as for the default clips: this performer's first steps
-    # speed up (0.47-0.75 s) and the target with them; a cycle's step length chosen for the
-    # smoothed target, a third of a step behind, tracked them to 0.101 m/s RMSE
+    # steady state from 1 s of walking, as for the default clips: over this performer's first
+    # steps the target moves from step to step (0.76-1.18 m/s); a cycle's step length chosen for the
+    # smoothed target (a step behind: the user's landing changes the target a tick or two before
+    # the cycle starts) tracked them to 0.101 m/s RMSE
     f = sc.figures(rec, settle=1.0, until=8.9)
     own = sc.mocap_skating(bandai)
     _report("straight/bandai", {**f, "mocap_skating": own})
