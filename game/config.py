@@ -157,6 +157,13 @@ class FootLockSettings:
                      (`ik.soft_floor`), locked or not; soles above the ground are left as they are
     ground_allowance: how deep that soft floor lets a sole go at most (m): the lift eases in
                      (C1) from the ground down, so it starts without a kink; 0 is a hard clamp
+    carry_from, carry_full: m/s: a released foot whose animation leaves faster than carry_from
+                     carries its anchor along with it (in full from carry_full), so the lock's weight
+                     blends out the offset held at release rather than pulling the foot back to
+                     where it stood. A run's toe-off leaves at 1.3-1.7 m/s: held back from a fixed
+                     anchor, the leg straightened and snapped after it for three ticks (1.18x the
+                     mocap's largest lower-body angular speed). Below SPEC's skating speed (0.5 m/s)
+                     a released foot is still held, as the walks' toe-offs want
     """
 
     enabled: bool = True
@@ -165,6 +172,13 @@ class FootLockSettings:
     settle_speed: float = 3.0
     ground: bool = True
     ground_allowance: float = 0.005
+    carry_from: float = 0.5
+    carry_full: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.carry_from < self.carry_full:
+            raise ValueError(f"carry_from ({self.carry_from}) must be >= 0 and under carry_full "
+                             f"({self.carry_full})")
 
 
 @dataclass(frozen=True)

@@ -53,6 +53,12 @@ def foot_lock_update(lock: FootLock, contacts: np.ndarray, anim: np.ndarray, dt:
     speed = np.linalg.norm((anim - prev)[..., [0, 2]], axis=-1) / max(dt, 1e-6)
     start = contacts & ~lock.locked & ~lock.spent & (speed < settings.settle_speed)
     anchor = np.where(start[..., None], anim, lock.anchor)
+    # a released foot leaving fast carries its anchor with it (settings.carry_from, carry_full):
+    # what the weight then blends out is the offset held at release, not the way back to where
+    # it stood
+    lo, hi = settings.carry_from, settings.carry_full
+    carry = np.clip((speed - lo) / max(hi - lo, 1e-6), 0.0, 1.0) * ~(contacts & (lock.locked | start))
+    anchor = anchor + (anim - prev) * np.array([1.0, 0.0, 1.0]) * carry[..., None]
     # an anchor left further than unlock_distance behind is dragged along (by the excess only):
     # the leg never stretches, and the foot slides only as much as the animation insists
     d = (anchor - anim) * np.array([1.0, 0.0, 1.0])
@@ -194,7 +200,7 @@ class FootLockSystem(esper.Processor):
             g_rot, g_pos, hips, knees, feet, knee_off, foot_off, below, side,
             batch.locked, batch.anchor, batch.weight, batch.velocity, batch.previous, batch.spent,
             contacts, float(dt), float(s.settle_speed), float(s.unlock_distance), float(s.halflife),
-            sole, bool(s.ground), float(s.ground_allowance))
+            sole, bool(s.ground), float(s.ground_allowance), float(s.carry_from), float(s.carry_full))
         locked, anchor, weight, velocity, previous, spent = state
         for i, (k, lock, _, _) in enumerate(locking):
             lock.locked, lock.anchor, lock.weight = locked[i], anchor[i], weight[i]

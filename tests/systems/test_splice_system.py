@@ -454,3 +454,54 @@ def test_running_in_place_locks_the_stance_feet(walk_run):
     f = sc.figures(walk_run, gait="run")
     _report("walk-run, running ticks", f)
     assert f["skate_planted"] <= 0.005
+
+
+def test_a_running_toe_off_leaves_the_lock_without_a_snap(walk_run):
+    """A run's toe-off leaves at 1.3-1.7 m/s. Held back from a fixed anchor while the lock's weight
+    decayed, the released foot lagged the animation and the leg snapped after it for three ticks:
+    the largest lower-body angular speed while running was 1.18x the mocap's own largest (at the
+    playback rate). Carried along by the animation as it leaves (FootLockSettings.carry_from,
+    carry_full), the foot blends out only the offset held at release: 0.996 measured."""
+    from game.motion import kinematics, metrics
+
+    rec = walk_run
+    a = rec.arrays()
+    running = np.flatnonzero((a["gait"] == "run") & (a["weight"] >= 0.999))
+    assert len(running) > 30
+    local = kinematics.local_rotations(a["g_rot"], rec.parents)
+    ang = metrics.angular_speeds(local, rec.dt)[:, rec.joints]
+    ratio = ang / (rec.reference_max[None, :-1] * np.maximum(a["rate"], 1.0)[:, None])
+    assert ratio[running].max() <= 1.02
+
+
+def test_a_released_foot_is_held_while_slow_and_carried_once_it_leaves_fast():
+    """systems.footlock.foot_lock_update after a release: a foot leaving slower than carry_from
+    keeps its anchor (the walks' toe-off rolls on the spot); one leaving at 1.5 m/s carries it, so
+    the offset from the animation only shrinks as the weight decays (with a fixed anchor it first
+    grows: the lag that snapped the leg)."""
+    from systems.footlock import foot_lock_update
+
+    dt = 1.0 / 30.0
+
+    def release(speed: float, settings: FootLockSettings) -> tuple[list[float], np.ndarray]:
+        lock = FootLock()
+        anim = np.array([[0.0, 0.1, 0.0], [0.3, 0.1, 0.0]])
+        lock, _ = foot_lock_update(lock, np.array([True, True]), anim, dt, settings)       # planted
+        anim = anim + np.array([[0.0, 0.0, 0.01], [0.0, 0.0, 0.0]])                      # slipped 1 cm
+        lock, _ = foot_lock_update(lock, np.array([True, True]), anim, dt, settings)
+        held = lock.anchor[0].copy()
+        offsets = []
+        for _ in range(8):                                # released: the left foot leaves along +z
+            anim = anim + np.array([[0.0, 0.0, speed * dt], [0.0, 0.0, 0.0]])
+            lock, target = foot_lock_update(lock, np.array([False, True]), anim, dt, settings)
+            offsets.append(float(np.linalg.norm(target[0] - anim[0])))
+        return offsets, lock.anchor[0] - held
+
+    s = FootLockSettings()
+    _, moved = release(0.3, s)
+    assert np.allclose(moved, 0.0)                      # held where it stood
+    fast, _ = release(1.5, s)
+    assert fast[0] <= 0.0101                            # the 1 cm slip held at release, no more
+    assert all(b <= a + 1e-12 for a, b in zip(fast, fast[1:], strict=False))
+    fixed, _ = release(1.5, dataclasses.replace(s, carry_from=10.0, carry_full=11.0))
+    assert max(fixed) > 3 * fast[0]                     # the lag a fixed anchor left behind
