@@ -12,6 +12,8 @@ animated world rotation. An anchor further than `unlock_distance` from the anima
 turn, an inertialized switch) is dragged after it by the excess, so the leg never stretches. The
 foot is released when the mocap lifts it: the lock's weight then springs to zero with the
 halflife, so the foot glides back onto the animation (no pop); it locks again in its next stance.
+A released foot the animation takes away fast (a run's toe-off: carry_from, carry_full) carries
+its anchor along, so it does not lag the animation and snap the leg after it.
 
 The ground contact (settings.ground), locked or not: a foot whose sole (the foot joint less the
 character's sole_height) the animation puts below the ground (the shipped run clip lands 4 cm
@@ -42,11 +44,13 @@ def foot_lock_update(lock: FootLock, contacts: np.ndarray, anim: np.ndarray, dt:
 
     A stance foot locks once it is slower than settle_speed, at the position it has then, so the
     lock starts without a jump; it is held while the mocap keeps it down, and released when the
-    mocap lifts it. An anchor more than unlock_distance from the animated foot is dragged after it
-    (by the excess), so the leg never has to stretch. The lock holds the foot's ground position;
-    its height follows the animation (the heel still rises before toe-off). With `sole_height`
-    ((2,) or (C, 2): the feet's rest heights over their soles) and settings.ground, a target whose
-    sole is below the ground is raised onto ik.soft_floor.
+    mocap lifts it (a released foot the animation takes away faster than carry_from carries its
+    anchor along, in full from carry_full, so the weight blends out only the offset it held at
+    release; a slower one is held where it stood). An anchor more than unlock_distance from the
+    animated foot is dragged after it (by the excess), so the leg never has to stretch. The lock
+    holds the foot's ground position; its height follows the animation (the heel still rises
+    before toe-off). With `sole_height` ((2,) or (C, 2): the feet's rest heights over their soles)
+    and settings.ground, a target whose sole is below the ground is raised onto ik.soft_floor.
     """
     contacts = np.asarray(contacts, dtype=bool)
     prev = np.where(np.isfinite(lock.previous), lock.previous, anim)
