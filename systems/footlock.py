@@ -56,12 +56,13 @@ def foot_lock_update(lock: FootLock, contacts: np.ndarray, anim: np.ndarray, dt:
     prev = np.where(np.isfinite(lock.previous), lock.previous, anim)
     speed = np.linalg.norm((anim - prev)[..., [0, 2]], axis=-1) / max(dt, 1e-6)
     start = contacts & ~lock.locked & ~lock.spent & (speed < settings.settle_speed)
+    locked = contacts & (lock.locked | start)
     anchor = np.where(start[..., None], anim, lock.anchor)
     # a released foot leaving fast carries its anchor with it (settings.carry_from, carry_full):
     # what the weight then blends out is the offset held at release, not the way back to where
     # it stood
     lo, hi = settings.carry_from, settings.carry_full
-    carry = np.clip((speed - lo) / max(hi - lo, 1e-6), 0.0, 1.0) * ~(contacts & (lock.locked | start))
+    carry = np.clip((speed - lo) / max(hi - lo, 1e-6), 0.0, 1.0) * ~locked
     anchor = anchor + (anim - prev) * np.array([1.0, 0.0, 1.0]) * carry[..., None]
     # an anchor left further than unlock_distance behind is dragged along (by the excess only):
     # the leg never stretches, and the foot slides only as much as the animation insists
@@ -69,7 +70,6 @@ def foot_lock_update(lock: FootLock, contacts: np.ndarray, anim: np.ndarray, dt:
     dist = np.linalg.norm(d, axis=-1)
     excess = np.maximum(dist - settings.unlock_distance, 0.0) / np.maximum(dist, 1e-9)
     anchor = anchor - d * excess[..., None]
-    locked = contacts & (lock.locked | start)
     held = locked & lock.locked
     spent = contacts & (lock.spent | (lock.locked & ~locked))
     # held feet stay at 1; new locks start at 1 (anchor == animation); released ones decay to 0

@@ -284,14 +284,18 @@ class SpliceSystem(esper.Processor):
         elif not state.fading and state.active and state.mocap is not None and lib is not None:
             state.fading = True
             state.ramp_s = self._transition_time(puppet, state, lib, loc)
-        state.ramp = sp.transition_ramp(state.ramp, navigating, dt, max(state.ramp_s, self.settings.transition_s))
+        state.ramp = sp.transition_ramp(state.ramp, navigating, dt, self._ramp_time(state))
+
+    def _ramp_time(self, state: SpliceState) -> float:
+        """The time (s) the transition under way takes: its own (ramp_s), at least the shortest."""
+        return max(state.ramp_s, self.settings.transition_s)
 
     def _fading_rate(self, state: SpliceState, rate: float) -> float:
         """Fading out: never faster than when the fade began, and slowing to a halt over the
         shortest transition time even when the legs take longer to settle (so the character stops
         as promptly as with a fixed fade: a lost user stops it within 0.5 s)."""
         s = self.settings
-        gone = (1.0 - state.ramp) * max(state.ramp_s, s.transition_s) / s.transition_s
+        gone = (1.0 - state.ramp) * self._ramp_time(state) / s.transition_s
         return min(rate, state.fade_rate) * float(sp.smoothstep(max(0.0, 1.0 - gone)))
 
     def _transition_time(self, puppet: Puppet, state: SpliceState, lib, loc: Locomotion | None) -> float:
