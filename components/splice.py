@@ -72,6 +72,10 @@ class SpliceState:
                  which (lead, blend, g) (a cache: next tick's root motion starts there)
     user_landing: (2,) the user's last landing time of each foot as the phase lock estimates it
                  (detected landings filtered against the predicted ones, s; NaN if none)
+    fade_t:      time since the fade out began (s): the stride halts over transition_s from then
+    held_s:      how long the transition under way has been held back by the governor (s)
+    last:        last tick's puppet rotations, puppet frame yaw, mocap lower body, pelvis, heading
+                 and weight (references), which the governor measures this tick's turn from
     """
 
     ramp: float = 0.0
@@ -96,6 +100,9 @@ class SpliceState:
     track: np.ndarray | None = None
     track_key: tuple = ()
     user_landing: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
+    fade_t: float = 0.0
+    held_s: float = 0.0
+    last: tuple | None = None
 
 
 @dataclass(frozen=True, eq=False)

@@ -111,6 +111,11 @@ class SpliceSettings:
     inertialization_halflife: decay of the offsets that hide cycle, gait and re-sync switches (s)
     query_halflife: the blend query (target speed, turn rate) follows its target with this
                     halflife (s): the target changes in steps at the user's landings
+    transition_governor: a transition's weight is held back on a tick where the ramp's step would
+                    turn a blended joint (legs, pelvis) faster than both the mocap's 99th
+                    percentile and the puppet's own speed (game.motion.splice.governed_weight)
+    transition_hold_s: a transition is held back this long in all at most (s), then goes on
+                    as the ramp has it
     """
 
     transition_s: float = 0.3
@@ -125,10 +130,14 @@ class SpliceSettings:
     resync_error: float = 0.5
     inertialization_halflife: float = 0.08
     query_halflife: float = 0.15
+    transition_governor: bool = True
+    transition_hold_s: float = 0.3
 
     def __post_init__(self) -> None:
         if not self.transition_s > 0:
             raise ValueError(f"transition_s must be positive, not {self.transition_s!r}")
+        if not self.transition_hold_s >= 0:
+            raise ValueError(f"transition_hold_s must be zero or more, not {self.transition_hold_s!r}")
         if not self.max_time_scale >= 1.0:
             raise ValueError(f"max_time_scale must be at least 1, not {self.max_time_scale!r}")
         if not 0.0 <= self.sync_band < 1.0:

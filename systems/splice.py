@@ -11,8 +11,9 @@ Each tick while navigating (or fading out): the blend weights of the current lea
 speed, phase-locked to the user's steps), the generic time advance g += dt · rate / D(w) (eq. 8,
 9), a new cycle of the other lead at g = 1, the examples sampled at their own frames and blended;
 cycle switches, gait switches and step re-syncs are inertialized; transitions to and from puppetry
-last as long as the two poses' difference needs (sp.transition_time). Upper-body joints keep the
-puppet's rotations exactly. One-tick lag: the turn rate comes from LocomotionSystem's last tick.
+last as long as the two poses' difference needs (sp.transition_time), and a transition tick whose
+step would turn a blended joint faster than both the mocap's 99th percentile and the puppet's own
+speed is held back (sp.governed_weight). Upper-body joints keep the puppet's rotations exactly. One-tick lag: the turn rate comes from LocomotionSystem's last tick.
 """
 
 from __future__ import annotations
@@ -77,15 +78,13 @@ class SpliceSystem(esper.Processor):
         blocked = loc is not None and loc.blocked
         navigating = nav.active and lib is not None and bool(lib.spaces) and not blocked
         self._advance_ramp(state, navigating, puppet, lib, loc, dt)
+        w_prev = gait.weight
         gait.weight = float(sp.smoothstep(state.ramp))
         gait.landed, gait.landed_t = -1, float("nan")
         pose.root_position = puppet.root_position
+        governed = self._govern_fade_end(state, gait, puppet, lib, loc, navigating, w_prev, dt)
         if state.ramp <= 0.0 and not navigating:
-            state.active = False
-            gait.gait, gait.root_delta, gait.yaw_delta, gait.clip_speed = "", np.zeros(3), 0.0, 0.0
-            gait.contacts = np.zeros(2, dtype=bool)
-            gait.phase_error = float("nan")
-            pose.rotations = puppet.rotations
+            self._puppetry(state, gait, pose, puppet, loc)
             return
         t = self.clock.t
         if nav.active:
@@ -170,6 +169,8 @@ class SpliceSystem(esper.Processor):
         gait.pelvis_rotation, gait.pelvis_position = state.pelvis_rot, state.pelvis_pos
         if navigating and state.ramp_s == 0.0:      # a fade in's first pose: time it
             state.ramp_s = self._transition_time(puppet, state, lib, loc)
+        self._govern(state, gait, puppet, lib, loc, w_prev, rate, dt, done=governed)
+        self._remember(state, gait, puppet, loc)
         mocap = np.array(puppet.rotations, dtype=float)
         mocap[joints] = state.mocap
         if gait.weight >= 1.0:                  # splice_pose's result then: the legs from mocap
@@ -279,12 +280,81 @@ class SpliceSystem(esper.Processor):
         it starts (sp.transition_time)."""
         if navigating:
             if state.fading or state.ramp <= 0.0:
-                state.ramp_s = 0.0
+                state.ramp_s, state.held_s = 0.0, 0.0
             state.fading = False
         elif not state.fading and state.active and state.mocap is not None and lib is not None:
             state.fading = True
             state.ramp_s = self._transition_time(puppet, state, lib, loc)
+            state.fade_t, state.held_s = (1.0 - state.ramp) * self._ramp_time(state), 0.0
+        if state.fading:
+            state.fade_t += dt
         state.ramp = sp.transition_ramp(state.ramp, navigating, dt, self._ramp_time(state))
+
+    @staticmethod
+    def _rows(lib, rotations: np.ndarray, frame: float, mocap: np.ndarray | None = None,
+              pelvis: np.ndarray | None = None, heading: float = 0.0, weight: float = 0.0) -> tuple:
+        """The blended joints of a transition (the legs' locals, the pelvis's world rotation): the
+        puppet's rows (rotations placed by `frame`), and the output's at `weight` toward the mocap's
+        (placed by `heading`; the puppet's where there is no mocap)."""
+        p = np.concatenate([rotations[lib.joints], quat.mul(quat.from_yaw(frame), rotations[0])[None]], axis=0)
+        if mocap is None or weight <= 0.0:
+            return p, p
+        m = np.concatenate([mocap, quat.mul(quat.from_yaw(heading), pelvis)[None]], axis=0)
+        return p, (m if weight >= 1.0 else quat.slerp(p, m, weight))
+
+    @staticmethod
+    def _remember(state: SpliceState, gait: Gait, puppet: Puppet, loc: Locomotion | None) -> None:
+        """What the governor compares the next tick with: this tick's puppet and output (as
+        references: the arrays are replaced each tick, never changed)."""
+        frame, heading = (loc.frame_yaw, loc.heading) if loc is not None else (0.0, 0.0)
+        state.last = (puppet.rotations, frame, state.mocap, state.pelvis_rot, heading, gait.weight)
+
+    @staticmethod
+    def _puppetry(state: SpliceState, gait: Gait, pose: Pose, puppet: Puppet, loc: Locomotion | None) -> None:
+        """No mocap: the pose is the puppet's (and the governor's last output)."""
+        state.active = False
+        gait.gait, gait.root_delta, gait.yaw_delta, gait.clip_speed = "", np.zeros(3), 0.0, 0.0
+        gait.contacts = np.zeros(2, dtype=bool)
+        gait.phase_error = float("nan")
+        pose.rotations = puppet.rotations
+        state.last = (puppet.rotations, loc.frame_yaw if loc is not None else 0.0, None, None, 0.0, 0.0)
+
+    def _govern_fade_end(self, state: SpliceState, gait: Gait, puppet: Puppet, lib, loc: Locomotion | None,
+                         navigating: bool, w_prev: float, dt: float) -> bool:
+        """The fade's last step, to puppetry, held like any other (against last tick's mocap pose);
+        whether it was governed."""
+        if navigating or state.ramp > 0.0 or not state.active or w_prev <= 0.0:
+            return False
+        return self._govern(state, gait, puppet, lib, loc, w_prev, gait.rate, dt)
+
+    def _govern(self, state: SpliceState, gait: Gait, puppet: Puppet, lib, loc: Locomotion | None,
+                w_prev: float, rate: float, dt: float, done: bool = False) -> bool:
+        """The transition's weight this tick held back where the ramp's would turn a blended joint
+        faster than both the mocap's 99th percentile (at the playback rate) and the puppet's own
+        speed (sp.governed_weight); the ramp then goes on from the weight shown. Whether it was
+        governed (a transition tick with the governor on; `done`: already, this tick)."""
+        if done:
+            return True
+        if gait.weight in (0.0, 1.0):
+            state.held_s = 0.0
+        if not self.settings.transition_governor or gait.weight == w_prev:
+            return False
+        if state.last is None or state.held_s >= self.settings.transition_hold_s:   # held enough: it goes on
+            return True
+        prev_puppet, prev_out = self._rows(lib, *state.last)
+        frame, heading = (loc.frame_yaw, loc.heading) if loc is not None else (0.0, 0.0)
+        turn = abs(loc.turn_rate) if loc is not None else 0.0
+        now, _ = self._rows(lib, puppet.rotations, frame)
+        m = np.concatenate([state.mocap, quat.mul(quat.from_yaw(heading), state.pelvis_rot)[None]], axis=0)
+        own = quat.angle_between(prev_puppet, now) / max(dt, 1e-9)
+        bound = np.maximum(lib.reference_speed * max(rate, 1.0), own)
+        bound[-1] += turn
+        w = sp.governed_weight(w_prev, gait.weight, prev_out, now, m, bound, dt)
+        state.held_s += dt * (1.0 - (w - w_prev) / (gait.weight - w_prev))
+        if w != gait.weight:
+            gait.weight = w
+            state.ramp = sp.smoothstep_inverse(w)
+        return True
 
     def _ramp_time(self, state: SpliceState) -> float:
         """The time (s) the transition under way takes: its own (ramp_s), at least the shortest."""
@@ -295,7 +365,7 @@ class SpliceSystem(esper.Processor):
         shortest transition time even when the legs take longer to settle (so the character stops
         as promptly as with a fixed fade: a lost user stops it within 0.5 s)."""
         s = self.settings
-        gone = (1.0 - state.ramp) * self._ramp_time(state) / s.transition_s
+        gone = state.fade_t / s.transition_s
         return min(rate, state.fade_rate) * float(sp.smoothstep(max(0.0, 1.0 - gone)))
 
     def _transition_time(self, puppet: Puppet, state: SpliceState, lib, loc: Locomotion | None) -> float:

@@ -56,6 +56,42 @@ def transition_ramp(ramp: float, navigating: bool, dt: float, transition_s: floa
     return float(min(max(ramp + (step if navigating else -step), 0.0), 1.0))
 
 
+def smoothstep_inverse(y: float) -> float:
+    """The x in [0, 1] with smoothstep(x) = y (y clipped to [0, 1]): where a ramp stands for a weight."""
+    y = float(y)
+    if y <= 0.0 or y >= 1.0:                # the ends exactly (a ramp at 0 is puppetry)
+        return 0.0 if y <= 0.0 else 1.0
+    return 0.5 - math.sin(math.asin(1.0 - 2.0 * y) / 3.0)
+
+
+def governed_weight(w_prev: float, w_next: float, previous: np.ndarray, puppet: np.ndarray,
+                    mocap: np.ndarray, bound: np.ndarray, dt: float, least: float = 0.0,
+                    steps: int = 8) -> float:
+    """A transition's weight this tick: the ramp's `w_next`, or, where going there would turn a
+    blended joint faster than its bound, the furthest weight on the way from `w_prev` that turns
+    none faster (a speed-limited crossfade), at least `least` of the way.
+
+    previous: (J, 4) the blended joints' output of the last tick; puppet, mocap: (J, 4) this tick's
+    two poses (slerp(puppet, mocap, w) is the output); bound: (J,) rad/s, the larger of the mocap's
+    own 99th-percentile speed and the puppet's own speed this tick. A crossfade turns a joint at
+    (1 - w) times the puppet's angular velocity plus w times the mocap's, plus dw/dt times the
+    angle between them: where the puppet is already at its bound (the performer's pelvis moves at
+    up to 1.7x the Bandai mocap's 99th percentile while stepping in place) any weight change adds
+    to it, so the fade's first and last ticks spun Bandai joints at up to 1.03x. Holding the weight
+    a tick there keeps the output within the faster of its two sources. Candidates are
+    w_prev + (w_next - w_prev) k / steps, k = least * steps .. steps, tested at once; where none
+    is within bound, the one with the smallest excess."""
+    if w_next == w_prev:
+        return float(w_next)
+    k = np.arange(int(math.ceil(least * steps)), steps + 1) / steps
+    w = w_prev + (w_next - w_prev) * k
+    out = quat.slerp(np.asarray(puppet, dtype=float)[None], np.asarray(mocap, dtype=float)[None], w[:, None])
+    turn = quat.angle_between(out, np.asarray(previous, dtype=float)[None]) / max(dt, 1e-9)
+    worst = np.max(turn / np.maximum(np.asarray(bound, dtype=float), 1e-9)[None], axis=1)
+    ok = np.flatnonzero(worst <= 1.0)
+    return float(w[ok[-1]] if len(ok) else w[np.argmin(worst)])
+
+
 def transition_time(puppet: np.ndarray, mocap: np.ndarray, reference: np.ndarray, shortest: float,
                     longest: float, allowance: float = 0.3) -> float:
     """How long (s) a transition between the puppet's pose and the mocap's should take: at least

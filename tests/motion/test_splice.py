@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from game.character import default_character
+from game.config import SpliceSettings
 from game.motion import quat, splice as sp
 from tests.conftest import assert_same_rotation, random_quats
 
@@ -52,6 +53,69 @@ def test_transition_time_is_as_long_as_the_travel_needs_within_its_bounds():
     other = quat.mul(legs, quat.from_axis_angle(np.array([0.0, 0.0, 1.0]), np.array([0.5, 0.0, 0.0])))
     t = sp.transition_time(legs, other, ref, 0.1, 5.0, allowance=0.3)
     assert 1.5 * 0.5 / t == pytest.approx(0.3 * 4.0)
+
+
+def test_smoothstep_inverse_finds_where_the_ramp_stands_for_a_weight():
+    x = np.linspace(0.0, 1.0, 101)
+    back = np.array([sp.smoothstep_inverse(float(y)) for y in sp.smoothstep(x)])
+    np.testing.assert_allclose(back, x, atol=1e-9)
+    assert sp.smoothstep_inverse(-0.2) == 0.0
+    assert sp.smoothstep_inverse(1.3) == 1.0
+
+
+def test_a_negative_transition_hold_is_refused_by_name():
+    with pytest.raises(ValueError, match="transition_hold_s"):
+        SpliceSettings(transition_hold_s=-0.1)
+
+
+def _about_z(angles):
+    return quat.from_axis_angle(np.array([0.0, 0.0, 1.0]), np.asarray(angles, dtype=float))
+
+
+def test_governed_weight_takes_the_ramps_step_where_every_joint_stays_within_its_bound():
+    dt = 1 / 30
+    previous = _about_z([0.0, 0.0])
+    puppet = _about_z([0.02, 0.0])              # the puppet turns 0.6 rad/s, the mocap is 0.5 rad away
+    mocap = _about_z([0.5, 0.5])
+    bound = np.array([4.0, 4.0])
+    # w 0 -> 0.05 turns joint 0 by 0.02 + 0.05 x 0.48 rad in a tick (1.3 rad/s): within 4
+    assert sp.governed_weight(0.0, 0.05, previous, puppet, mocap, bound, dt) == 0.05
+    assert sp.governed_weight(0.3, 0.3, previous, puppet, mocap, bound, dt) == 0.3
+
+
+def test_governed_weight_holds_where_the_puppet_is_at_its_bound_and_the_fade_would_add_to_it():
+    dt = 1 / 30
+    previous = _about_z([0.0, 0.0])
+    puppet = _about_z([0.1, 0.0])               # joint 0 turns at 3 rad/s, its bound
+    mocap = _about_z([-0.4, 0.6])               # the mocap lies behind it; joint 1's lies ahead
+    bound = np.array([3.0, 3.0])
+    # toward the mocap joint 0 slows (the blend pulls it back), but joint 1 starts from rest: w 0.2
+    # would turn it 0.6 x 0.2 = 0.12 rad in a tick (3.6 rad/s); of the candidates (eighths of the
+    # step) the furthest within 3 rad/s is 0.15 (0.09 rad, 2.7 rad/s)
+    w = sp.governed_weight(0.0, 0.2, previous, puppet, mocap, bound, dt)
+    assert w == pytest.approx(0.15)
+    out = quat.slerp(puppet, mocap, w)
+    assert np.all(quat.angle_between(out, previous) / dt <= bound + 1e-9)
+    # the same step with a bound the ramp fits within is taken in full
+    assert sp.governed_weight(0.0, 0.2, previous, puppet, mocap, np.array([4.0, 4.0]), dt) == 0.2
+    # fading out the same way (from 0.2 toward 0): joint 1 would jump back 0.12 rad: held too
+    prev_out = quat.slerp(_about_z([0.0, 0.0]), mocap, 0.2)
+    w = sp.governed_weight(0.2, 0.0, prev_out, _about_z([0.0, 0.0]), mocap, bound, dt)
+    assert 0.0 < w < 0.2
+    assert np.all(quat.angle_between(quat.slerp(_about_z([0.0, 0.0]), mocap, w), prev_out) / dt <= bound + 1e-9)
+
+
+def test_governed_weight_takes_the_least_excess_where_no_step_fits_and_at_least_its_floor():
+    dt = 1 / 30
+    previous = _about_z([0.0])
+    puppet = _about_z([0.2])                    # 6 rad/s against a bound of 3: nothing fits
+    mocap = _about_z([0.0])                     # the mocap stays where the output was
+    bound = np.array([3.0])
+    assert sp.governed_weight(0.0, 0.4, previous, puppet, mocap, bound, dt) == pytest.approx(0.4)
+    # with the mocap ahead, going toward it only adds: the least excess is to stay
+    assert sp.governed_weight(0.0, 0.4, previous, puppet, _about_z([1.0]), bound, dt) == 0.0
+    assert sp.governed_weight(0.0, 0.4, previous, puppet, _about_z([1.0]), bound, dt, least=0.5) == \
+        pytest.approx(0.2)
 
 
 def test_phase_error_wraps_into_plus_minus_one_step():

@@ -80,6 +80,55 @@ def test_splice_system_blends_the_lower_body_in_over_transition_s_and_keeps_the_
     assert gait.root_delta[2] > 0
 
 
+def _fade_in(spec, settings: SpliceSettings, ticks: int) -> tuple[list, list]:
+    """A fade in from a still rest puppet, in a world of its own: the weights, and per tick the
+    blended legs' largest turn over the bound SpliceSystem keeps them within (the mocap's 99th
+    percentile at the playback rate; the puppet stands still)."""
+    name = f"fade-in-{id(settings)}"
+    esper.switch_world(name)
+    try:
+        nav = Navigation(gesture="walk_in_place", gait="walk", target_speed=1.0, cadence=1.6)
+        ent = _entity(spec, nav)
+        puppet = esper.component_for_entity(ent, Puppet)       # the user's knees up, bent 100 deg
+        puppet.rotations = puppet.rotations.copy()
+        puppet.rotations[spec.knees] = quat.from_axis_angle(np.array([1.0, 0.0, 0.0]), np.radians(100.0))
+        esper.add_processor(SpliceSystem(settings))
+        lib = esper.component_for_entity(ent, Motion).library
+        standing = dataclasses.replace(nav, gesture="", gait="")
+        esper.add_component(ent, standing)
+        esper.process(DT)                                       # a tick of puppetry first
+        esper.add_component(ent, nav)
+        legs = [esper.component_for_entity(ent, Pose).rotations[lib.joints].copy()]
+        weights, ratios = [], []
+        for _ in range(ticks):
+            esper.process(DT)
+            gait = esper.component_for_entity(ent, Gait)
+            weights.append(gait.weight)
+            legs.append(esper.component_for_entity(ent, Pose).rotations[lib.joints].copy())
+            turn = quat.angle_between(legs[-1], legs[-2]) / DT
+            ratios.append(float(np.max(turn / (lib.reference_speed[:-1] * max(gait.rate, 1.0)))))
+    finally:
+        esper.switch_world("default")
+        esper.delete_world(name)
+    return weights, ratios
+
+
+def test_a_fade_in_too_quick_for_the_legs_is_held_back_and_still_ends(spec):
+    """A 0.07 s fade from bent knees to walking would swing the legs at several times the
+    mocap's 99th-percentile speed: the governed weight takes longer, within that speed, and still
+    reaches walking (held back transition_hold_s at most)."""
+    quick = {"transition_s": 0.07, "transition_max_s": 0.07}
+    weights, ratios = _fade_in(spec, SpliceSettings(**quick, transition_governor=False), 20)
+    assert max(ratios) > 2.0                        # the ramp's own: 2.2x the mocap's speed
+    assert weights[2] == 1.0
+    settings = SpliceSettings(**quick)
+    weights, ratios = _fade_in(spec, settings, 20)
+    assert max(ratios) <= 1.0                       # governed: within it (0.91 at most)
+    done = weights.index(1.0)
+    assert 2 < done <= round((0.07 + settings.transition_hold_s) / DT)
+    assert np.all(np.diff(weights[:done + 1]) > 0.0)    # held back, never stalled
+
+
 def test_locomotion_system_turns_the_clip_motion_onto_the_heading_and_stops_at_walls(world, spec):
     from game.level.level import load_level
 
@@ -288,6 +337,23 @@ def test_straight_walk_bandai_multi_speed_set():
     own = sc.mocap_skating(bandai)
     _report("straight/bandai", {**f, "mocap_skating": own})
     _check_walk(f, own)
+
+
+@pytest.mark.realdata
+def test_bandai_fades_turn_no_joint_faster_than_the_puppet_or_the_mocap_for_eight_performers():
+    """A fade's first and last ticks, at weights 0.01-0.07, spun Bandai joints at up to 1.03x the
+    larger of the mocap's 99th percentile and the puppet's own speed: the performer's pelvis
+    steps in place at up to 1.7x the mocap's, and any weight change adds to it. The governed
+    fade (sp.governed_weight) holds the weight a tick there. What is left (1.004 at most) is the
+    ground contact's IK on the puppet's own legs, which the splice does not see."""
+    from game.character import bandai_character
+
+    folder = shared("mocap", "bandai", "dataset-2")
+    bandai = bandai_character(sorted(folder.glob("dataset-2_walk_*.bvh")))
+    worst = max(sc.figures(sc.run([(0.0, "stand"), (1.0, *WALK), (9.0, "stand")], 10.5, character=bandai,
+                                  seed=seed), until=8.9)["transition_ratio"] for seed in range(1, 9))
+    print(f"\nBandai seeds 1-8, worst transition ratio {worst:.4f}")
+    assert worst <= 1.01
 
 
 @pytest.mark.parametrize("character", ["default", "bandai"])
