@@ -36,8 +36,8 @@ from game.motion import ik, kernels, kinematics, springs
 
 
 def foot_lock_update(lock: FootLock, contacts: np.ndarray, anim: np.ndarray, dt: float,
-                     settings: FootLockSettings, sole_height: np.ndarray | None = None
-                     ) -> tuple[FootLock, np.ndarray]:
+                     settings: FootLockSettings, sole_height: np.ndarray | None = None,
+                     carried: np.ndarray | None = None) -> tuple[FootLock, np.ndarray]:
     """Pure: the new lock state and the (2, 3) foot targets, from the mocap's stance feet
     `contacts` (2,) and the animated foot joint positions `anim` (2, 3); or of C characters at once
     (a FootLock of (C, 2) arrays, contacts (C, 2), anim (C, 2, 3)).
@@ -51,6 +51,8 @@ def foot_lock_update(lock: FootLock, contacts: np.ndarray, anim: np.ndarray, dt:
     holds the foot's ground position; its height follows the animation (the heel still rises
     before toe-off). With `sole_height` ((2,) or (C, 2): the feet's rest heights over their soles)
     and settings.ground, a target whose sole is below the ground is raised onto ik.soft_floor.
+    `carried` ((2,) or (C, 2) bool): released feet carried in full whatever their speed (the lower
+    body going back to the puppet: its feet are the user's, so a stance anchor means nothing).
     """
     contacts = np.asarray(contacts, dtype=bool)
     prev = np.where(np.isfinite(lock.previous), lock.previous, anim)
@@ -62,7 +64,10 @@ def foot_lock_update(lock: FootLock, contacts: np.ndarray, anim: np.ndarray, dt:
     # what the weight then blends out is the offset held at release, not the way back to where
     # it stood
     lo, hi = settings.carry_from, settings.carry_full
-    carry = np.clip((speed - lo) / max(hi - lo, 1e-6), 0.0, 1.0) * ~locked
+    carry = np.clip((speed - lo) / max(hi - lo, 1e-6), 0.0, 1.0)
+    if carried is not None:
+        carry = np.where(carried, 1.0, carry)
+    carry = carry * ~locked
     anchor = anchor + (anim - prev) * np.array([1.0, 0.0, 1.0]) * carry[..., None]
     # an anchor left further than unlock_distance behind is dragged along (by the excess only):
     # the leg never stretches, and the foot slides only as much as the animation insists
@@ -142,28 +147,31 @@ class FootLockSystem(esper.Processor):
             g_rot, g_pos = kinematics.forward(local_rot, local_pos.copy(), skel.parents, skel.levels)
         out = [(g_rot[k], g_pos[k]) for k in range(len(rows))]
         if s.enabled or s.ground:
-            locking = []
+            locking, carried = [], []
             for k, (ent, _, _, _) in enumerate(rows):
                 lock = esper.try_component(ent, FootLock)
                 if lock is None:
                     continue
                 char = esper.component_for_entity(ent, Character)
                 gait = esper.try_component(ent, Gait)
-                contacts = (gait.contacts if s.enabled and gait is not None and gait.weight > 0.5
-                            else np.zeros(2, bool))
+                mocap = s.enabled and gait is not None and gait.weight > 0.5
+                contacts = gait.contacts if mocap else np.zeros(2, bool)
                 locking.append((k, lock, char, contacts))
+                carried.append(np.full(2, not mocap))
             if locking:
-                self.lock_feet(locking, skel, g_rot, g_pos, out, dt)
+                self.lock_feet(locking, skel, g_rot, g_pos, out, dt, carried)
         for (_, _, _, gpose), (rot, pos) in zip(rows, out, strict=True):
             gpose.rotations, gpose.positions = rot, pos
 
     def lock_feet(self, locking: list, skel: Skeleton, g_rot: np.ndarray, g_pos: np.ndarray, out: list,
-                  dt: float) -> None:
+                  dt: float, carried: list | None = None) -> None:
         """The lock update of every locking character at once (foot_lock_update over (L, 2)), then
         the legs of those with a lock in force or a sole lifted off the ground's soft floor solved
-        onto their targets (ik.place_legs)."""
+        onto their targets (ik.place_legs). `carried`: per locking character, (2,) bool, released
+        feet carried in full (the lower body mostly the puppet's: the mocap's stance means nothing)."""
         s = self.settings
         fields = ("locked", "anchor", "weight", "velocity", "previous", "spent")
+        carry = (np.array(carried, dtype=bool) if carried is not None else np.zeros((len(locking), 2), dtype=bool))
         if kernels.AVAILABLE:                  # the same step in one compiled call (kernels.foot_lock)
             if len(locking) == 1:               # _stacked of one: each array with the batch axis
                 lock, c = locking[0][1], locking[0][3]
@@ -173,13 +181,13 @@ class FootLockSystem(esper.Processor):
             else:
                 batch = FootLock(*(_stacked([getattr(lock, f) for _, lock, _, _ in locking]) for f in fields))
                 contacts = _stacked([np.asarray(c, dtype=bool) for *_, c in locking])
-            self._lock_feet_compiled(locking, skel, g_rot, g_pos, out, dt, batch, contacts)
+            self._lock_feet_compiled(locking, skel, g_rot, g_pos, out, dt, batch, contacts, carry)
             return
         batch = FootLock(*(np.array([getattr(lock, f) for _, lock, _, _ in locking]) for f in fields))
         contacts = np.array([c for *_, c in locking], dtype=bool)
         anim = np.array([g_pos[k, char.feet] for k, _, char, _ in locking])
         sole = np.array([np.asarray(char.sole_height, dtype=float) for _, _, char, _ in locking])
-        new, target = foot_lock_update(batch, contacts, anim, dt, s, sole)
+        new, target = foot_lock_update(batch, contacts, anim, dt, s, sole, carry)
         weight_on = ((new.weight > 1e-4) | (target[..., 1] > anim[..., 1])).any(axis=-1).tolist()
         for i, (k, lock, char, _) in enumerate(locking):
             lock.locked, lock.anchor, lock.weight = new.locked[i], new.anchor[i], new.weight[i]
@@ -191,7 +199,7 @@ class FootLockSystem(esper.Processor):
                                        below, side)
 
     def _lock_feet_compiled(self, locking: list, skel: Skeleton, g_rot: np.ndarray, g_pos: np.ndarray, out: list,
-                            dt: float, batch: FootLock, contacts: np.ndarray) -> None:
+                            dt: float, batch: FootLock, contacts: np.ndarray, carried: np.ndarray) -> None:
         """`lock_feet` by kernels.foot_lock: foot_lock_update and ik.place_legs of every locking
         character in one call (tests/motion/test_kernels.py checks it against them)."""
         s = self.settings
@@ -204,7 +212,7 @@ class FootLockSystem(esper.Processor):
             g_rot, g_pos, hips, knees, feet, knee_off, foot_off, below, side,
             batch.locked, batch.anchor, batch.weight, batch.velocity, batch.previous, batch.spent,
             contacts, float(dt), float(s.settle_speed), float(s.unlock_distance), float(s.halflife),
-            sole, bool(s.ground), float(s.ground_allowance), float(s.carry_from), float(s.carry_full))
+            sole, bool(s.ground), float(s.ground_allowance), float(s.carry_from), float(s.carry_full), carried)
         locked, anchor, weight, velocity, previous, spent = state
         for i, (k, lock, _, _) in enumerate(locking):
             lock.locked, lock.anchor, lock.weight = locked[i], anchor[i], weight[i]

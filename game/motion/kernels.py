@@ -901,14 +901,15 @@ def decay_and_apply(offset_rot, offset_vel, offset_pos, offset_pos_vel, y, e, dt
 @_njit
 def foot_lock(g_rot, g_pos, hips, knees, feet, knee_off, foot_off, below, side, locked, anchor, weight, velocity,
               previous, spent, contacts, dt, settle_speed, unlock_distance, halflife, sole, ground, allowance,
-              carry_from, carry_full):
+              carry_from, carry_full, carried):
     """systems.footlock's lock step for C characters of one skeleton (its NumPy reference is
     foot_lock_update then ik.place_legs): each stance foot locks once slower than settle_speed,
     its anchor dragged after the animation beyond unlock_distance, the lock weight a decaying
     spring once released (the anchor carried along by the animation as the foot leaves faster
-    than carry_from m/s, in full from carry_full); with `ground`, a target whose sole (the foot
-    joint less `sole`) is below y = 0 raised onto ik.soft_floor (`allowance`); the legs with a
-    lock in force or a lifted foot solved onto their targets.
+    than carry_from m/s, in full from carry_full, and always where `carried` (C, 2) bool); with
+    `ground`, a target whose sole (the foot joint less `sole`) is below y = 0 raised onto
+    ik.soft_floor (`allowance`); the legs with a lock in force or a lifted foot solved onto their
+    targets.
     Per character: g_rot (C, J, 4), g_pos (C, J, 3) world, hips/knees/feet (C, 2), knee_off and
     foot_off (C, 2, 3) rest offsets, sole (C, 2) the feet's rest heights over their soles; lock
     state (C, 2) and (C, 2, 3); contacts (C, 2) bool.
@@ -937,7 +938,8 @@ def foot_lock(g_rot, g_pos, hips, knees, feet, knee_off, foot_off, below, side, 
             for i in range(3):
                 n_anchor[c, f, i] = anim[i] if start else anchor[c, f, i]
             if not (contacts[c, f] and (locked[c, f] or start)):      # released: carried as it leaves
-                cf = min(max((speed - carry_from) / max(carry_full - carry_from, 1e-6), 0.0), 1.0)
+                cf = 1.0 if carried[c, f] else min(max((speed - carry_from) / max(carry_full - carry_from, 1e-6),
+                                                           0.0), 1.0)
                 n_anchor[c, f, 0] += (anim[0] - px) * cf
                 n_anchor[c, f, 2] += (anim[2] - pz) * cf
             dx, dz = n_anchor[c, f, 0] - anim[0], n_anchor[c, f, 2] - anim[2]

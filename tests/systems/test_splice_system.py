@@ -344,8 +344,9 @@ def test_bandai_fades_turn_no_joint_faster_than_the_puppet_or_the_mocap_for_eigh
     """A fade's first and last ticks, at weights 0.01-0.07, spun Bandai joints at up to 1.03x the
     larger of the mocap's 99th percentile and the puppet's own speed: the performer's pelvis
     steps in place at up to 1.7x the mocap's, and any weight change adds to it. The governed
-    fade (sp.governed_weight) holds the weight a tick there. What is left (1.004 at most) is the
-    ground contact's IK on the puppet's own legs, which the splice does not see."""
+    fade (sp.governed_weight) holds the weight a tick there (1.004 left: the foot lock's release
+    glide, which the splice does not see), and the feet the fade releases follow the animation
+    (FootLockSystem's `carried`): 1.000, the puppet's own speed."""
     from game.character import bandai_character
 
     folder = shared("mocap", "bandai", "dataset-2")
@@ -353,7 +354,7 @@ def test_bandai_fades_turn_no_joint_faster_than_the_puppet_or_the_mocap_for_eigh
     worst = max(sc.figures(sc.run([(0.0, "stand"), (1.0, *WALK), (9.0, "stand")], 10.5, character=bandai,
                                   seed=seed), until=8.9)["transition_ratio"] for seed in range(1, 9))
     print(f"\nBandai seeds 1-8, worst transition ratio {worst:.4f}")
-    assert worst <= 1.01
+    assert worst <= 1.001
 
 
 @pytest.mark.parametrize("character", ["default", "bandai"])
@@ -571,3 +572,35 @@ def test_a_released_foot_is_held_while_slow_and_carried_once_it_leaves_fast():
     assert all(b <= a + 1e-12 for a, b in zip(fast, fast[1:], strict=False))
     fixed, _ = release(1.5, dataclasses.replace(s, carry_from=10.0, carry_full=11.0))
     assert max(fixed) > 3 * fast[0]                     # the lag a fixed anchor left behind
+
+
+def test_a_foot_released_by_the_fade_to_puppetry_follows_the_animation_whatever_its_speed():
+    """Fading out, FootLockSystem lets the stance feet go as the splice weight falls through 0.5
+    while the blend moves them toward the user's standing feet, slowly: held where they stood,
+    they lagged the animation and glided back after it as the lock's weight decayed, the Bandai
+    hips turning 0.4% faster than the puppet's own 99th-percentile speed at the fade's last tick.
+    `carried` feet keep only the offset they held at release."""
+    from systems.footlock import foot_lock_update
+
+    dt, s = 1.0 / 30.0, FootLockSettings()
+    both = np.array([True, True])
+
+    def fade(carried):
+        lock = FootLock()
+        anim = np.array([[0.0, 0.1, 0.0], [0.3, 0.1, 0.0]])
+        lock, _ = foot_lock_update(lock, both, anim, dt, s)
+        anim = anim + np.array([[0.0, 0.0, 0.01], [0.0, 0.0, 0.0]])          # slipped 1 cm, locked
+        lock, _ = foot_lock_update(lock, both, anim, dt, s)
+        offsets = []
+        for _ in range(8):                     # gated off; the blend takes the feet 0.3 m/s sideways
+            anim = anim + np.array([[0.01, 0.0, 0.0], [0.01, 0.0, 0.0]])
+            lock, target = foot_lock_update(lock, np.zeros(2, bool), anim, dt, s, carried=carried)
+            offsets.append(np.linalg.norm((target - anim)[:, [0, 2]], axis=-1))
+        return np.array(offsets)
+
+    held, carried = fade(None), fade(both)
+    assert held[:, 0].max() > 0.0115                 # a fixed anchor: the offset grows first
+    assert held[:, 1].max() > 0.01                   # even for the foot that was on the animation
+    assert carried[:, 0].max() <= 0.0101             # carried: the 1 cm held at release, no more
+    assert np.all(np.diff(carried[:, 0]) <= 1e-12)   # and shrinking as the weight decays
+    assert carried[:, 1].max() <= 1e-12              # the foot that had not slipped: on the animation
