@@ -13,7 +13,8 @@ speed, phase-locked to the user's steps), the generic time advance g += dt · ra
 cycle switches, gait switches and step re-syncs are inertialized; transitions to and from puppetry
 last as long as the two poses' difference needs (sp.transition_time), and a transition tick whose
 step would turn a blended joint faster than both the mocap's 99th percentile and the puppet's own
-speed is held back (sp.governed_weight). Upper-body joints keep the puppet's rotations exactly. One-tick lag: the turn rate comes from LocomotionSystem's last tick.
+speed is held back (sp.governed_weight). Upper-body joints keep the puppet's rotations exactly.
+One-tick lag: the turn rate comes from LocomotionSystem's last tick.
 """
 
 from __future__ import annotations
