@@ -246,13 +246,15 @@ STEADY_S = 1.0             # s of the lower body fully from mocap before speed t
 
 
 def steady_walking(trace: Trace, settle: float = STEADY_S) -> np.ndarray:
-    """(F,) bool: ticks at which the lower body has been fully from mocap (walking or running) for at
-    least `settle` seconds: the start's transition and first step are not steady-state tracking."""
+    """(F,) bool: ticks at which the lower body has been fully from mocap in one gait (walking or
+    running) for at least `settle` seconds: the start's transition and first step, and a switch
+    between walking and running (the speed changes 2-3x), are not steady-state tracking."""
     full = trace.weight >= 0.999
     since = np.zeros(len(trace))
     run = 0.0
     for i, on in enumerate(full):            # once per run
-        run = run + trace.dt if on else 0.0
+        same = i > 0 and trace.state[i] == trace.state[i - 1]
+        run = run + trace.dt if on and same else 0.0
         since[i] = run
     return full & (since >= settle)
 

@@ -444,6 +444,24 @@ def test_steady_speed_tracking_leaves_out_the_ticks_an_obstacle_stops_the_charac
         "speed_rmse_steady_mps"] > m["speed_rmse_steady_mps"] + 0.05
 
 
+def test_steady_speed_tracking_settles_again_after_a_switch_between_walking_and_running():
+    """The demo's walk -> run switch asks for 1.1 -> 3.5 m/s in a tick, which the inertialized
+    switch takes ~1 s to reach: a change of gait, not steady tracking. Steady ticks are 1 s into
+    one gait (game.trace.steady_walking); the demo's figure was 0.131 m/s with the switches in."""
+    from game.trace import STEADY_S, steady_walking
+
+    res = result_of("demo")
+    tr = res.trace
+    steady = steady_walking(tr)
+    switch = np.flatnonzero((tr.state[1:] != tr.state[:-1]) & (tr.weight[1:] >= 0.999) & (tr.weight[:-1] >= 0.999)) + 1
+    assert len(switch) >= 2                                          # into the run and back
+    for i in switch:
+        after = (tr.t >= tr.t[i]) & (tr.t < tr.t[i] + STEADY_S - 1e-6)
+        assert not steady[after].any()
+        assert steady[i - 1]                                         # the gait before it was steady
+    assert res.metrics["speed_rmse_steady_mps"] < 0.12
+
+
 @pytest.mark.realdata
 def test_a_real_kinect_walk_in_place_recording_drives_the_character_down_the_corridor(tmp_path):
     rec = shared("kinect", "kinder-gator-dev", "Adults", "POSE-p565_17-Walk-in-place-1469182674379.csv")
