@@ -112,8 +112,8 @@ class SpliceSettings:
     query_halflife: the blend query (target speed, turn rate) follows its target with this
                     halflife (s): the target changes in steps at the user's landings
     transition_governor: a transition's weight is held back on a tick where the ramp's step would
-                    turn a blended joint (legs, pelvis) faster than both the mocap's 99th
-                    percentile and the puppet's own speed (game.motion.splice.governed_weight)
+                    turn a blended joint (legs, pelvis) faster than the gait's 99th percentile and
+                    both its sources' own speeds (game.motion.splice.governed_weight)
     transition_hold_s: a transition is held back this long in all at most (s), then goes on
                     as the ramp has it
     """

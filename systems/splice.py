@@ -12,8 +12,8 @@ speed, phase-locked to the user's steps), the generic time advance g += dt · ra
 9), a new cycle of the other lead at g = 1, the examples sampled at their own frames and blended;
 cycle switches, gait switches and step re-syncs are inertialized; transitions to and from puppetry
 last as long as the two poses' difference needs (sp.transition_time), and a transition tick whose
-step would turn a blended joint faster than both the mocap's 99th percentile and the puppet's own
-speed is held back (sp.governed_weight). Upper-body joints keep the puppet's rotations exactly.
+step would turn a blended joint faster than the gait's 99th percentile and both its sources' own
+speeds is held back (sp.governed_weight). Upper-body joints keep the puppet's rotations exactly.
 One-tick lag: the turn rate comes from LocomotionSystem's last tick.
 """
 
@@ -78,7 +78,7 @@ class SpliceSystem(esper.Processor):
         s = self.settings
         blocked = loc is not None and loc.blocked
         navigating = nav.active and lib is not None and bool(lib.spaces) and not blocked
-        self._advance_ramp(state, navigating, puppet, lib, loc, dt)
+        self._advance_ramp(state, navigating, puppet, lib, loc, dt, gait.gait)
         w_prev = gait.weight
         gait.weight = float(sp.smoothstep(state.ramp))
         gait.landed, gait.landed_t = -1, float("nan")
@@ -169,7 +169,7 @@ class SpliceSystem(esper.Processor):
             s.inertialization_halflife, dt, rot, prot, ppos)
         gait.pelvis_rotation, gait.pelvis_position = state.pelvis_rot, state.pelvis_pos
         if navigating and state.ramp_s == 0.0:      # a fade in's first pose: time it
-            state.ramp_s = self._transition_time(puppet, state, lib, loc)
+            state.ramp_s = self._transition_time(puppet, state, lib, loc, gait.gait)
         self._govern(state, gait, puppet, lib, loc, w_prev, rate, dt, done=governed)
         self._remember(state, gait, puppet, loc)
         mocap = np.array(puppet.rotations, dtype=float)
@@ -275,7 +275,7 @@ class SpliceSystem(esper.Processor):
         gait.lead, gait.phase = lead1, g1
 
     def _advance_ramp(self, state: SpliceState, navigating: bool, puppet: Puppet, lib, loc: Locomotion | None,
-                      dt: float) -> None:
+                      dt: float, gait: str) -> None:
         """The transition ramp one tick on, toward 1 while navigating, else 0, over the time of the
         transition under way: a fade in is timed on its first pose (update, below), a fade out as
         it starts (sp.transition_time)."""
@@ -285,7 +285,7 @@ class SpliceSystem(esper.Processor):
             state.fading = False
         elif not state.fading and state.active and state.mocap is not None and lib is not None:
             state.fading = True
-            state.ramp_s = self._transition_time(puppet, state, lib, loc)
+            state.ramp_s = self._transition_time(puppet, state, lib, loc, gait)
             state.fade_t, state.held_s = (1.0 - state.ramp) * self._ramp_time(state), 0.0
         if state.fading:
             state.fade_t += dt
@@ -295,13 +295,14 @@ class SpliceSystem(esper.Processor):
     def _rows(lib, rotations: np.ndarray, frame: float, mocap: np.ndarray | None = None,
               pelvis: np.ndarray | None = None, heading: float = 0.0, weight: float = 0.0) -> tuple:
         """The blended joints of a transition (the legs' locals, the pelvis's world rotation): the
-        puppet's rows (rotations placed by `frame`), and the output's at `weight` toward the mocap's
-        (placed by `heading`; the puppet's where there is no mocap)."""
+        puppet's rows (rotations placed by `frame`), the mocap's (placed by `heading`; None where
+        there is none) and the output's at `weight` between them."""
         p = np.concatenate([rotations[lib.joints], quat.mul(quat.from_yaw(frame), rotations[0])[None]], axis=0)
-        if mocap is None or weight <= 0.0:
-            return p, p
+        if mocap is None:
+            return p, None, p
         m = np.concatenate([mocap, quat.mul(quat.from_yaw(heading), pelvis)[None]], axis=0)
-        return p, (m if weight >= 1.0 else quat.slerp(p, m, weight))
+        out = p if weight <= 0.0 else m if weight >= 1.0 else quat.slerp(p, m, weight)
+        return p, m, out
 
     @staticmethod
     def _remember(state: SpliceState, gait: Gait, puppet: Puppet, loc: Locomotion | None) -> None:
@@ -342,13 +343,15 @@ class SpliceSystem(esper.Processor):
             return False
         if state.last is None or state.held_s >= self.settings.transition_hold_s:   # held enough: it goes on
             return True
-        prev_puppet, prev_out = self._rows(lib, *state.last)
+        prev_puppet, prev_mocap, prev_out = self._rows(lib, *state.last)
         frame, heading = (loc.frame_yaw, loc.heading) if loc is not None else (0.0, 0.0)
         turn = abs(loc.turn_rate) if loc is not None else 0.0
-        now, _ = self._rows(lib, puppet.rotations, frame)
-        m = np.concatenate([state.mocap, quat.mul(quat.from_yaw(heading), state.pelvis_rot)[None]], axis=0)
-        own = quat.angle_between(prev_puppet, now) / max(dt, 1e-9)
-        bound = np.maximum(lib.reference_speed * max(rate, 1.0), own)
+        now, m, _ = self._rows(lib, puppet.rotations, frame, state.mocap, state.pelvis_rot, heading)
+        # each source's own speed this tick: the blend is held only where it would outrun both
+        step = max(dt, 1e-9)
+        bound = np.maximum(lib.reference(gait.gait) * max(rate, 1.0), quat.angle_between(prev_puppet, now) / step)
+        if prev_mocap is not None:
+            bound = np.maximum(bound, quat.angle_between(prev_mocap, m) / step)
         bound[-1] += turn
         w = sp.governed_weight(w_prev, gait.weight, prev_out, now, m, bound, dt)
         state.held_s += dt * (1.0 - (w - w_prev) / (gait.weight - w_prev))
@@ -369,7 +372,7 @@ class SpliceSystem(esper.Processor):
         gone = state.fade_t / s.transition_s
         return min(rate, state.fade_rate) * float(sp.smoothstep(max(0.0, 1.0 - gone)))
 
-    def _transition_time(self, puppet: Puppet, state: SpliceState, lib, loc: Locomotion | None) -> float:
+    def _transition_time(self, puppet: Puppet, state: SpliceState, lib, loc: Locomotion | None, gait: str) -> float:
         """sp.transition_time of the puppet's legs and pelvis (placed in the puppet's frame) and
         the mocap's (in the walking frame) as they are now."""
         s = self.settings
@@ -377,7 +380,7 @@ class SpliceSystem(esper.Processor):
         a = np.concatenate([puppet.rotations[lib.joints],
                             quat.mul(quat.from_yaw(frame), puppet.rotations[0])[None]], axis=0)
         b = np.concatenate([state.mocap, quat.mul(quat.from_yaw(heading), state.pelvis_rot)[None]], axis=0)
-        return sp.transition_time(a, b, lib.reference_speed, s.transition_s, s.transition_max_s)
+        return sp.transition_time(a, b, lib.reference(gait), s.transition_s, s.transition_max_s)
 
     @staticmethod
     def _inertialize(state: SpliceState, src: tuple, dst: tuple) -> None:

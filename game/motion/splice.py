@@ -72,14 +72,15 @@ def governed_weight(w_prev: float, w_next: float, previous: np.ndarray, puppet: 
     none faster (a speed-limited crossfade), at least `least` of the way.
 
     previous: (J, 4) the blended joints' output of the last tick; puppet, mocap: (J, 4) this tick's
-    two poses (slerp(puppet, mocap, w) is the output); bound: (J,) rad/s, the larger of the mocap's
-    own 99th-percentile speed and the puppet's own speed this tick. A crossfade turns a joint at
-    (1 - w) times the puppet's angular velocity plus w times the mocap's, plus dw/dt times the
-    angle between them: where the puppet is already at its bound (the performer's pelvis moves at
-    up to 1.7x the Bandai mocap's 99th percentile while stepping in place) any weight change adds
-    to it, so the fade's first and last ticks spun Bandai joints at up to 1.03x. Holding the weight
-    a tick there keeps the output within the faster of its two sources. Candidates are
-    w_prev + (w_next - w_prev) k / steps, k = least * steps .. steps, tested at once; where none
+    two poses (slerp(puppet, mocap, w) is the output); bound: (J,) rad/s, the largest of the
+    playing gait's own 99th-percentile speed and the puppet's and the mocap's own speeds this
+    tick. A crossfade turns a joint at (1 - w) times the puppet's angular velocity plus w times
+    the mocap's, plus dw/dt times the angle between them: where the puppet is already at its bound
+    (the performer's pelvis moves at up to 1.7x the Bandai mocap's 99th percentile while stepping
+    in place) any weight change adds to it, so the fade's first and last ticks spun Bandai joints
+    at up to 1.03x. Holding the weight a tick there keeps the output within the faster of its two
+    sources. Candidates are w_prev + (w_next - w_prev) k / steps, k = least * steps .. steps,
+    tested at once; where none
     is within bound, the one with the smallest excess."""
     if w_next == w_prev:
         return float(w_next)
@@ -445,13 +446,22 @@ class MotionLibrary:
     joints: (Jl,) the lower-body joints the blends pose (root excluded)
     reference_speed, landing_speed: the examples' own 99th-percentile angular speeds of those
     joints and (last) the pelvis, over all their frames and near their landings (rad/s): the
-    continuity references of SPEC §4
+    continuity references of SPEC §4, pooled over the gaits
+    gait_reference: the 99th-percentile reference of each gait's own examples (`reference`)
     """
 
     spaces: dict[str, BlendSpace] = field(default_factory=dict)
     joints: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
     reference_speed: np.ndarray = field(default_factory=lambda: np.zeros(0))   # (Jl + 1,) rad/s, 99th pct
     landing_speed: np.ndarray = field(default_factory=lambda: np.zeros(0))     # the same at landings
+    gait_reference: dict[str, np.ndarray] = field(default_factory=dict)         # reference_speed per gait
+
+    def reference(self, gait: str) -> np.ndarray:
+        """(Jl + 1,) the 99th-percentile reference of `gait`'s own examples, else the pooled one: a
+        run's knees turn up to 1.3x faster than any walk's, and the default set's pooled reference
+        is the run's (a walk's own 99th percentile is 0.49-1.0 of it), so it would excuse a walk's
+        spikes."""
+        return self.gait_reference.get(gait, self.reference_speed)
 
     def space(self, gait: str) -> BlendSpace | None:
         """The space of `gait`, else the walk's (time-scaled), else any."""
@@ -557,7 +567,8 @@ def build_library(cycles: list, joints: np.ndarray, hips: tuple[int, int], pelvi
             spaces[gait] = sp
     fps = float(np.median([c.fps for c in cycles])) if cycles else 30.0
     return MotionLibrary(spaces, np.asarray(joints, dtype=int), reference_angular_speed(spaces, joints, fps),
-                         reference_angular_speed(spaces, joints, fps, near_landings=True))
+                         reference_angular_speed(spaces, joints, fps, near_landings=True),
+                         {g: reference_angular_speed({g: sp}, joints, fps) for g, sp in spaces.items()})
 
 
 @functools.lru_cache(maxsize=8)

@@ -118,6 +118,17 @@ def test_governed_weight_takes_the_least_excess_where_no_step_fits_and_at_least_
         pytest.approx(0.2)
 
 
+def test_the_continuity_reference_is_each_gaits_own():
+    """The default set's run turns its knees faster than any walk: the pooled 99th percentile is
+    the run's, and a walk measured against it would have its spikes excused."""
+    lib = sp.library_for(default_character())
+    walk, run = lib.reference("walk"), lib.reference("run")
+    np.testing.assert_allclose(walk, sp.reference_angular_speed({"walk": lib.spaces["walk"]}, lib.joints))
+    assert np.min(walk / lib.reference_speed) < 0.6             # the walks' own ankles: about half
+    assert np.max(run / walk) > 1.5
+    np.testing.assert_array_equal(lib.reference("crawl"), lib.reference_speed)   # no such space: pooled
+
+
 def test_phase_error_wraps_into_plus_minus_one_step():
     assert sp.phase_error(0.1, 1.9) == pytest.approx(0.2)        # avatar 0.2 step ahead, across the wrap
     assert sp.phase_error(1.9, 0.1) == pytest.approx(-0.2)

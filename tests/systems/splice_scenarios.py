@@ -52,6 +52,7 @@ class Recording:
     reference_speed: np.ndarray | None = None
     reference_max: np.ndarray | None = None             # the examples' own largest speeds (rad/s)
     landing_speed: np.ndarray | None = None
+    gait_references: dict = field(default_factory=dict)  # gait: (99th pct, near landings, max), each (Jl + 1,)
     joints: np.ndarray | None = None
 
     def arrays(self) -> dict[str, np.ndarray]:
@@ -66,10 +67,22 @@ def reference_max(lib) -> np.ndarray:
     return reference_angular_speed(lib.spaces, lib.joints, 30.0, 100.0)
 
 
+@functools.lru_cache(maxsize=8)
+def gait_references(lib) -> dict:
+    """Per gait space of the library, its examples' own (99th percentile, 99th percentile near
+    their landings, largest) angular speeds (Jl + 1,): a run's knees are faster than any walk's,
+    so the pooled reference would excuse a walk's spikes."""
+    return {g: (reference_angular_speed({g: sp}, lib.joints, 30.0),
+                reference_angular_speed({g: sp}, lib.joints, 30.0, near_landings=True),
+                reference_angular_speed({g: sp}, lib.joints, 30.0, 100.0))
+            for g, sp in lib.spaces.items()}
+
+
 def run(timeline: list, seconds: float, *, character=None, level=None, config: SimConfig | None = None,
-        seed: int = 3, performer: dict | None = None) -> Recording:
-    """Run the performer's timeline in a Simulation and record every tick."""
-    src = open_source(f"performer:{seed}", timeline=timeline, **(performer or {}))
+        seed: int = 3, performer: dict | None = None, source: str | None = None) -> Recording:
+    """Run the performer's timeline in a Simulation and record every tick; or a `source` spec (a
+    recording: "replay:PATH"), the timeline unused, until it ends or `seconds` (no true landings)."""
+    src = open_source(source) if source else open_source(f"performer:{seed}", timeline=timeline, **(performer or {}))
     config = config or SimConfig()
     rec = Recording(config.dt)
     with Simulation(src, character=character, level=level, config=config) as sim:
@@ -80,6 +93,7 @@ def run(timeline: list, seconds: float, *, character=None, level=None, config: S
         rec.reference_speed, rec.joints = lib.reference_speed, lib.joints
         rec.reference_max = reference_max(lib)
         rec.landing_speed = lib.landing_speed
+        rec.gait_references = gait_references(lib)
         lv = sim.level
 
         def tick(s: Simulation) -> None:
@@ -110,7 +124,8 @@ def run(timeline: list, seconds: float, *, character=None, level=None, config: S
                 rec.detected_landings.append((float(s.get(Stepping).last_landing[nav.landed]), nav.landed))
 
         sim.run(seconds, on_tick=tick)
-    rec.user_landings = [(x.t, 0 if x.foot == "left" else 1) for x in src.ground_truth().landings]
+    truth = src.ground_truth() if hasattr(src, "ground_truth") else None
+    rec.user_landings = [(x.t, 0 if x.foot == "left" else 1) for x in truth.landings] if truth else []
     return rec
 
 
@@ -189,15 +204,19 @@ def figures(rec: Recording, settle: float = 1.0, until: float = np.inf, gait: st
     puppet_speed = metrics.angular_speeds(a["puppet"], dt)
 
     def ratios(reference: np.ndarray, at_landings: np.ndarray) -> np.ndarray:
-        ref = np.where(landing[:, None], np.maximum(at_landings, reference)[None, :],
-                       reference[None, :]) * np.maximum(a["rate"], 1.0)[:, None]
+        ref = np.where(landing[:, None], np.maximum(at_landings, reference),
+                       reference) * np.maximum(a["rate"], 1.0)[:, None]
         bound = np.maximum(ref[:, :-1], puppet_speed[:, joints])
         root_bound = np.maximum(ref[:, -1] + turn, puppet_speed[:, 0])
         return ang / np.concatenate([bound, root_bound[:, None]], axis=1)
 
-    ratio = ratios(rec.reference_speed, rec.landing_speed)
+    # the reference of the gait the mocap plays on each tick (puppetry ticks: the walk's)
+    refs = rec.gait_references or {"walk": (rec.reference_speed, rec.landing_speed, rec.reference_max)}
+    first = refs.get("walk", next(iter(refs.values())))
+    per_tick = [np.array([refs.get(g, first)[k] for g in a["gait"]]) for k in range(3)]
+    ratio = ratios(per_tick[0], per_tick[1])
     # against the mocap's own maximum (SPEC §4's wording; the issue's is the 99th percentile)
-    ratio_max = ratios(rec.reference_max, rec.reference_max)
+    ratio_max = ratios(per_tick[2], per_tick[2])
     wt = a["weight"]
 
     def window(idx: np.ndarray, k: int) -> np.ndarray:

@@ -61,7 +61,9 @@ def test_splice_system_passes_the_puppet_through_when_not_navigating(world, spec
 def test_splice_system_blends_the_lower_body_in_over_transition_s_and_keeps_the_upper(world, spec):
     nav = Navigation(gesture="walk_in_place", gait="walk", target_speed=1.0, cadence=1.6)
     ent = _entity(spec, nav)
-    esper.add_processor(SpliceSystem(SpliceSettings(transition_s=0.3)))
+    # the ramp itself: not lengthened by the poses' travel (transition_max_s) nor held back (the
+    # governor); those have their own tests
+    esper.add_processor(SpliceSystem(SpliceSettings(transition_s=0.3, transition_max_s=0.3, transition_governor=False)))
     weights = []
     for _ in range(12):
         esper.process(DT)
@@ -106,7 +108,7 @@ def _fade_in(spec, settings: SpliceSettings, ticks: int) -> tuple[list, list]:
             weights.append(gait.weight)
             legs.append(esper.component_for_entity(ent, Pose).rotations[lib.joints].copy())
             turn = quat.angle_between(legs[-1], legs[-2]) / DT
-            ratios.append(float(np.max(turn / (lib.reference_speed[:-1] * max(gait.rate, 1.0)))))
+            ratios.append(float(np.max(turn / (lib.reference(gait.gait)[:-1] * max(gait.rate, 1.0)))))
     finally:
         esper.switch_world("default")
         esper.delete_world(name)
