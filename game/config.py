@@ -173,6 +173,11 @@ class FootLockSettings:
                      anchor, the leg straightened and snapped after it for three ticks (1.18x the
                      mocap's largest lower-body angular speed). Below SPEC's skating speed (0.5 m/s)
                      a released foot is still held, as the walks' toe-offs want
+    straighten_deg:  a lock never straightens a knee below this bend (degrees), or below the
+                     animation's own where that is less: where holding the anchor would, the anchor
+                     is dragged toward the animated foot instead. Pinned straight while the body
+                     moved on, the knee snapped back to the animation's bend on release (8.2 rad/s
+                     at a Kinect recording's seam, 1.22x the walks' 99th percentile)
     """
 
     enabled: bool = True
@@ -183,8 +188,11 @@ class FootLockSettings:
     ground_allowance: float = 0.005
     carry_from: float = 0.5
     carry_full: float = 1.0
+    straighten_deg: float = 10.0
 
     def __post_init__(self) -> None:
+        if not 0.0 <= self.straighten_deg <= 180.0:
+            raise ValueError(f"straighten_deg must be in [0, 180] degrees, not {self.straighten_deg!r}")
         if not 0.0 <= self.carry_from < self.carry_full:
             raise ValueError(f"carry_from ({self.carry_from}) must be >= 0 and under carry_full "
                              f"({self.carry_full})")

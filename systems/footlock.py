@@ -35,9 +35,35 @@ from game.config import FootLockSettings
 from game.motion import ik, kernels, kinematics, springs
 
 
+def reach_limit(target: np.ndarray, anim: np.ndarray, anchor: np.ndarray, hips: np.ndarray,
+                thigh: np.ndarray, shin: np.ndarray, straighten: float) -> tuple[np.ndarray, np.ndarray]:
+    """(target, anchor) with every leg's target (..., 3) pulled horizontally toward its animated
+    foot `anim` just enough that the leg (hip `hips`, bone lengths `thigh`, `shin` (...,)) keeps
+    its knee bent at least `straighten` (rad), or the animation's own bend where that is less;
+    the anchor moves with it (the lock yields rather than pin the leg straight).
+
+    A knee bent by b puts the foot at sqrt(thigh^2 + shin^2 + 2 thigh shin cos b) from the hip; the
+    pull s in [0, 1] along (anim - target), horizontal, is the first root of |u + s v| = that
+    distance (at s = 1 the target is at the animation's own distance, so a root exists)."""
+    u = target - hips
+    v = (anim - target) * np.array([1.0, 0.0, 1.0])
+    l1, l2 = np.asarray(thigh, dtype=float), np.asarray(shin, dtype=float)
+    d_a2 = np.sum((anim - hips) ** 2, axis=-1)
+    bend = np.arccos(np.clip((d_a2 - l1 * l1 - l2 * l2) / np.maximum(2.0 * l1 * l2, 1e-12), -1.0, 1.0))
+    d_max2 = np.maximum(l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * np.cos(np.minimum(bend, straighten)), d_a2)
+    a = np.sum(v * v, axis=-1)
+    b = 2.0 * np.sum(u * v, axis=-1)
+    c = np.sum(u * u, axis=-1) - d_max2
+    root = (-b - np.sqrt(np.maximum(b * b - 4.0 * a * c, 0.0))) / np.maximum(2.0 * a, 1e-12)
+    pull = np.where((c > 0.0) & (a > 1e-12), np.clip(root, 0.0, 1.0), 0.0)[..., None]
+    flat = np.array([1.0, 0.0, 1.0])
+    return target + pull * v, anchor + pull * (anim - anchor) * flat
+
+
 def foot_lock_update(lock: FootLock, contacts: np.ndarray, anim: np.ndarray, dt: float,
                      settings: FootLockSettings, sole_height: np.ndarray | None = None,
-                     carried: np.ndarray | None = None) -> tuple[FootLock, np.ndarray]:
+                     carried: np.ndarray | None = None, reach: tuple | None = None
+                     ) -> tuple[FootLock, np.ndarray]:
     """Pure: the new lock state and the (2, 3) foot targets, from the mocap's stance feet
     `contacts` (2,) and the animated foot joint positions `anim` (2, 3); or of C characters at once
     (a FootLock of (C, 2) arrays, contacts (C, 2), anim (C, 2, 3)).
@@ -53,6 +79,8 @@ def foot_lock_update(lock: FootLock, contacts: np.ndarray, anim: np.ndarray, dt:
     and settings.ground, a target whose sole is below the ground is raised onto ik.soft_floor.
     `carried` ((2,) or (C, 2) bool): released feet carried in full whatever their speed (the lower
     body going back to the puppet: its feet are the user's, so a stance anchor means nothing).
+    `reach` (hips (..., 2, 3), thigh and shin lengths (..., 2)): no lock straightens a knee below
+    settings.straighten_deg (or the animation's bend, if less: `reach_limit`).
     """
     contacts = np.asarray(contacts, dtype=bool)
     prev = np.where(np.isfinite(lock.previous), lock.previous, anim)
@@ -82,6 +110,8 @@ def foot_lock_update(lock: FootLock, contacts: np.ndarray, anim: np.ndarray, dt:
     weight = np.where(locked, 1.0, np.clip(w_dec, 0.0, 1.0))
     velocity = np.where(locked | held, 0.0, v_dec)
     target = anim + (anchor - anim) * weight[..., None] * np.array([1.0, 0.0, 1.0])
+    if reach is not None:
+        target, anchor = reach_limit(target, anim, anchor, *reach, np.radians(settings.straighten_deg))
     if sole_height is not None and settings.ground:
         sole = np.asarray(sole_height, dtype=float)
         target[..., 1] = sole + ik.soft_floor(target[..., 1] - sole, settings.ground_allowance)
@@ -187,7 +217,11 @@ class FootLockSystem(esper.Processor):
         contacts = np.array([c for *_, c in locking], dtype=bool)
         anim = np.array([g_pos[k, char.feet] for k, _, char, _ in locking])
         sole = np.array([np.asarray(char.sole_height, dtype=float) for _, _, char, _ in locking])
-        new, target = foot_lock_update(batch, contacts, anim, dt, s, sole, carry)
+        offsets = np.asarray(skel.offsets, dtype=float)
+        hips = np.array([g_pos[k, np.asarray(skel.parents)[char.knees]] for k, _, char, _ in locking])
+        thigh = np.array([np.linalg.norm(offsets[char.knees], axis=-1) for _, _, char, _ in locking])
+        shin = np.array([np.linalg.norm(offsets[char.feet], axis=-1) for _, _, char, _ in locking])
+        new, target = foot_lock_update(batch, contacts, anim, dt, s, sole, carry, (hips, thigh, shin))
         weight_on = ((new.weight > 1e-4) | (target[..., 1] > anim[..., 1])).any(axis=-1).tolist()
         for i, (k, lock, char, _) in enumerate(locking):
             lock.locked, lock.anchor, lock.weight = new.locked[i], new.anchor[i], new.weight[i]
@@ -212,7 +246,8 @@ class FootLockSystem(esper.Processor):
             g_rot, g_pos, hips, knees, feet, knee_off, foot_off, below, side,
             batch.locked, batch.anchor, batch.weight, batch.velocity, batch.previous, batch.spent,
             contacts, float(dt), float(s.settle_speed), float(s.unlock_distance), float(s.halflife),
-            sole, bool(s.ground), float(s.ground_allowance), float(s.carry_from), float(s.carry_full), carried)
+            sole, bool(s.ground), float(s.ground_allowance), float(s.carry_from), float(s.carry_full), carried,
+            float(np.radians(s.straighten_deg)))
         locked, anchor, weight, velocity, previous, spent = state
         for i, (k, lock, _, _) in enumerate(locking):
             lock.locked, lock.anchor, lock.weight = locked[i], anchor[i], weight[i]

@@ -901,15 +901,16 @@ def decay_and_apply(offset_rot, offset_vel, offset_pos, offset_pos_vel, y, e, dt
 @_njit
 def foot_lock(g_rot, g_pos, hips, knees, feet, knee_off, foot_off, below, side, locked, anchor, weight, velocity,
               previous, spent, contacts, dt, settle_speed, unlock_distance, halflife, sole, ground, allowance,
-              carry_from, carry_full, carried):
+              carry_from, carry_full, carried, straighten):
     """systems.footlock's lock step for C characters of one skeleton (its NumPy reference is
     foot_lock_update then ik.place_legs): each stance foot locks once slower than settle_speed,
     its anchor dragged after the animation beyond unlock_distance, the lock weight a decaying
     spring once released (the anchor carried along by the animation as the foot leaves faster
     than carry_from m/s, in full from carry_full, and always where `carried` (C, 2) bool); with
     `ground`, a target whose sole (the foot joint less `sole`) is below y = 0 raised onto
-    ik.soft_floor (`allowance`); the legs with a lock in force or a lifted foot solved onto their
-    targets.
+    ik.soft_floor (`allowance`); a target pulled toward the animated foot where it would straighten
+    the knee below `straighten` (rad; the animation's bend if less: systems.footlock.reach_limit);
+    the legs with a lock in force or a lifted foot solved onto their targets.
     Per character: g_rot (C, J, 4), g_pos (C, J, 3) world, hips/knees/feet (C, 2), knee_off and
     foot_off (C, 2, 3) rest offsets, sole (C, 2) the feet's rest heights over their soles; lock
     state (C, 2) and (C, 2, 3); contacts (C, 2) bool.
@@ -958,11 +959,29 @@ def foot_lock(g_rot, g_pos, hips, knees, feet, knee_off, foot_off, below, side, 
             n_velocity[c, f] = 0.0 if (now or held) else v_dec
             target[f, 0] = anim[0] + (n_anchor[c, f, 0] - anim[0]) * n_weight[c, f]
             target[f, 1] = anim[1]
+            target[f, 2] = anim[2] + (n_anchor[c, f, 2] - anim[2]) * n_weight[c, f]
+            # reach_limit: the knee bent at least min(the animation's bend, `straighten`)
+            hp = g_pos[c, hips[c, f]]
+            l1 = math.sqrt(knee_off[c, f, 0] ** 2 + knee_off[c, f, 1] ** 2 + knee_off[c, f, 2] ** 2)
+            l2 = math.sqrt(foot_off[c, f, 0] ** 2 + foot_off[c, f, 1] ** 2 + foot_off[c, f, 2] ** 2)
+            d_a2 = (anim[0] - hp[0]) ** 2 + (anim[1] - hp[1]) ** 2 + (anim[2] - hp[2]) ** 2
+            cb = min(max((d_a2 - l1 * l1 - l2 * l2) / max(2.0 * l1 * l2, 1e-12), -1.0), 1.0)
+            d_max2 = max(l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * math.cos(min(math.acos(cb), straighten)), d_a2)
+            ux, uy, uz = target[f, 0] - hp[0], target[f, 1] - hp[1], target[f, 2] - hp[2]
+            vx, vz = anim[0] - target[f, 0], anim[2] - target[f, 2]
+            qa = vx * vx + vz * vz
+            qb = 2.0 * (ux * vx + uz * vz)
+            qc = ux * ux + uy * uy + uz * uz - d_max2
+            if qc > 0.0 and qa > 1e-12:
+                pull = min(max((-qb - math.sqrt(max(qb * qb - 4.0 * qa * qc, 0.0))) / max(2.0 * qa, 1e-12), 0.0), 1.0)
+                target[f, 0] += pull * vx
+                target[f, 2] += pull * vz
+                n_anchor[c, f, 0] += pull * (anim[0] - n_anchor[c, f, 0])
+                n_anchor[c, f, 2] += pull * (anim[2] - n_anchor[c, f, 2])
             h = anim[1] - sole[c, f]
             if ground and h < 0.0:            # ik.soft_floor
                 target[f, 1] = sole[c, f] + (-allowance * -math.expm1(h / allowance) if allowance > 0.0 else 0.0)
                 on = on or target[f, 1] > anim[1]
-            target[f, 2] = anim[2] + (n_anchor[c, f, 2] - anim[2]) * n_weight[c, f]
             n_previous[c, f] = anim
             on = on or n_weight[c, f] > 1e-4
         if on:

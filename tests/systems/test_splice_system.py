@@ -576,6 +576,63 @@ def test_a_released_foot_is_held_while_slow_and_carried_once_it_leaves_fast():
     assert max(fixed) > 3 * fast[0]                     # the lag a fixed anchor left behind
 
 
+def test_reach_limit_lets_the_lock_yield_rather_than_pin_a_leg_straight():
+    """systems.footlock.reach_limit: a leg of 0.45 + 0.45 m whose animation bends the knee 30 deg,
+    its target held 20 cm behind: the target comes forward until the knee keeps 10 deg; a target
+    that leaves the knee bent more is left where it is; a straighter animation keeps its own bend."""
+    from systems.footlock import reach_limit
+
+    l1 = l2 = 0.45
+    hip = np.array([0.0, 0.9, 0.0])
+
+    def foot_at(bend_deg: float, ahead: float = 0.0) -> np.ndarray:
+        d = np.sqrt(l1 * l1 + l2 * l2 + 2 * l1 * l2 * np.cos(np.radians(bend_deg)))
+        return hip + np.array([0.0, -np.sqrt(d * d - ahead * ahead), ahead])
+
+    def bend_of(p: np.ndarray) -> float:
+        d2 = float(np.sum((p - hip) ** 2))
+        return float(np.degrees(np.arccos(np.clip((d2 - l1 * l1 - l2 * l2) / (2 * l1 * l2), -1, 1))))
+
+    anim = foot_at(30.0, 0.1)
+    held = anim + np.array([0.0, 0.0, -0.35])                   # far behind: past full reach
+    target, anchor = reach_limit(held, anim, held.copy(), hip, l1, l2, np.radians(10.0))
+    assert bend_of(target) == pytest.approx(10.0, abs=1e-6)
+    assert target[1] == held[1]                                 # pulled forward only
+    assert 0.0 < target[2] - held[2] < 0.35
+    np.testing.assert_allclose(anchor, target)                  # the anchor moved with it (weight 1)
+    near = anim + np.array([0.0, 0.0, -0.03])                   # a little behind: the knee still bent
+    target, anchor = reach_limit(near, anim, near.copy(), hip, l1, l2, np.radians(10.0))
+    np.testing.assert_array_equal(target, near)
+    straight = foot_at(4.0, 0.05)                               # the animation itself nearly straight
+    target, _ = reach_limit(straight + np.array([0.0, 0.0, -0.2]), straight, straight, hip, l1, l2,
+                            np.radians(10.0))
+    assert bend_of(target) == pytest.approx(4.0, abs=1e-6)      # its own bend, not 10 deg
+
+
+@pytest.mark.realdata
+def test_a_locked_knee_is_never_pinned_straight_on_a_real_recording():
+    """Kinder-Gator p577 walking in place (the detector misses every right landing, and each left
+    one restarts the avatar's cycle): a locked left leg was held straight (1.8 deg of bend against
+    the animation's 12-18) while the body moved on, then snapped back on release at 8.2 rad/s.
+    Every walking tick now keeps each knee bent at least FootLockSettings.straighten_deg or the
+    animation's own bend."""
+    from game.motion import kinematics
+
+    rec = sc.run([], 30.0, source="replay:" + str(shared(
+        "kinect", "kinder-gator-dev", "Adults", "POSE-p577_17-Walk-in-place-1469806851121.csv")))
+    a = rec.arrays()
+    final = kinematics.local_rotations(a["g_rot"], rec.parents)
+    knees = default_character().knees
+
+    def bend(q):
+        return np.degrees(2 * np.arccos(np.clip(np.abs(q[..., 0]), 0.0, 1.0)))
+
+    floor = np.minimum(bend(a["pose"][:, knees]), FootLockSettings().straighten_deg)
+    walking = a["weight"] > 0.5
+    assert walking.sum() > 60
+    assert np.all(bend(final[:, knees])[walking] >= floor[walking] - 0.5)
+
+
 def test_a_foot_released_by_the_fade_to_puppetry_follows_the_animation_whatever_its_speed():
     """Fading out, FootLockSystem lets the stance feet go as the splice weight falls through 0.5
     while the blend moves them toward the user's standing feet, slowly: held where they stood,
