@@ -610,6 +610,31 @@ def test_reach_limit_lets_the_lock_yield_rather_than_pin_a_leg_straight():
 
 
 @pytest.mark.realdata
+def test_the_splice_on_the_real_kinect_walk_and_run_recordings():
+    """The 16 Kinder-Gator walk- and run-in-place recordings through the whole pipeline (default
+    clips): the live upper body exactly, no penetration, and no transition faster than its bound;
+    the seams within 1.08 of it (1.074 at most, p577 walking: its missed landings restart the
+    avatar's cycle) and the planted skating within 0.035 (the locks yield rather than pin a leg
+    straight). Phase against the detected landings is reported, not asserted: these users step
+    irregularly and the detector misses steps (docs/splicing.md, "On the real Kinect recordings")."""
+    root = shared("kinect", "kinder-gator-dev")
+    files = sorted(p for p in root.glob("*/*.csv") if "in-place" in p.name)
+    assert len(files) == 16
+    rows = []
+    for path in files:
+        f = sc.figures(sc.run([], 60.0, source=f"replay:{path}"))
+        rows.append((path.name, f))
+        assert f["upper_deg"] <= 0.5, path.name
+        assert f["penetrations"] == 0, path.name
+        assert f["transition_ratio"] <= 1.01, path.name
+        assert f["seam_ratio"] <= 1.08, path.name
+        assert not f["skate_planted"] > 0.035, path.name       # NaN: too little walking to score
+    phases = np.array([f["phase_detected_frames"] for _, f in rows])
+    print("\nreal recordings: phase vs detected, median frames", np.round(phases, 2))
+    assert sum(f["walk_s"] > 1.0 for _, f in rows) >= 13
+
+
+@pytest.mark.realdata
 def test_a_locked_knee_is_never_pinned_straight_on_a_real_recording():
     """Kinder-Gator p577 walking in place (the detector misses every right landing, and each left
     one restarts the avatar's cycle): a locked left leg was held straight (1.8 deg of bend against
