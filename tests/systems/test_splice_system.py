@@ -613,10 +613,11 @@ def test_reach_limit_lets_the_lock_yield_rather_than_pin_a_leg_straight():
 def test_the_splice_on_the_real_kinect_walk_and_run_recordings():
     """The 16 Kinder-Gator walk- and run-in-place recordings through the whole pipeline (default
     clips): the live upper body exactly, no penetration, and no transition faster than its bound;
-    the seams within 1.08 of it (1.074 at most, p577 walking: its missed landings restart the
-    avatar's cycle) and the planted skating within 0.035 (the locks yield rather than pin a leg
-    straight). Phase against the detected landings is reported, not asserted: these users step
-    irregularly and the detector misses steps (docs/splicing.md, "On the real Kinect recordings")."""
+    the seams within 1.08 of it (1.074 at most, p577 walking: the swing ankle's own speed at rate
+    1.29 next to a re-sync, 0.92 of the walks' maximum) and the planted skating within 0.035 (the
+    locks yield rather than pin a leg straight). Phase against the detected landings is reported,
+    not asserted: these users step irregularly and the detector misses steps (docs/splicing.md,
+    "On the real Kinect recordings")."""
     root = shared("kinect", "kinder-gator-dev")
     files = sorted(p for p in root.glob("*/*.csv") if "in-place" in p.name)
     assert len(files) == 16
