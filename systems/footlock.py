@@ -217,10 +217,10 @@ class FootLockSystem(esper.Processor):
         contacts = np.array([c for *_, c in locking], dtype=bool)
         anim = np.array([g_pos[k, char.feet] for k, _, char, _ in locking])
         sole = np.array([np.asarray(char.sole_height, dtype=float) for _, _, char, _ in locking])
-        offsets = np.asarray(skel.offsets, dtype=float)
-        hips = np.array([g_pos[k, np.asarray(skel.parents)[char.knees]] for k, _, char, _ in locking])
-        thigh = np.array([np.linalg.norm(offsets[char.knees], axis=-1) for _, _, char, _ in locking])
-        shin = np.array([np.linalg.norm(offsets[char.feet], axis=-1) for _, _, char, _ in locking])
+        legs = [self._leg_arrays(skel, char) for _, _, char, _ in locking]    # hips, knee and foot offsets
+        hips = np.array([g_pos[k, leg[0]] for (k, *_), leg in zip(locking, legs, strict=True)])
+        thigh = np.array([np.linalg.norm(leg[3], axis=-1) for leg in legs])
+        shin = np.array([np.linalg.norm(leg[4], axis=-1) for leg in legs])
         new, target = foot_lock_update(batch, contacts, anim, dt, s, sole, carry, (hips, thigh, shin))
         weight_on = ((new.weight > 1e-4) | (target[..., 1] > anim[..., 1])).any(axis=-1).tolist()
         for i, (k, lock, char, _) in enumerate(locking):

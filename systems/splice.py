@@ -305,11 +305,14 @@ class SpliceSystem(esper.Processor):
         return p, m, out
 
     @staticmethod
-    def _remember(state: SpliceState, gait: Gait, puppet: Puppet, loc: Locomotion | None) -> None:
+    def _remember(state: SpliceState, gait: Gait, puppet: Puppet, loc: Locomotion | None,
+                  mocap: bool = True) -> None:
         """What the governor compares the next tick with: this tick's puppet and output (as
-        references: the arrays are replaced each tick, never changed)."""
+        references: the arrays are replaced each tick, never changed); without `mocap`, the
+        puppet's alone (puppetry: the last mocap pose is stale)."""
         frame, heading = (loc.frame_yaw, loc.heading) if loc is not None else (0.0, 0.0)
-        state.last = (puppet.rotations, frame, state.mocap, state.pelvis_rot, heading, gait.weight)
+        state.last = (puppet.rotations, frame, state.mocap if mocap else None, state.pelvis_rot, heading,
+                      gait.weight if mocap else 0.0)
 
     @staticmethod
     def _puppetry(state: SpliceState, gait: Gait, pose: Pose, puppet: Puppet, loc: Locomotion | None) -> None:
@@ -319,7 +322,7 @@ class SpliceSystem(esper.Processor):
         gait.contacts = np.zeros(2, dtype=bool)
         gait.phase_error = float("nan")
         pose.rotations = puppet.rotations
-        state.last = (puppet.rotations, loc.frame_yaw if loc is not None else 0.0, None, None, 0.0, 0.0)
+        SpliceSystem._remember(state, gait, puppet, loc, mocap=False)
 
     def _govern_fade_end(self, state: SpliceState, gait: Gait, puppet: Puppet, lib, loc: Locomotion | None,
                          navigating: bool, w_prev: float, dt: float) -> bool:
@@ -332,9 +335,10 @@ class SpliceSystem(esper.Processor):
     def _govern(self, state: SpliceState, gait: Gait, puppet: Puppet, lib, loc: Locomotion | None,
                 w_prev: float, rate: float, dt: float, done: bool = False) -> bool:
         """The transition's weight this tick held back where the ramp's would turn a blended joint
-        faster than both the mocap's 99th percentile (at the playback rate) and the puppet's own
-        speed (sp.governed_weight); the ramp then goes on from the weight shown. Whether it was
-        governed (a transition tick with the governor on; `done`: already, this tick)."""
+        faster than the gait's own 99th percentile (at the playback rate) and the puppet's and the
+        mocap's own speeds (sp.governed_weight); the ramp then goes on from the weight shown.
+        Whether it was governed (a transition tick with the governor on; `done`: already, this
+        tick)."""
         if done:
             return True
         if gait.weight in (0.0, 1.0):
@@ -377,9 +381,7 @@ class SpliceSystem(esper.Processor):
         the mocap's (in the walking frame) as they are now."""
         s = self.settings
         frame, heading = (loc.frame_yaw, loc.heading) if loc is not None else (0.0, 0.0)
-        a = np.concatenate([puppet.rotations[lib.joints],
-                            quat.mul(quat.from_yaw(frame), puppet.rotations[0])[None]], axis=0)
-        b = np.concatenate([state.mocap, quat.mul(quat.from_yaw(heading), state.pelvis_rot)[None]], axis=0)
+        a, b, _ = self._rows(lib, puppet.rotations, frame, state.mocap, state.pelvis_rot, heading)
         return sp.transition_time(a, b, lib.reference(gait), s.transition_s, s.transition_max_s)
 
     @staticmethod

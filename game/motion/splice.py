@@ -80,8 +80,7 @@ def governed_weight(w_prev: float, w_next: float, previous: np.ndarray, puppet: 
     in place) any weight change adds to it, so the fade's first and last ticks spun Bandai joints
     at up to 1.03x. Holding the weight a tick there keeps the output within the faster of its two
     sources. Candidates are w_prev + (w_next - w_prev) k / steps, k = least * steps .. steps,
-    tested at once; where none
-    is within bound, the one with the smallest excess."""
+    tested at once; where none is within bound, the one with the smallest excess."""
     if w_next == w_prev:
         return float(w_next)
     k = np.arange(int(math.ceil(least * steps)), steps + 1) / steps

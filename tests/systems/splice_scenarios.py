@@ -72,7 +72,7 @@ def gait_references(lib) -> dict:
     """Per gait space of the library, its examples' own (99th percentile, 99th percentile near
     their landings, largest) angular speeds (Jl + 1,): a run's knees are faster than any walk's,
     so the pooled reference would excuse a walk's spikes."""
-    return {g: (reference_angular_speed({g: sp}, lib.joints, 30.0),
+    return {g: (lib.reference(g),
                 reference_angular_speed({g: sp}, lib.joints, 30.0, near_landings=True),
                 reference_angular_speed({g: sp}, lib.joints, 30.0, 100.0))
             for g, sp in lib.spaces.items()}
