@@ -35,6 +35,9 @@ from game.config import FootLockSettings
 from game.motion import ik, kernels, kinematics, springs
 
 
+GROUND_PLANE = np.array([1.0, 0.0, 1.0])     # keeps a vector's horizontal (x, z) part
+
+
 def reach_limit(target: np.ndarray, anim: np.ndarray, anchor: np.ndarray, hips: np.ndarray,
                 thigh: np.ndarray, shin: np.ndarray, straighten: float) -> tuple[np.ndarray, np.ndarray]:
     """(target, anchor) with every leg's target (..., 3) pulled horizontally toward its animated
@@ -46,7 +49,7 @@ def reach_limit(target: np.ndarray, anim: np.ndarray, anchor: np.ndarray, hips: 
     pull s in [0, 1] along (anim - target), horizontal, is the first root of |u + s v| = that
     distance (at s = 1 the target is at the animation's own distance, so a root exists)."""
     u = target - hips
-    v = (anim - target) * np.array([1.0, 0.0, 1.0])
+    v = (anim - target) * GROUND_PLANE
     l1, l2 = np.asarray(thigh, dtype=float), np.asarray(shin, dtype=float)
     d_a2 = np.sum((anim - hips) ** 2, axis=-1)
     bend = np.arccos(np.clip((d_a2 - l1 * l1 - l2 * l2) / np.maximum(2.0 * l1 * l2, 1e-12), -1.0, 1.0))
@@ -56,8 +59,7 @@ def reach_limit(target: np.ndarray, anim: np.ndarray, anchor: np.ndarray, hips: 
     c = np.sum(u * u, axis=-1) - d_max2
     root = (-b - np.sqrt(np.maximum(b * b - 4.0 * a * c, 0.0))) / np.maximum(2.0 * a, 1e-12)
     pull = np.where((c > 0.0) & (a > 1e-12), np.clip(root, 0.0, 1.0), 0.0)[..., None]
-    flat = np.array([1.0, 0.0, 1.0])
-    return target + pull * v, anchor + pull * (anim - anchor) * flat
+    return target + pull * v, anchor + pull * (anim - anchor) * GROUND_PLANE
 
 
 def foot_lock_update(lock: FootLock, contacts: np.ndarray, anim: np.ndarray, dt: float,
@@ -96,10 +98,10 @@ def foot_lock_update(lock: FootLock, contacts: np.ndarray, anim: np.ndarray, dt:
     if carried is not None:
         carry = np.where(carried, 1.0, carry)
     carry = carry * ~locked
-    anchor = anchor + (anim - prev) * np.array([1.0, 0.0, 1.0]) * carry[..., None]
+    anchor = anchor + (anim - prev) * GROUND_PLANE * carry[..., None]
     # an anchor left further than unlock_distance behind is dragged along (by the excess only):
     # the leg never stretches, and the foot slides only as much as the animation insists
-    d = (anchor - anim) * np.array([1.0, 0.0, 1.0])
+    d = (anchor - anim) * GROUND_PLANE
     dist = np.linalg.norm(d, axis=-1)
     excess = np.maximum(dist - settings.unlock_distance, 0.0) / np.maximum(dist, 1e-9)
     anchor = anchor - d * excess[..., None]
@@ -109,7 +111,7 @@ def foot_lock_update(lock: FootLock, contacts: np.ndarray, anim: np.ndarray, dt:
     w_dec, v_dec = springs.decay_spring(lock.weight, lock.velocity, settings.halflife, dt)
     weight = np.where(locked, 1.0, np.clip(w_dec, 0.0, 1.0))
     velocity = np.where(locked | held, 0.0, v_dec)
-    target = anim + (anchor - anim) * weight[..., None] * np.array([1.0, 0.0, 1.0])
+    target = anim + (anchor - anim) * weight[..., None] * GROUND_PLANE
     if reach is not None:
         target, anchor = reach_limit(target, anim, anchor, *reach, np.radians(settings.straighten_deg))
     if sole_height is not None and settings.ground:
