@@ -21,6 +21,13 @@ from game.motion.splice import reference_angular_speed
 from game.sensor.sources import open_source
 from game.simulation import Simulation
 
+# Ticks after an avatar landing's own that count as its seam. A cycle switch or re-sync shows on its
+# own tick (the pose jumps there, if at all) and while its inertialization decays: a decay from
+# rest is fastest 1 / y = 0.058 s (~2 ticks) after it starts. The tick before cannot show it
+# (speeds are backward differences): counted, it flagged the mocap's own toe-off the tick before a
+# re-sync (1.074 of the 99th percentile, on a Kinect recording) as a seam.
+SEAM_TICKS = 3
+
 
 @dataclass
 class Recording:
@@ -184,18 +191,22 @@ def figures(rec: Recording, settle: float = 1.0, until: float = np.inf, gait: st
     err = metrics.landing_phase_error(det, rec.avatar_landings)
     out["phase_detected_frames"] = float(np.nanmedian(np.abs(err))) if len(err) else float("nan")
     # continuity: lower-body local angular speeds of the final pose at transitions (the weight
-    # between 0 and 1, +-2 ticks) and cycle seams (+-1 tick of the avatar's landings), over the
-    # larger of the mocap's own 99th percentile at the playback rate and the puppet's own speed
+    # between 0 and 1, +-2 ticks) and cycle seams (an avatar landing's tick and SEAM_TICKS after),
+    # over the larger of the mocap's own 99th percentile at the playback rate (its percentile
+    # near landings within a tick of one) and the puppet's own speed
     local = final_local
     joints = rec.joints
     ang = metrics.angular_speeds(local, dt)[:, joints]
     t = a["t"]
     n = len(t)
-    landing = np.zeros(n, dtype=bool)
+    landing = np.zeros(n, dtype=bool)          # near a landing: the mocap's own landing speeds allowed
+    seam = np.zeros(n, dtype=bool)             # the ticks a cycle switch can show in
     if rec.avatar_landings:
         idx = np.searchsorted(t, [x for x, _ in rec.avatar_landings])
         for k in (-1, 0, 1):
             landing[np.clip(idx + k, 0, n - 1)] = True
+        for k in range(SEAM_TICKS + 1):
+            seam[np.clip(idx + k, 0, n - 1)] = True
     # the pelvis (root world rotation, the spine seam's base): over the mocap's pelvis percentile
     # at the rate plus the heading's own turning, or the puppet pelvis's speed
     turn = np.abs(np.diff(np.unwrap(a["heading"]), prepend=a["heading"][0])) / dt
@@ -225,7 +236,7 @@ def figures(rec: Recording, settle: float = 1.0, until: float = np.inf, gait: st
         return np.unique(np.clip(np.concatenate([idx + i for i in range(-k, k + 1)]), 1, n - 1))
 
     trans = window(np.flatnonzero((wt > 0.0) & (wt < 1.0)), 2)
-    seams = np.flatnonzero(landing)
+    seams = np.flatnonzero(seam)
     out["transition_ratio"] = float(np.max(ratio[trans])) if len(trans) else float("nan")
     out["seam_ratio"] = float(np.max(ratio[seams])) if len(seams) else float("nan")
     out["transition_ratio_max"] = float(np.max(ratio_max[trans])) if len(trans) else float("nan")
