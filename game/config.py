@@ -33,12 +33,20 @@ class RunSettings:
     feet off the ground, Contact.flight) in `flight_steps` of the last `window` steps, or a cadence
     of at least `cadence` steps/s (walking over ground tops out near 2.5 steps/s; on the
     Kinder-Gator recordings normal walking in place runs at 1.6 and running in place at 3-5).
+    exit_steps: once running, it ends after this many consecutive steps without flight (and the
+                cadence under `cadence`): a missed flight now and then does not end a run, and a
+                user who slows to a walk is walking again at the second step without flight
     precedence: among active locomotion gestures the highest wins (walking in place has 1)."""
 
     cadence: float = 2.8
     flight_steps: int = 2
     window: int = 4
+    exit_steps: int = 2
     precedence: int = 2
+
+    def __post_init__(self) -> None:
+        if not 1 <= self.exit_steps <= self.window:
+            raise ValueError(f"exit_steps must be between 1 and window ({self.window}), not {self.exit_steps!r}")
 
 
 @dataclass(frozen=True)

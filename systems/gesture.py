@@ -329,11 +329,13 @@ class RunInPlaceSystem(GestureSystem):
                 st["flight"] = False
         # the cadence is trusted once two steps have been seen (at a "lift" start it comes from lift-offs)
         cadence = walk.cadence if walk is not None and len(st["steps"]) >= 2 else 0.0
-        running = walk is not None and gs.run_evidence(st["steps"], cadence, s.cadence, s.flight_steps)
+        running = walk is not None and gs.run_evidence(st["steps"], cadence, s.cadence, s.flight_steps,
+                                                       st["running"], s.exit_steps)
         if running and not st["running"]:
             self.emit(view, "start", cadence=walk.cadence)
         elif st["running"] and not running:
             self.emit(view, "stop")
+            st["steps"] = ()        # its flights are spent: running again takes new ones
         st["running"] = running
         if walk is None:
             st["steps"] = ()

@@ -598,11 +598,24 @@ def walk_update(state: WalkState, settings: WalkSettings, obs: Footwork) -> Walk
 # Running in place
 
 
-def run_evidence(flights: tuple, cadence: float, cadence_min: float, flight_steps: int) -> bool:
+def run_evidence(flights: tuple, cadence: float, cadence_min: float, flight_steps: int,
+                 running: bool = False, exit_steps: int = 2) -> bool:
     """Running in place (the paper's discussion): stepping with flight phases (both feet off the
-    ground) in at least `flight_steps` of the recent steps, or a cadence (steps/s) of at least
-    `cadence_min` (walking tops out near 2.5 steps/s on the ground)."""
-    return bool(cadence >= cadence_min or sum(bool(x) for x in flights) >= flight_steps)
+    ground) in at least `flight_steps` of the recent steps (`flights`, a flag per step, oldest
+    first), or a cadence (steps/s) of at least `cadence_min` (walking tops out near 2.5 steps/s on
+    the ground).
+
+    With hysteresis: once `running`, it goes on until `exit_steps` consecutive steps have had no
+    flight (and the cadence is under `cadence_min`). The depth sensor misses a short flight now
+    and then, so a run's flags alternate at times (it goes on running then), while a user who
+    has slowed to a walk shows no flight in every step from the first (the run ends at the
+    second, not the third as with a count over the recent steps)."""
+    if cadence >= cadence_min:
+        return True
+    if running:
+        recent = flights[-exit_steps:]
+        return bool(len(recent) < exit_steps or any(recent))
+    return sum(bool(x) for x in flights) >= flight_steps
 
 
 # --------------------------------------------------------------------------------------------

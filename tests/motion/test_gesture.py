@@ -297,6 +297,21 @@ def test_run_evidence_from_flight_or_cadence():
     assert gs.run_evidence((), 3.0, 2.8, 2)
 
 
+def test_run_evidence_has_hysteresis_once_running():
+    """Once running, a run goes on through a missed flight and ends at the second step in a row
+    without one (exit_steps 2), where the count over the recent steps alone would end it at a
+    lone miss or only at the third."""
+    alternating = (True, False, True, False)
+    assert gs.run_evidence(alternating, 2.0, 2.8, 2, running=True)
+    assert gs.run_evidence((True, False, True, False)[-3:], 2.0, 2.8, 2, running=True)
+    assert gs.run_evidence((True, True, True, False), 2.0, 2.8, 2, running=True)
+    assert not gs.run_evidence((True, True, False, False), 2.0, 2.8, 2, running=True)
+    assert gs.run_evidence((True, True, False, False), 2.0, 2.8, 2, running=False)   # entry: 2 of the recent
+    assert gs.run_evidence((True, False, False), 2.0, 2.8, 2, running=True, exit_steps=3)
+    assert gs.run_evidence((False, False), 3.0, 2.8, 2, running=True)               # a running cadence
+    assert gs.run_evidence((False,), 2.0, 2.8, 2, running=True)                     # too few steps to end it
+
+
 def test_walk_update_does_not_change_its_input_state():
     frames = footwork(*WALK, 2.0)
     s = gs.WalkSettings()

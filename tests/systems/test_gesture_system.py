@@ -122,6 +122,37 @@ def test_run_in_place_system_takes_over_at_a_running_cadence(world):
     assert [e.kind for e in g.events if e.name == "run_in_place"] == ["start"]
 
 
+def _run_steps(ent, clock, flights, t0=0.0, step=0.35):
+    """Walking-in-place steps at a walking cadence (2 steps/s), each after a tick whose fresh
+    contact shows flight or not (flights: a flag per step); the run gesture's events (t, kind)."""
+    contact = esper.component_for_entity(ent, Contact)
+    puppet = esper.component_for_entity(ent, Puppet)
+    g = esper.component_for_entity(ent, Gestures)
+    g.active["walk_in_place"] = GestureActivity(True, "walk", 1.5, 2.0, 0.0, 1)
+    out = []
+    for k, flight in enumerate(flights):
+        for j, (fl, ev) in enumerate(((flight, []), (False, [GestureEvent("walk_in_place", "step", 0.0, {})]))):
+            clock.t = puppet.t = t0 + k * step + j * DT
+            contact.flight, puppet.updated, g.events = fl, True, list(ev)
+            esper.process(DT)
+            out += [(k, e.kind) for e in g.events if e.name == "run_in_place"]
+    return out
+
+
+def test_run_in_place_goes_on_through_a_missed_flight_and_ends_on_the_second_step_without(world):
+    """Hysteresis (RunSettings.exit_steps): a run's flights missed every other step keep it
+    running; two steps in a row without flight end it there, and the flights it had are spent:
+    it does not start again on the next tick from them (a tick-by-tick flicker), only on new ones."""
+    clock = Clock()
+    esper.add_processor(RunInPlaceSystem(clock, RunSettings()))
+    ent = _character()
+    flights = [True, True, False, True, False, True, True, False, False, False, True, True]
+    events = _run_steps(ent, clock, flights)
+    # (a count of 2 flights in the last 4 steps alone: the stop at step 9; without the flights
+    # spent, a start again on the tick after the stop)
+    assert events == [(1, "start"), (8, "stop"), (11, "start")]
+
+
 def test_run_in_place_needs_two_steps_before_trusting_the_cadence(world):
     clock = Clock()
     esper.add_processor(RunInPlaceSystem(clock, RunSettings()))
