@@ -57,7 +57,8 @@ LOOKAHEAD_STEP_M = 0.25    # m between the points it tests along a bearing
 AVOID_STEP_DEG = 10.0      # degrees between the bearings it tries round an obstacle
 AVOID_MAX_DEG = 90.0       # and at most this far either side of the target's
 METRIC_KEYS = ("reached_goal", "collisions", "skating_ratio", "skating_ratio_planted", "stance_drift_cm",
-               "speed_rmse_mps", "speed_rmse_steady_mps", "upper_body_max_error_deg", "start_latency_s",
+               "speed_rmse_mps", "speed_rmse_steady_mps", "upper_body_max_error_deg", "phase_error_frames",
+               "phase_error_detected_frames", "seam_ratio", "transition_ratio", "start_latency_s",
                "stop_latency_s", "path_length_m", "ticks", "wall_s")
 
 

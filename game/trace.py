@@ -28,8 +28,9 @@ from components.pose import GlobalPose
 from components.puppet import Puppet
 from components.sensor import SensorInput
 from components.skeleton import Skeleton
-from components.splice import Gait
+from components.splice import Gait, Motion
 from game.motion import kinematics, metrics, quat
+from game.motion.splice import continuity_references
 from game.sensor.frame import NUM_JOINTS
 
 if TYPE_CHECKING:
@@ -52,9 +53,15 @@ class Trace:
     splice's transition weight;  weights (F, K) the blend weights of the examples (NaN-padded);
     cadence (F,) steps/s;  p_max, v_max (F, 2) contact thresholds;  puppet (F, J, 4) the
     retargeted sensor locals;  sensor (F, 15, 3), confidence (F, 15) the raw sensor frame (NaN /
-    0 before the first);  events: (t, gesture, kind, data) of every gesture event.
+    0 before the first);  gait (F,) the gait the mocap plays ("walk", "run"; puppetry keeps the
+    last);  rate (F,) its playback rate;  events: (t, gesture, kind, data) of every gesture event;
+    avatar_landings, user_landings: (t, foot 0 left / 1 right) of every landing of the avatar's
+    feet (the splice's cycle starts and re-syncs) and of the user's as the ContactSystem detected
+    them (their contact-run starts).
     Static: the skeleton, its joint names, parents and end-site parents, the foot joints (left,
-    right), their sole heights and the lower-body mask (the joints the splice takes from mocap).
+    right), their sole heights and the lower-body mask (the joints the splice takes from mocap);
+    the joints the blends pose (`blend_joints`) and the library's continuity references per gait
+    (game.motion.splice.continuity_references; empty without clips).
     """
 
     dt: float
@@ -86,7 +93,13 @@ class Trace:
     puppet: np.ndarray
     sensor: np.ndarray
     confidence: np.ndarray
+    gait: np.ndarray
+    rate: np.ndarray
     events: list[tuple[float, str, str, dict]] = field(default_factory=list)
+    avatar_landings: list[tuple[float, int]] = field(default_factory=list)
+    user_landings: list[tuple[float, int]] = field(default_factory=list)
+    blend_joints: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    references: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=dict)
 
     def __len__(self) -> int:
         return len(self.t)
@@ -115,8 +128,13 @@ class TraceRecorder:
         self.rows: dict[str, list] = {k: [] for k in (
             "t", "positions", "rotations", "root_position", "heading", "root_speed", "target_speed", "state",
             "collided", "in_contact", "mocap_contacts", "weight", "weights", "cadence", "p_max", "v_max",
-            "puppet", "sensor", "confidence")}
+            "puppet", "sensor", "confidence", "gait", "rate")}
         self.events: list[tuple[float, str, str, dict]] = []
+        self.avatar_landings: list[tuple[float, int]] = []
+        self.user_landings: list[tuple[float, int]] = []
+        lib = sim.get(Motion).library
+        self.blend_joints = np.asarray(lib.joints, dtype=int)
+        self.references = continuity_references(lib) if lib.spaces else {}
         self._no_sensor = (np.full((NUM_JOINTS, 3), np.nan), np.zeros(NUM_JOINTS))
 
     def record(self, sim: Simulation) -> None:
@@ -145,7 +163,13 @@ class TraceRecorder:
         pos, conf = self._no_sensor if raw is None else (raw.positions, raw.confidence)
         r["sensor"].append(np.array(pos, dtype=float))
         r["confidence"].append(np.array(conf, dtype=float))
+        r["gait"].append(gait.gait)
+        r["rate"].append(gait.rate)
         self.events += [(e.t, e.name, e.kind, dict(e.data)) for e in get(Gestures).events]
+        if gait.landed >= 0:
+            self.avatar_landings.append((float(gait.landed_t), int(gait.landed)))
+        if nav.landed >= 0:
+            self.user_landings.append((float(stepping.last_landing[nav.landed]), int(nav.landed)))
 
     def finish(self) -> Trace:
         r = self.rows
@@ -177,7 +201,10 @@ class TraceRecorder:
             p_max=np.array(r["p_max"]).reshape(f, 2), v_max=np.array(r["v_max"]).reshape(f, 2),
             puppet=np.array(r["puppet"], dtype=float).reshape(f, j, 4),
             sensor=np.array(r["sensor"], dtype=float).reshape(f, NUM_JOINTS, 3),
-            confidence=np.array(r["confidence"], dtype=float).reshape(f, NUM_JOINTS), events=list(self.events))
+            confidence=np.array(r["confidence"], dtype=float).reshape(f, NUM_JOINTS),
+            gait=np.array(r["gait"], dtype=str), rate=np.array(r["rate"], dtype=float), events=list(self.events),
+            avatar_landings=list(self.avatar_landings), user_landings=list(self.user_landings),
+            blend_joints=self.blend_joints, references=self.references)
 
 
 # ------------------------------------------------------------------------------------ metrics
@@ -265,6 +292,36 @@ def mocap_driven(trace: Trace) -> np.ndarray:
     return trace.weight > 0.5
 
 
+def steady_landings(trace: Trace, landings: list[tuple[float, int]], steady: np.ndarray) -> list[tuple[float, int]]:
+    """The landings (t, foot) within a tick of a steady tick: the ones the phase is scored on."""
+    ts = trace.t[steady]
+    if not len(ts):
+        return []
+    return [(t, f) for t, f in landings if np.min(np.abs(ts - t)) < trace.dt]
+
+
+def true_landings(truth: Any) -> list[tuple[float, int]]:
+    """The performer's true landings of its walking and running steps (t, foot 0 / 1)."""
+    return [(float(e.t), 0 if e.foot == "left" else 1) for e in truth.landings if e.kind in ("walk", "run")]
+
+
+def continuity(trace: Trace) -> tuple[float | None, float | None]:
+    """SPEC §4 continuity of a run: the largest lower-body joint angular speed at cycle seams and at
+    transitions over the mocap's own 99th percentile at the playback rate (or the live puppet's
+    own speed where larger; game.motion.metrics.splice_continuity_ratio); None where the run has
+    no seam or transition, or the character no clips."""
+    if not trace.references or not len(trace):
+        return None, None
+    landings = [t for t, _ in trace.avatar_landings]
+    ratio = metrics.splice_continuity_ratio(
+        trace.local_rotations, trace.rotations[:, 0], trace.heading, trace.puppet, trace.rate, trace.gait,
+        trace.t, trace.dt, landings, trace.blend_joints, trace.references)
+    seams = metrics.ticks_near(trace.t, landings, range(metrics.SEAM_TICKS + 1))
+    trans = metrics.transition_ticks(trace.weight)
+    return (float(np.max(ratio[seams])) if seams.any() else None,
+            float(np.max(ratio[trans])) if trans.any() else None)
+
+
 def compute_metrics(trace: Trace, level: Level | None, truth: Any = None, *, wall_s: float = math.nan,
                     radius: float = 0.25) -> dict[str, Any]:
     """metrics.json (docs/scenarios.md defines each key)."""
@@ -275,6 +332,12 @@ def compute_metrics(trace: Trace, level: Level | None, truth: Any = None, *, wal
     upper = ~trace.lower_body
     drift = metrics.stance_drift(trace.feet, dt)
     starts, stops = latencies(trace, truth)
+    stepping = asked & steady_walking(trace)
+    phase = metrics.median_phase_error(steady_landings(trace, true_landings(truth), stepping),
+                                       trace.avatar_landings) if truth is not None else math.nan
+    phase_detected = metrics.median_phase_error(steady_landings(trace, trace.user_landings, stepping),
+                                                trace.avatar_landings)
+    seam, transition = continuity(trace)
     depth = level.penetration_many(trace.root_position, radius) if level is not None else np.zeros(len(trace))
     reached = bool(level is not None and level.goal_center is not None
                    and np.any(level.in_goal_many(trace.root_position)))
@@ -288,6 +351,10 @@ def compute_metrics(trace: Trace, level: Level | None, truth: Any = None, *, wal
         "speed_rmse_mps": metrics.speed_rmse(trace.root_speed[asked], trace.target_speed[asked]),
         "speed_rmse_steady_mps": metrics.speed_rmse(trace.root_speed[steady], trace.target_speed[steady]),
         "upper_body_max_error_deg": metrics.upper_body_error(trace.local_rotations, trace.puppet, upper),
+        "phase_error_frames": phase if math.isfinite(phase) else None,
+        "phase_error_detected_frames": phase_detected if math.isfinite(phase_detected) else None,
+        "seam_ratio": seam,
+        "transition_ratio": transition,
         "start_latency_s": float(np.mean(starts)) if starts else None,
         "stop_latency_s": float(np.mean(stops)) if stops else None,
         "path_length_m": path_length(trace.root_position),

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from game.errors import ScenarioError
+from game.motion import quat
 from game.scenario import (METRIC_KEYS, Pilot, PilotSettings, bearing, check_expectations, first_target,
                            load_scenario, passed, route, run_scenario, save_result, scenario_from_dict,
                            shipped_scenarios)
@@ -420,6 +421,26 @@ def test_metrics_can_fail():
     assert m["path_length_m"] == pytest.approx(res.metrics["path_length_m"], abs=1e-3)
 
 
+def test_phase_and_continuity_metrics_can_fail():
+    """metrics.json's phase sees the avatar's landings 4 frames late, and its seam continuity a
+    shin jolted by 20 degrees on one seam tick (the final pose's world rotations, as shown: the
+    knee's and the ankle's local rotations turn 20 degrees in a tick and back)."""
+    import dataclasses
+
+    res = result_of("straight")
+    tr, level, m = res.trace, res.scenario.level, res.metrics
+    for key in ("phase_error_frames", "phase_error_detected_frames", "seam_ratio", "transition_ratio"):
+        assert m[key] is not None, key
+    late = dataclasses.replace(tr, avatar_landings=[(t + 4 * tr.dt, f) for t, f in tr.avatar_landings])
+    assert compute_metrics(late, level, res.truth)["phase_error_frames"] > m["phase_error_frames"] + 2.0
+    i = int(np.searchsorted(tr.t, tr.avatar_landings[len(tr.avatar_landings) // 2][0]))
+    knee = tr.joint_names.index("right_knee")
+    jolt = tr.rotations.copy()          # the shin turned, the foot not: knee and ankle locals jolt
+    jolt[i, knee] = quat.mul(quat.from_axis_angle(np.array([1.0, 0, 0]), np.radians(20.0)), jolt[i, knee])
+    jolted = compute_metrics(dataclasses.replace(tr, rotations=jolt), level, res.truth)
+    assert jolted["seam_ratio"] > 1.2 > m["seam_ratio"]
+
+
 def test_steady_speed_tracking_leaves_out_the_ticks_an_obstacle_stops_the_character():
     """Walking into the wall, the tick it stops the character (speed 0, target ~1 m/s) is the
     level's doing, not the splice's: it is not scored as steady tracking, while every other steady
@@ -459,7 +480,7 @@ def test_steady_speed_tracking_settles_again_after_a_switch_between_walking_and_
         after = (tr.t >= tr.t[i]) & (tr.t < tr.t[i] + STEADY_S - 1e-6)
         assert not steady[after].any()
         assert steady[i - 1]                                         # the gait before it was steady
-    assert res.metrics["speed_rmse_steady_mps"] < 0.12
+    assert res.metrics["speed_rmse_steady_mps"] <= 0.10
 
 
 @pytest.mark.realdata

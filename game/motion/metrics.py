@@ -162,6 +162,98 @@ def landing_phase_error(user: list[tuple[float, int]], avatar: list[tuple[float,
     return np.array(out)
 
 
+def median_phase_error(user: list[tuple[float, int]], avatar: list[tuple[float, int]],
+                       fps: float = 30.0) -> float:
+    """SPEC §4 phase: the median |landing_phase_error| (frames) over the user's landings; NaN with
+    none scored."""
+    err = landing_phase_error(user, avatar, fps)
+    err = np.abs(err[np.isfinite(err)])
+    return float(np.median(err)) if len(err) else float("nan")
+
+
+# Ticks after an avatar landing's own that count as its cycle seam. A cycle switch or re-sync shows
+# on its own tick (the pose jumps there, if at all) and while its inertialization decays: a decay
+# from rest is fastest 1 / y = 0.058 s (~2 ticks) after it starts. The tick before cannot show it
+# (speeds are backward differences): counted, it flagged the mocap's own toe-off the tick before a
+# re-sync (1.074 of the 99th percentile, on a Kinect recording) as a seam.
+SEAM_TICKS = 3
+TRANSITION_PAD = 2          # ticks either side of a transition's blend that count as the transition
+LANDING_TICKS = 1           # ticks either side of a landing where the mocap's own landing speeds apply
+
+
+def ticks_near(t: np.ndarray, times: list[float] | np.ndarray, offsets: range | tuple[int, ...]) -> np.ndarray:
+    """(F,) bool: the ticks at `offsets` (in ticks) from the tick of each event time in `times`
+    (the first tick at or after it), clipped to the recording."""
+    t = np.asarray(t, dtype=float)
+    out = np.zeros(len(t), dtype=bool)
+    if len(t) and len(times):
+        idx = np.searchsorted(t, np.asarray(times, dtype=float))
+        for k in offsets:
+            out[np.clip(idx + k, 0, len(t) - 1)] = True
+    return out
+
+
+def transition_ticks(weight: np.ndarray, pad: int = TRANSITION_PAD) -> np.ndarray:
+    """(F,) bool: the ticks of transitions (the splice weight strictly between 0 and 1) and `pad`
+    ticks either side (frame 0 excluded: it has no speed)."""
+    w = np.asarray(weight, dtype=float)
+    out = np.zeros(len(w), dtype=bool)
+    idx = np.flatnonzero((w > 0.0) & (w < 1.0))
+    if len(idx):
+        out[np.unique(np.clip(np.concatenate([idx + i for i in range(-pad, pad + 1)]), 1, len(w) - 1))] = True
+    return out
+
+
+def continuity_ratio(speeds: np.ndarray, reference: np.ndarray, rate: np.ndarray,
+                     floor: np.ndarray | None = None, allowance: np.ndarray | None = None) -> np.ndarray:
+    """SPEC §4 continuity: (F, K) joint angular speeds (rad/s) over their bound on each tick: the
+    mocap's own reference speed (F, K) scaled by the playback rate (at least 1: a clip played
+    faster turns its joints faster), plus an `allowance` (F, K) (the heading's own turning, for a
+    root rotation), or the `floor` (F, K) (the live puppet's own speed: a user's legs may move
+    faster than the mocap's, and a transition shows them) where that is larger. Over 1: a spike."""
+    bound = np.asarray(reference, dtype=float) * np.maximum(np.asarray(rate, dtype=float), 1.0)[:, None]
+    if allowance is not None:
+        bound = bound + allowance
+    if floor is not None:
+        bound = np.maximum(bound, floor)
+    return np.asarray(speeds, dtype=float) / np.maximum(bound, 1e-9)
+
+
+def splice_continuity_ratio(local: np.ndarray, root_rotation: np.ndarray, heading: np.ndarray,
+                            puppet: np.ndarray, rate: np.ndarray, gaits: np.ndarray, t: np.ndarray,
+                            dt: float, landings: list[float] | np.ndarray, joints: np.ndarray,
+                            references: dict[str, tuple[np.ndarray, ...]], largest: bool = False) -> np.ndarray:
+    """(F, Jl + 1) `continuity_ratio` of a spliced motion's lower-body joints (and, last, the
+    pelvis) on every tick.
+
+    local (F, J, 4) the shown pose's local rotations; root_rotation (F, 4) its root's world
+    rotation; heading (F,) the character's (rad); puppet (F, J, 4) the retargeted sensor's locals;
+    rate (F,) the playback rate; gaits (F,) the gait the mocap plays ("walk", "run"; puppetry ticks
+    keep the last); t (F,) tick times, dt the tick (s); landings: the avatar's landing times.
+    references: per gait its examples' own (99th percentile, 99th percentile near their landings,
+    largest) angular speeds (Jl + 1,) (`game.motion.splice.continuity_references`): a run's knees
+    are faster than any walk's, so a pooled reference would excuse a walk's spikes; a gait not in it
+    takes the walk's. The bound is the 99th percentile (within LANDING_TICKS of a landing the larger
+    of it and its near-landing one: a heel strike is an ankle's fastest moment), or with `largest`
+    the examples' maximum (SPEC §4's wording); the pelvis's is raised by the heading's own turning."""
+    joints = np.asarray(joints, dtype=int)
+    ang = np.concatenate([angular_speeds(np.asarray(local)[:, joints], dt),
+                          angular_speeds(np.asarray(root_rotation)[:, None], dt)], axis=1)
+    first = references.get("walk", next(iter(references.values())))
+    pick = [references.get(str(g), first) for g in gaits]
+    k = (2, 2) if largest else (0, 1)
+    ref = np.array([r[k[0]] for r in pick])
+    near = ticks_near(t, landings, range(-LANDING_TICKS, LANDING_TICKS + 1))
+    ref = np.where(near[:, None], np.maximum(np.array([r[k[1]] for r in pick]), ref), ref)
+    h = np.unwrap(np.asarray(heading, dtype=float))
+    turn = np.abs(np.diff(h, prepend=h[:1])) / dt
+    allowance = np.zeros_like(ang)
+    allowance[:, -1] = turn
+    puppet_speed = angular_speeds(np.asarray(puppet), dt)
+    floor = np.concatenate([puppet_speed[:, joints], puppet_speed[:, :1]], axis=1)
+    return continuity_ratio(ang, ref, rate, floor, allowance)
+
+
 def penetrations(depth: np.ndarray, tolerance: float = 1e-6) -> int:
     """Obstacle penetrations: ticks where the character's disc overlaps an obstacle (Level.penetration
     deeper than `tolerance`)."""

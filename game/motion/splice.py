@@ -556,6 +556,18 @@ def reference_angular_speed(spaces: dict[str, BlendSpace], joints: np.ndarray, f
     return np.percentile(np.concatenate(speeds, axis=0), percentile, axis=0)
 
 
+@functools.lru_cache(maxsize=8)
+def continuity_references(lib: MotionLibrary, fps: float = 30.0
+                          ) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Per gait space of a library, its examples' own (99th percentile, 99th percentile near their
+    landings, largest) angular speeds (Jl + 1,) (rad/s): the bounds of
+    game.motion.metrics.splice_continuity_ratio (remembered per library: it hashes by identity)."""
+    return {g: (lib.reference(g),
+                reference_angular_speed({g: sp}, lib.joints, fps, near_landings=True),
+                reference_angular_speed({g: sp}, lib.joints, fps, 100.0))
+            for g, sp in lib.spaces.items()}
+
+
 def build_library(cycles: list, joints: np.ndarray, hips: tuple[int, int], pelvis: int,
                   adapt: Callable[[Clip], Clip] | None = None, **kw) -> MotionLibrary:
     """Blend spaces for every gait the cycles contain (`cycle_gait`)."""

@@ -106,5 +106,69 @@ def test_landing_phase_error_in_frames_signed_per_foot():
     assert np.isnan(metrics.landing_phase_error([(1.0, 0)], [(1.0, 1)])[0])
 
 
+def test_median_phase_error_over_the_scored_landings():
+    user = [(1.0, 0), (1.5, 1), (2.0, 0), (2.5, 1)]
+    avatar = [(1.0 + 1 / 30, 0), (1.5 - 2 / 30, 1), (2.0 + 4 / 30, 0)]     # no right landing near 2.5
+    assert metrics.median_phase_error(user, avatar) == pytest.approx(np.median([1.0, 2.0, 4.0, 30.0 - 2.0]))
+    assert np.isnan(metrics.median_phase_error([], avatar))
+    assert np.isnan(metrics.median_phase_error([(1.0, 0)], [(1.0, 1)]))     # nothing of that foot
+
+
+def test_ticks_near_events_and_transition_ticks():
+    t = np.arange(10) * DT
+    np.testing.assert_array_equal(np.flatnonzero(metrics.ticks_near(t, [2 * DT, 8.5 * DT], range(0, 4))),
+                                  [2, 3, 4, 5, 9])                    # clipped at the end
+    np.testing.assert_array_equal(np.flatnonzero(metrics.ticks_near(t, [0.0], range(-1, 2))), [0, 1])
+    assert not metrics.ticks_near(t, [], range(3)).any()
+    w = np.array([0, 0, 0, 0, 0.3, 0.7, 1, 1, 1, 1.0])
+    np.testing.assert_array_equal(np.flatnonzero(metrics.transition_ticks(w, pad=1)), [3, 4, 5, 6])
+    np.testing.assert_array_equal(np.flatnonzero(metrics.transition_ticks(np.r_[0.5, np.zeros(9)], pad=2)), [1, 2])
+    assert not metrics.transition_ticks(np.ones(5)).any()
+
+
+def test_continuity_ratio_is_the_speed_over_the_rate_scaled_reference_or_the_puppets():
+    speeds = np.array([[2.0, 3.0], [4.0, 3.0], [4.0, 3.0]])
+    ref = np.full((3, 2), 2.0)
+    rate = np.array([0.8, 1.0, 2.0])                # played slower than captured: bound as captured
+    np.testing.assert_allclose(metrics.continuity_ratio(speeds, ref, rate), [[1.0, 1.5], [2.0, 1.5], [1.0, 0.75]])
+    floor = np.array([[0.0, 6.0], [0.0, 0.0], [0.0, 0.0]])
+    allow = np.array([[0.0, 0.0], [2.0, 0.0], [0.0, 0.0]])
+    np.testing.assert_allclose(metrics.continuity_ratio(speeds, ref, rate, floor, allow),
+                               [[1.0, 0.5], [1.0, 1.5], [1.0, 0.75]])
+
+
+def _spin(rate_rad_s, frames=12, joints=2):
+    ang = np.arange(frames) * DT * rate_rad_s
+    return np.repeat(quat.from_axis_angle(np.array([1.0, 0, 0]), ang)[:, None], joints, axis=1)
+
+
+def test_splice_continuity_ratio_picks_each_ticks_gait_and_landing_references():
+    """Joints spinning at 3 rad/s: over a walk's reference of 2 (1.5), a run's of 6 (0.5), near a
+    landing the walk's larger landing reference of 3 (1.0); the pelvis (last) spins at 3 rad/s
+    too, with the heading's own turning (1 rad/s) added to its bound."""
+    f = 12
+    t = np.arange(f) * DT
+    local = _spin(3.0, f, 3)                        # root, two blended joints
+    refs = {"walk": (np.full(3, 2.0), np.full(3, 3.0), np.full(3, 4.0)),
+            "run": (np.full(3, 6.0), np.full(3, 6.0), np.full(3, 9.0))}
+    gaits = np.array(["walk"] * 6 + ["run"] * 6)
+    puppet = np.repeat(quat.identity((f, 1)), 3, axis=1)
+    r = metrics.splice_continuity_ratio(local, local[:, 0], t * 1.0, puppet, np.ones(f), gaits, t, DT,
+                                        [3 * DT], np.array([1, 2]), refs)
+    assert r.shape == (f, 3)
+    np.testing.assert_allclose(r[1, :2], 1.5)
+    np.testing.assert_allclose(r[3, :2], 1.0)       # within a tick of the landing
+    np.testing.assert_allclose(r[8, :2], 0.5)
+    np.testing.assert_allclose(r[1, 2], 3.0 / (2.0 + 1.0))
+    r_max = metrics.splice_continuity_ratio(local, local[:, 0], t * 0.0, puppet, np.ones(f), gaits, t, DT,
+                                            [3 * DT], np.array([1, 2]), refs, largest=True)
+    np.testing.assert_allclose(r_max[1], 0.75)
+    # a puppet whose own legs turn faster sets the bound
+    fast = _spin(6.0, f, 3)
+    r_p = metrics.splice_continuity_ratio(local, local[:, 0], t * 0.0, fast, np.ones(f), gaits, t, DT,
+                                          [], np.array([1, 2]), refs)
+    np.testing.assert_allclose(r_p[1], 0.5)
+
+
 def test_penetrations_count_overlapping_ticks():
     assert metrics.penetrations(np.array([0.0, 0.0, 0.01, 0.0, 0.2])) == 2

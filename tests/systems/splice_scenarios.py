@@ -17,17 +17,9 @@ from components.puppet import Puppet
 from components.splice import Gait, Motion
 from game.config import SimConfig
 from game.motion import kinematics, metrics
-from game.motion.splice import reference_angular_speed
+from game.motion.splice import continuity_references, reference_angular_speed
 from game.sensor.sources import open_source
 from game.simulation import Simulation
-
-# Ticks after an avatar landing's own that count as its seam. A cycle switch or re-sync shows on its
-# own tick (the pose jumps there, if at all) and while its inertialization decays: a decay from
-# rest is fastest 1 / y = 0.058 s (~2 ticks) after it starts. The tick before cannot show it
-# (speeds are backward differences): counted, it flagged the mocap's own toe-off the tick before a
-# re-sync (1.074 of the 99th percentile, on a Kinect recording) as a seam.
-SEAM_TICKS = 3
-
 
 @dataclass
 class Recording:
@@ -74,17 +66,6 @@ def reference_max(lib) -> np.ndarray:
     return reference_angular_speed(lib.spaces, lib.joints, 30.0, 100.0)
 
 
-@functools.lru_cache(maxsize=8)
-def gait_references(lib) -> dict:
-    """Per gait space of the library, its examples' own (99th percentile, 99th percentile near
-    their landings, largest) angular speeds (Jl + 1,): a run's knees are faster than any walk's,
-    so the pooled reference would excuse a walk's spikes."""
-    return {g: (lib.reference(g),
-                reference_angular_speed({g: sp}, lib.joints, 30.0, near_landings=True),
-                reference_angular_speed({g: sp}, lib.joints, 30.0, 100.0))
-            for g, sp in lib.spaces.items()}
-
-
 def run(timeline: list, seconds: float, *, character=None, level=None, config: SimConfig | None = None,
         seed: int = 3, performer: dict | None = None, source: str | None = None) -> Recording:
     """Run the performer's timeline in a Simulation and record every tick; or a `source` spec (a
@@ -100,7 +81,7 @@ def run(timeline: list, seconds: float, *, character=None, level=None, config: S
         rec.reference_speed, rec.joints = lib.reference_speed, lib.joints
         rec.reference_max = reference_max(lib)
         rec.landing_speed = lib.landing_speed
-        rec.gait_references = gait_references(lib)
+        rec.gait_references = continuity_references(lib)
         lv = sim.level
 
         def tick(s: Simulation) -> None:
@@ -194,49 +175,15 @@ def figures(rec: Recording, settle: float = 1.0, until: float = np.inf, gait: st
     # between 0 and 1, +-2 ticks) and cycle seams (an avatar landing's tick and SEAM_TICKS after),
     # over the larger of the mocap's own 99th percentile at the playback rate (its percentile
     # near landings within a tick of one) and the puppet's own speed
-    local = final_local
-    joints = rec.joints
-    ang = metrics.angular_speeds(local, dt)[:, joints]
-    t = a["t"]
-    n = len(t)
-    landing = np.zeros(n, dtype=bool)          # near a landing: the mocap's own landing speeds allowed
-    seam = np.zeros(n, dtype=bool)             # the ticks a cycle switch can show in
-    if rec.avatar_landings:
-        idx = np.searchsorted(t, [x for x, _ in rec.avatar_landings])
-        for k in (-1, 0, 1):
-            landing[np.clip(idx + k, 0, n - 1)] = True
-        for k in range(SEAM_TICKS + 1):
-            seam[np.clip(idx + k, 0, n - 1)] = True
-    # the pelvis (root world rotation, the spine seam's base): over the mocap's pelvis percentile
-    # at the rate plus the heading's own turning, or the puppet pelvis's speed
-    turn = np.abs(np.diff(np.unwrap(a["heading"]), prepend=a["heading"][0])) / dt
-    root = metrics.angular_speeds(a["g_rot"][:, :1], dt)
-    ang = np.concatenate([ang, root], axis=1)
-    puppet_speed = metrics.angular_speeds(a["puppet"], dt)
-
-    def ratios(reference: np.ndarray, at_landings: np.ndarray) -> np.ndarray:
-        ref = np.where(landing[:, None], np.maximum(at_landings, reference),
-                       reference) * np.maximum(a["rate"], 1.0)[:, None]
-        bound = np.maximum(ref[:, :-1], puppet_speed[:, joints])
-        root_bound = np.maximum(ref[:, -1] + turn, puppet_speed[:, 0])
-        return ang / np.concatenate([bound, root_bound[:, None]], axis=1)
-
-    # the reference of the gait the mocap plays on each tick (puppetry ticks: the walk's)
     refs = rec.gait_references or {"walk": (rec.reference_speed, rec.landing_speed, rec.reference_max)}
-    first = refs.get("walk", next(iter(refs.values())))
-    per_tick = [np.array([refs.get(g, first)[k] for g in a["gait"]]) for k in range(3)]
-    ratio = ratios(per_tick[0], per_tick[1])
+    landings = [x for x, _ in rec.avatar_landings]
+    args = (final_local, a["g_rot"][:, 0], a["heading"], a["puppet"], a["rate"], a["gait"], a["t"], dt,
+            landings, rec.joints, refs)
+    ratio = metrics.splice_continuity_ratio(*args)
     # against the mocap's own maximum (SPEC §4's wording; the issue's is the 99th percentile)
-    ratio_max = ratios(per_tick[2], per_tick[2])
-    wt = a["weight"]
-
-    def window(idx: np.ndarray, k: int) -> np.ndarray:
-        if not len(idx):
-            return idx
-        return np.unique(np.clip(np.concatenate([idx + i for i in range(-k, k + 1)]), 1, n - 1))
-
-    trans = window(np.flatnonzero((wt > 0.0) & (wt < 1.0)), 2)
-    seams = np.flatnonzero(seam)
+    ratio_max = metrics.splice_continuity_ratio(*args, largest=True)
+    trans = np.flatnonzero(metrics.transition_ticks(a["weight"]))
+    seams = np.flatnonzero(metrics.ticks_near(a["t"], landings, range(metrics.SEAM_TICKS + 1)))
     out["transition_ratio"] = float(np.max(ratio[trans])) if len(trans) else float("nan")
     out["seam_ratio"] = float(np.max(ratio[seams])) if len(seams) else float("nan")
     out["transition_ratio_max"] = float(np.max(ratio_max[trans])) if len(trans) else float("nan")
