@@ -292,29 +292,22 @@ def mocap_driven(trace: Trace) -> np.ndarray:
     return trace.weight > 0.5
 
 
-def steady_landings(trace: Trace, landings: list[tuple[float, int]], steady: np.ndarray) -> list[tuple[float, int]]:
-    """The landings (t, foot) within a tick of a steady tick: the ones the phase is scored on."""
-    ts = trace.t[steady]
-    if not len(ts):
-        return []
-    return [(t, f) for t, f in landings if np.min(np.abs(ts - t)) < trace.dt]
-
-
 def true_landings(truth: Any) -> list[tuple[float, int]]:
     """The performer's true landings of its walking and running steps (t, foot 0 / 1)."""
     return [(float(e.t), 0 if e.foot == "left" else 1) for e in truth.landings if e.kind in ("walk", "run")]
 
 
-def continuity(trace: Trace) -> tuple[float | None, float | None]:
+def continuity(trace: Trace, local: np.ndarray | None = None) -> tuple[float | None, float | None]:
     """SPEC §4 continuity of a run: the largest lower-body joint angular speed at cycle seams and at
     transitions over the mocap's own 99th percentile at the playback rate (or the live puppet's
     own speed where larger; game.motion.metrics.splice_continuity_ratio); None where the run has
-    no seam or transition, or the character no clips."""
+    no seam or transition, or the character no clips. `local`: trace.local_rotations, if at hand."""
     if not trace.references or not len(trace):
         return None, None
     landings = [t for t, _ in trace.avatar_landings]
+    local = trace.local_rotations if local is None else local
     ratio = metrics.splice_continuity_ratio(
-        trace.local_rotations, trace.rotations[:, 0], trace.heading, trace.puppet, trace.rate, trace.gait,
+        local, trace.rotations[:, 0], trace.heading, trace.puppet, trace.rate, trace.gait,
         trace.t, trace.dt, landings, trace.blend_joints, trace.references)
     seams = metrics.ticks_near(trace.t, landings, range(metrics.SEAM_TICKS + 1))
     trans = metrics.transition_ticks(trace.weight)
@@ -328,16 +321,18 @@ def compute_metrics(trace: Trace, level: Level | None, truth: Any = None, *, wal
     dt = trace.dt
     asked = trace.target_speed > 0
     # an obstacle that stops or deflects the character sets its speed there, not the splice
-    steady = asked & steady_walking(trace) & ~trace.collided
+    stepping = asked & steady_walking(trace)
+    steady = stepping & ~trace.collided
     upper = ~trace.lower_body
     drift = metrics.stance_drift(trace.feet, dt)
     starts, stops = latencies(trace, truth)
-    stepping = asked & steady_walking(trace)
-    phase = metrics.median_phase_error(steady_landings(trace, true_landings(truth), stepping),
+    scored = trace.t[stepping]            # the phase is scored on the landings at these ticks
+    phase = metrics.median_phase_error(metrics.landings_at(true_landings(truth), scored, dt),
                                        trace.avatar_landings) if truth is not None else math.nan
-    phase_detected = metrics.median_phase_error(steady_landings(trace, trace.user_landings, stepping),
+    phase_detected = metrics.median_phase_error(metrics.landings_at(trace.user_landings, scored, dt),
                                                 trace.avatar_landings)
-    seam, transition = continuity(trace)
+    local = trace.local_rotations
+    seam, transition = continuity(trace, local)
     depth = level.penetration_many(trace.root_position, radius) if level is not None else np.zeros(len(trace))
     reached = bool(level is not None and level.goal_center is not None
                    and np.any(level.in_goal_many(trace.root_position)))
@@ -350,7 +345,7 @@ def compute_metrics(trace: Trace, level: Level | None, truth: Any = None, *, wal
         "stance_drift_cm": float(np.mean(drift)) if len(drift) else 0.0,
         "speed_rmse_mps": metrics.speed_rmse(trace.root_speed[asked], trace.target_speed[asked]),
         "speed_rmse_steady_mps": metrics.speed_rmse(trace.root_speed[steady], trace.target_speed[steady]),
-        "upper_body_max_error_deg": metrics.upper_body_error(trace.local_rotations, trace.puppet, upper),
+        "upper_body_max_error_deg": metrics.upper_body_error(local, trace.puppet, upper),
         "phase_error_frames": phase if math.isfinite(phase) else None,
         "phase_error_detected_frames": phase_detected if math.isfinite(phase_detected) else None,
         "seam_ratio": seam,

@@ -171,6 +171,16 @@ def median_phase_error(user: list[tuple[float, int]], avatar: list[tuple[float, 
     return float(np.median(err)) if len(err) else float("nan")
 
 
+def landings_at(landings: list[tuple[float, int]], ticks: np.ndarray, tolerance: float
+                ) -> list[tuple[float, int]]:
+    """The landings (t, foot) within `tolerance` (s) of one of the tick times `ticks`: the ones a
+    phase figure scores (those of the steady ticks)."""
+    ticks = np.asarray(ticks, dtype=float)
+    if not len(ticks):
+        return []
+    return [(t, f) for t, f in landings if np.min(np.abs(ticks - t)) < tolerance]
+
+
 # Ticks after an avatar landing's own that count as its cycle seam. A cycle switch or re-sync shows
 # on its own tick (the pose jumps there, if at all) and while its inertialization decays: a decay
 # from rest is fastest 1 / y = 0.058 s (~2 ticks) after it starts. The tick before cannot show it

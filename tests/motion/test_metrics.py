@@ -114,6 +114,13 @@ def test_median_phase_error_over_the_scored_landings():
     assert np.isnan(metrics.median_phase_error([(1.0, 0)], [(1.0, 1)]))     # nothing of that foot
 
 
+def test_landings_at_the_scored_ticks_only():
+    ticks = np.arange(30, 60) * DT                     # 1.0 s to 1.97 s
+    landings = [(0.5, 0), (1.2, 1), (1.97 + 0.5 * DT, 0), (2.5, 1)]
+    assert metrics.landings_at(landings, ticks, DT) == [(1.2, 1), (1.97 + 0.5 * DT, 0)]
+    assert metrics.landings_at(landings, np.zeros(0), DT) == []
+
+
 def test_ticks_near_events_and_transition_ticks():
     t = np.arange(10) * DT
     np.testing.assert_array_equal(np.flatnonzero(metrics.ticks_near(t, [2 * DT, 8.5 * DT], range(0, 4))),

@@ -48,9 +48,7 @@ class Recording:
     sole_height: np.ndarray | None = None
     lower: np.ndarray | None = None
     parents: np.ndarray | None = None
-    reference_speed: np.ndarray | None = None
     reference_max: np.ndarray | None = None             # the examples' own largest speeds (rad/s)
-    landing_speed: np.ndarray | None = None
     gait_references: dict = field(default_factory=dict)  # gait: (99th pct, near landings, max), each (Jl + 1,)
     joints: np.ndarray | None = None
 
@@ -78,9 +76,8 @@ def run(timeline: list, seconds: float, *, character=None, level=None, config: S
         rec.sole_height, rec.lower = char.sole_height, char.lower_body
         rec.parents = sim.components()["Skeleton"].parents
         lib = sim.get(Motion).library
-        rec.reference_speed, rec.joints = lib.reference_speed, lib.joints
+        rec.joints = lib.joints
         rec.reference_max = reference_max(lib)
-        rec.landing_speed = lib.landing_speed
         rec.gait_references = continuity_references(lib)
         lv = sim.level
 
@@ -160,25 +157,19 @@ def figures(rec: Recording, settle: float = 1.0, until: float = np.inf, gait: st
     final_local = kinematics.local_rotations(a["g_rot"], rec.parents)
     out["upper_deg"] = metrics.upper_body_error(final_local, a["puppet"], upper)
     # landings of the user while the avatar walked steadily
-    t = a["t"]
-    t_steady = t[s]
-    user = [(tu, f) for tu, f in rec.user_landings
-            if len(t_steady) and np.min(np.abs(t_steady - tu)) < dt and tu <= until]
-    err = metrics.landing_phase_error(user, rec.avatar_landings)
-    out["phase_median_frames"] = float(np.nanmedian(np.abs(err))) if len(err) else float("nan")
-    out["phase_landings"] = float(len(err))
-    det = [(tu, f) for tu, f in rec.detected_landings
-           if len(t_steady) and np.min(np.abs(t_steady - tu)) < dt and tu <= until]
-    err = metrics.landing_phase_error(det, rec.avatar_landings)
-    out["phase_detected_frames"] = float(np.nanmedian(np.abs(err))) if len(err) else float("nan")
+    t_steady = a["t"][s]
+    user = [x for x in metrics.landings_at(rec.user_landings, t_steady, dt) if x[0] <= until]
+    out["phase_median_frames"] = metrics.median_phase_error(user, rec.avatar_landings)
+    out["phase_landings"] = float(len(user))
+    det = [x for x in metrics.landings_at(rec.detected_landings, t_steady, dt) if x[0] <= until]
+    out["phase_detected_frames"] = metrics.median_phase_error(det, rec.avatar_landings)
     # continuity: lower-body local angular speeds of the final pose at transitions (the weight
     # between 0 and 1, +-2 ticks) and cycle seams (an avatar landing's tick and SEAM_TICKS after),
     # over the larger of the mocap's own 99th percentile at the playback rate (its percentile
     # near landings within a tick of one) and the puppet's own speed
-    refs = rec.gait_references or {"walk": (rec.reference_speed, rec.landing_speed, rec.reference_max)}
     landings = [x for x, _ in rec.avatar_landings]
     args = (final_local, a["g_rot"][:, 0], a["heading"], a["puppet"], a["rate"], a["gait"], a["t"], dt,
-            landings, rec.joints, refs)
+            landings, rec.joints, rec.gait_references)
     ratio = metrics.splice_continuity_ratio(*args)
     # against the mocap's own maximum (SPEC §4's wording; the issue's is the 99th percentile)
     ratio_max = metrics.splice_continuity_ratio(*args, largest=True)
