@@ -118,7 +118,7 @@ def bandai_character(paths: list[str | Path] | tuple[str | Path, ...], name: str
     y = 0 (the toe joints sit 4 cm above it, so the skeleton itself cannot tell). The files are
     read where they are (the dataset may not be copied into the repository).
     """
-    from game.motion import cycles
+    from game.motion import blend, cycles
     from game.motion.rebase import fold_static_root, straightened_pose
 
     paths = tuple(Path(p) for p in paths)
@@ -135,6 +135,5 @@ def bandai_character(paths: list[str | Path] | tuple[str | Path, ...], name: str
                               float(np.arctan2(fwd[0], fwd[2])))
     adapter = _BandaiAdapter(g_ref)
     skeleton = adapter(folded.slice(0, 1)).skeleton
-    ankles = g_pos[:, list(feet.ankle), 1]
-    sole = float(np.median(np.percentile(ankles, 5, axis=0)))
+    sole = float(np.median(blend.ankle_level(g_pos, feet.ankle)))
     return make_character(name, skeleton, rt.bandai_map(), paths, sole, adapter)

@@ -170,7 +170,8 @@ class FootLockSettings:
                      default locks at the landing itself, before the mocap's heel roll (and the
                      shipped walk's 7 cm sideways jump of the landed foot)
     ground:          the ground contact: a sole the animation puts below the ground (y = 0; the
-                     shipped run clip lands 4 cm deep) is lifted by the leg IK onto a soft floor
+                     shipped run's heel strikes dip 2.2 cm under it, re-grounded: blend.ground_offset)
+                     is lifted by the leg IK onto a soft floor
                      (`ik.soft_floor`), locked or not; soles above the ground are left as they are
     ground_allowance: how deep that soft floor lets a sole go at most (m): the lift eases in
                      (C1) from the ground down, so it starts without a kink; 0 is a hard clamp

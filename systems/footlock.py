@@ -16,8 +16,9 @@ A released foot the animation takes away fast (a run's toe-off: carry_from, carr
 its anchor along, so it does not lag the animation and snap the leg after it.
 
 The ground contact (settings.ground), locked or not: a foot whose sole (the foot joint less the
-character's sole_height) the animation puts below the ground (the shipped run clip lands 4 cm
-deep, and a gait switch's inertialization adds to it) has its target raised onto
+character's sole_height) the animation puts below the ground (the shipped run's heel strikes
+dip 2.2 cm under its stance, which re-grounding (blend.ground_offset) puts on the floor, and a
+gait switch's inertialization adds to it) has its target raised onto
 `ik.soft_floor` and its leg solved by the same IK: the knee bends to absorb the landing. Soles on
 or above the ground are untouched, and the lift eases in from zero, so it never pops.
 """

@@ -365,24 +365,49 @@ def planted_feet(g_pos: np.ndarray, feet: tuple[int, int], fps: float) -> np.nda
     return slow & (y - stance < PLANT_HEIGHT)
 
 
+GROUND_PERCENTILE = 5.0   # the planted level of an ankle: this percentile of its height over the clip
+
+
+def ankle_level(g_pos: np.ndarray, feet: tuple[int, int]) -> np.ndarray:
+    """(2,) the planted level of each ankle over frames of world positions (F, J, 3): the
+    GROUND_PERCENTILE of its height, i.e. the foot flat on the ground (a character's sole height
+    is measured this way, and `ground_offset` puts every clip's ankles at it)."""
+    return np.percentile(g_pos[:, list(feet), 1], GROUND_PERCENTILE, axis=0)
+
+
+def ground_offset(clip: Clip, feet: tuple[int, int], sole_height: np.ndarray) -> float:
+    """The height (m) to raise a clip by so its planted ankles (`ankle_level`, over its frames:
+    one loop of a looped clip) stand `sole_height` ((2,) or scalar, m) over y = 0: the median over
+    the two feet of sole_height - level. Clips are captured on floors of their own: the shipped
+    run's ankles are planted 1.8 cm lower than the walks' (its soles would stand in the floor)."""
+    n = clip.period if clip.loop else clip.num_frames
+    rot, pos = clip.sample(np.arange(n, dtype=float))
+    _, g_pos = kinematics.forward(rot, pos, clip.skeleton.parents, clip.skeleton.levels)
+    return float(np.median(np.asarray(sole_height, dtype=float) - ankle_level(g_pos, feet)))
+
+
 def tabulate(cycles: Sequence, lead: int, joints: np.ndarray, hips: tuple[int, int], pelvis: int,
-             adapt: Callable[[Clip], Clip] | None = None, feet: tuple[int, int] | None = None) -> Examples:
+             adapt: Callable[[Clip], Clip] | None = None, feet: tuple[int, int] | None = None,
+             sole_height: np.ndarray | None = None) -> Examples:
     """Tabulate step cycles (game.motion.cycles.StepCycle, all of one lead) for blending.
 
     Each cycle's frames floor(k_0) - M .. ceil(k_2) + M are sampled from its clip (brought onto
     the character's skeleton by `adapt`, e.g. the Bandai rebase), the heading frame is tracked over
     a stride around them, and the pelvis (the character's root, joint 0) is expressed relative to
-    it; with `feet` (ankle joints), the clip's own foot plants are labelled (`planted_feet`). Runs
-    once per character type at load time.
+    it; with `feet` (ankle joints), the clip's own foot plants are labelled (`planted_feet`), and
+    with `sole_height` too each clip is re-grounded: its pelvis raised by `ground_offset`, so all
+    clips plant their feet on the same floor. Runs once per character type at load time.
     """
     if not cycles:
         raise ValueError("a blend space needs at least one cycle of each lead")
-    adapted: dict[int, Clip] = {}
+    adapted: dict[int, tuple[Clip, float]] = {}
     tables = []
     for c in cycles:
-        clip = adapted.get(id(c.clip))
-        if clip is None:
-            clip = adapted.setdefault(id(c.clip), adapt(c.clip) if adapt else c.clip)
+        if id(c.clip) not in adapted:
+            clip = adapt(c.clip) if adapt else c.clip
+            rise = ground_offset(clip, feet, sole_height) if feet is not None and sole_height is not None else 0.0
+            adapted[id(c.clip)] = clip, rise
+        clip, rise = adapted[id(c.clip)]
         k = np.asarray(c.key_times, dtype=float)
         stride = max(int(round(2.0 * (k[-1] - k[0]))), 1) | 1                 # odd, about two steps
         first = int(np.floor(k[0])) - TABLE_MARGIN
@@ -405,6 +430,7 @@ def tabulate(cycles: Sequence, lead: int, joints: np.ndarray, hips: tuple[int, i
         off = g_pos[:, 0].copy()
         off[:, [0, 2]] -= track[:, :2]
         p_pos = quat.inv_rotate(heading, off)
+        p_pos[:, 1] += rise
         p_rot = quat.inv_mul(heading, g_rot[:, 0])
         plant = (planted_feet(g_pos, feet, clip.fps) if feet is not None
                  else np.zeros((len(g_pos), 2), dtype=bool))

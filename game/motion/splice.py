@@ -504,7 +504,7 @@ def select_cycles(cycles: list, scale: np.ndarray, min_separation: float = 0.25,
 def build_space(cycles: list, gait: str, joints: np.ndarray, hips: tuple[int, int], pelvis: int,
                 adapt: Callable[[Clip], Clip] | None = None, turn_threshold: float = 0.3,
                 min_separation: float = 0.25, max_examples: int = 12,
-                feet: tuple[int, int] | None = None) -> BlendSpace | None:
+                feet: tuple[int, int] | None = None, sole_height: np.ndarray | None = None) -> BlendSpace | None:
     """A BlendSpace from the cycles of one gait (both leads), or None when a lead has none.
 
     The turn rate becomes a second parameter when some example turns faster than turn_threshold
@@ -519,7 +519,7 @@ def build_space(cycles: list, gait: str, joints: np.ndarray, hips: tuple[int, in
     examples, bases = [], []
     for k, cs in enumerate(leads):
         chosen = select_cycles(cs, scale, min_separation, max_examples)
-        ex = blend.tabulate(chosen, k, joints, hips, pelvis, adapt, feet)
+        ex = blend.tabulate(chosen, k, joints, hips, pelvis, adapt, feet, sole_height)
         params = np.stack([ex.speed, ex.turn], axis=1)[:, :dims]
         examples.append(ex)
         bases.append(blend.fit_cardinal(params, scale))
@@ -595,7 +595,7 @@ def library_for(spec) -> MotionLibrary:
     joints = np.flatnonzero(spec.lower_body)
     joints = joints[joints != 0]
     adapt = getattr(spec, "clip_adapter", None)
-    lib = build_library(cycles, joints, feet.hip, 0, adapt, feet=feet.ankle)
+    lib = build_library(cycles, joints, feet.hip, 0, adapt, feet=feet.ankle, sole_height=spec.sole_height)
     log.info("motion library of %s: %s", spec.name,
              ", ".join(f"{g}: {len(s.examples[0])}+{len(s.examples[1])} examples" for g, s in lib.spaces.items()))
     return lib

@@ -189,6 +189,60 @@ def test_planted_feet_of_the_run_clip_are_in_each_stance_and_never_in_flight():
             assert not planted[~in_other, other].any(), ex.names[i]
 
 
+def test_ground_offset_raises_a_clip_onto_the_floor_by_its_planted_ankles():
+    """The offset is sole height - the planted ankle level (5th percentile): a clip captured 3 cm
+    higher needs 3 cm less; the shipped walks stand within 1 cm of the sole height as captured,
+    the run 1.8 cm deep (its soles would sink into the floor)."""
+    import dataclasses
+
+    from game.motion import cycles
+
+    spec = default_character()
+    feet = cycles.find_feet(spec.skeleton).ankle
+    offsets = {}
+    for path in spec.clips:
+        clip = cycles.analyse_file(path).clip
+        offsets[path.name] = blend.ground_offset(clip, feet, spec.sole_height)
+        raised = clip.positions.copy()
+        raised[:, 0, 1] += 0.03
+        higher = dataclasses.replace(clip, positions=raised)
+        assert blend.ground_offset(higher, feet, spec.sole_height) == pytest.approx(offsets[path.name] - 0.03, abs=1e-9)
+    run = offsets.pop("humanoid3d_run.bvh")
+    assert 0.015 < run < 0.02
+    assert max(abs(x) for x in offsets.values()) < 0.01
+
+
+def _ankle_heights(ex: blend.Examples, i: int, skeleton, feet: tuple[int, int]) -> np.ndarray:
+    """(rows, 2) the ankles' heights over example i's table rows (forward kinematics of its lower
+    body under its pelvis: the upper body does not move the legs)."""
+    from game.motion import kinematics
+
+    rows = int(ex.rows[i])
+    rot = np.tile(np.array([1.0, 0.0, 0.0, 0.0]), (rows, len(skeleton.offsets), 1))
+    rot[:, ex.joints] = ex.rotations[i, :rows]
+    rot[:, 0] = ex.pelvis_rot[i, :rows]
+    pos = np.tile(skeleton.offsets, (rows, 1, 1))
+    pos[:, 0] = ex.pelvis_pos[i, :rows]
+    _, g_pos = kinematics.forward(rot, pos, skeleton.parents, skeleton.levels)
+    return g_pos[:, list(feet), 1]
+
+
+def test_every_gaits_examples_plant_their_feet_on_the_floor():
+    """Re-grounding (tabulate's sole_height): in every example of both gaits the ankles' planted
+    level is the character's sole height, within 6 mm (one cycle's rows, not the whole clip).
+    Without it the run's stood 1.8 cm deep, and the ground contact bent the knee at each landing
+    (the demo's seam 1.017)."""
+    from game.motion import cycles
+
+    spec = default_character()
+    feet = cycles.find_feet(spec.skeleton).ankle
+    for gait, space in library_for(spec).spaces.items():
+        for ex in space.examples:
+            for i in range(len(ex)):
+                level = np.percentile(_ankle_heights(ex, i, spec.skeleton, feet), blend.GROUND_PERCENTILE, axis=0)
+                assert np.all(np.abs(level - spec.sole_height) < 0.006), (gait, ex.names[i], level)
+
+
 def _project_to_hull_reference(basis: blend.CardinalBasis, p: np.ndarray) -> np.ndarray:
     """project_to_hull as it was written in NumPy (the float form per query must give its values)."""
     box = np.clip(p, basis.lo, basis.hi)

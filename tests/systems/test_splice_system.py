@@ -612,11 +612,11 @@ def test_reach_limit_lets_the_lock_yield_rather_than_pin_a_leg_straight():
 @pytest.mark.realdata
 def test_the_splice_on_the_real_kinect_walk_and_run_recordings():
     """The 16 Kinder-Gator walk- and run-in-place recordings through the whole pipeline (default
-    clips): the live upper body exactly, no penetration, and no transition faster than its bound;
-    the seams within 1.03 of it (1.015 at most: p103 running, the knee bending as the ground
-    contact lifts a landing sole onto the floor; the walks' seams <= 0.997; the tick before a
-    switch is not its seam: counted, p577's own toe-off at rate 1.29 the tick before a re-sync
-    read 1.074) and the planted skating within 0.035 (the locks yield rather than pin a leg
+    clips): the live upper body exactly, no penetration, no transition faster than its bound and
+    no seam either (0.979 at most, p103 running; before the clips were re-grounded the run's
+    soles stood 1.8 cm in the floor and the ground contact bent the knee at its landings: 1.015;
+    the tick before a switch is not its seam: counted, p577's own toe-off at rate 1.29 the tick
+    before a re-sync read 1.074) and the planted skating within 0.035 (the locks yield rather than pin a leg
     straight). Phase against the detected landings is reported,
     not asserted: these users step irregularly and the detector misses steps (docs/splicing.md,
     "On the real Kinect recordings")."""
@@ -630,7 +630,7 @@ def test_the_splice_on_the_real_kinect_walk_and_run_recordings():
         assert f["upper_deg"] <= 0.5, path.name
         assert f["penetrations"] == 0, path.name
         assert f["transition_ratio"] <= 1.01, path.name
-        assert f["seam_ratio"] <= 1.03, path.name
+        assert f["seam_ratio"] <= 1.0, path.name
         assert not f["skate_planted"] > 0.035, path.name       # NaN: too little walking to score
     phases = np.array([f["phase_detected_frames"] for _, f in rows])
     print("\nreal recordings: phase vs detected, median frames", np.round(phases, 2))
