@@ -28,7 +28,7 @@ from components.pose import GlobalPose
 from components.puppet import Puppet
 from components.sensor import SensorInput
 from components.skeleton import Skeleton
-from components.splice import Gait, Motion
+from components.splice import Gait, Motion, SpliceState
 from game.motion import kinematics, metrics, quat
 from game.motion.splice import continuity_references
 from game.sensor.frame import NUM_JOINTS
@@ -62,6 +62,9 @@ class Trace:
     right), their sole heights and the lower-body mask (the joints the splice takes from mocap);
     the joints the blends pose (`blend_joints`) and the library's continuity references per gait
     (game.motion.splice.continuity_references; empty without clips).
+    mocap (F, Jl + 1, 4): the mocap the splice blended in on each tick, before the splice: the
+    blend joints' locals and (last) its root's world rotation as walking places it; NaN while
+    there is none (puppetry).
     """
 
     dt: float
@@ -100,6 +103,7 @@ class Trace:
     user_landings: list[tuple[float, int]] = field(default_factory=list)
     blend_joints: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
     references: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=dict)
+    mocap: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.t)
@@ -116,6 +120,16 @@ class Trace:
                 "state": np.asarray(self.state, dtype=str)}
 
 
+def mocap_source(state: SpliceState, gait: Gait, heading: float, joints: int) -> np.ndarray:
+    """(joints + 1, 4) the mocap the splice blends in this tick, before the splice: the blend
+    joints' locals and (last) the root's world rotation as walking places it (heading, then the
+    blended pelvis); NaN while the splice plays none."""
+    if not state.active or state.mocap is None:
+        return np.full((joints + 1, 4), np.nan)
+    root = quat.mul(quat.from_yaw(heading), np.asarray(gait.pelvis_rotation, dtype=float))
+    return np.concatenate([np.asarray(state.mocap, dtype=float), root[None]], axis=0)
+
+
 class TraceRecorder:
     """Records a Simulation's first character after every tick (`record(sim)`), then `finish()`."""
 
@@ -128,7 +142,7 @@ class TraceRecorder:
         self.rows: dict[str, list] = {k: [] for k in (
             "t", "positions", "rotations", "root_position", "heading", "root_speed", "target_speed", "state",
             "collided", "in_contact", "mocap_contacts", "weight", "weights", "cadence", "p_max", "v_max",
-            "puppet", "sensor", "confidence", "gait", "rate")}
+            "puppet", "sensor", "confidence", "gait", "rate", "mocap")}
         self.events: list[tuple[float, str, str, dict]] = []
         self.avatar_landings: list[tuple[float, int]] = []
         self.user_landings: list[tuple[float, int]] = []
@@ -165,6 +179,7 @@ class TraceRecorder:
         r["confidence"].append(np.array(conf, dtype=float))
         r["gait"].append(gait.gait)
         r["rate"].append(gait.rate)
+        r["mocap"].append(mocap_source(get(SpliceState), gait, loc.heading, len(self.blend_joints)))
         self.events += [(e.t, e.name, e.kind, dict(e.data)) for e in get(Gestures).events]
         if gait.landed >= 0:
             self.avatar_landings.append((float(gait.landed_t), int(gait.landed)))
@@ -204,7 +219,8 @@ class TraceRecorder:
             confidence=np.array(r["confidence"], dtype=float).reshape(f, NUM_JOINTS),
             gait=np.array(r["gait"], dtype=str), rate=np.array(r["rate"], dtype=float), events=list(self.events),
             avatar_landings=list(self.avatar_landings), user_landings=list(self.user_landings),
-            blend_joints=self.blend_joints, references=self.references)
+            blend_joints=self.blend_joints, references=self.references,
+            mocap=np.array(r["mocap"], dtype=float).reshape(f, len(self.blend_joints) + 1, 4))
 
 
 # ------------------------------------------------------------------------------------ metrics
@@ -300,19 +316,23 @@ def true_landings(truth: Any) -> list[tuple[float, int]]:
 def continuity(trace: Trace, local: np.ndarray | None = None) -> tuple[float | None, float | None]:
     """SPEC §4 continuity of a run: the largest lower-body joint angular speed at cycle seams and at
     transitions over the mocap's own 99th percentile at the playback rate (or the live puppet's
-    own speed where larger; game.motion.metrics.splice_continuity_ratio); None where the run has
-    no seam or transition, or the character no clips. `local`: trace.local_rotations, if at hand."""
+    own speed where larger, and at transitions the speed of the mocap being blended in, if larger:
+    a crossfade never outruns both its sources; game.motion.metrics.splice_continuity_ratio);
+    None where the run has no seam or transition, or the character no clips. `local`:
+    trace.local_rotations, if at hand."""
     if not trace.references or not len(trace):
         return None, None
     landings = [t for t, _ in trace.avatar_landings]
     local = trace.local_rotations if local is None else local
-    ratio = metrics.splice_continuity_ratio(
-        local, trace.rotations[:, 0], trace.heading, trace.puppet, trace.rate, trace.gait,
-        trace.t, trace.dt, landings, trace.blend_joints, trace.references)
+    args = (local, trace.rotations[:, 0], trace.heading, trace.puppet, trace.rate, trace.gait, trace.t, trace.dt,
+            landings, trace.blend_joints, trace.references)
     seams = metrics.ticks_near(trace.t, landings, range(metrics.SEAM_TICKS + 1))
     trans = metrics.transition_ticks(trace.weight)
-    return (float(np.max(ratio[seams])) if seams.any() else None,
-            float(np.max(ratio[trans])) if trans.any() else None)
+    seam = float(np.max(metrics.splice_continuity_ratio(*args)[seams])) if seams.any() else None
+    # a transition blends two sources: it is bounded by the faster of them (as the governor holds it)
+    transition = (float(np.max(metrics.splice_continuity_ratio(*args, mocap=trace.mocap)[trans]))
+                  if trans.any() else None)
+    return seam, transition
 
 
 def compute_metrics(trace: Trace, level: Level | None, truth: Any = None, *, wall_s: float = math.nan,

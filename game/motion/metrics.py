@@ -205,12 +205,17 @@ def ticks_near(t: np.ndarray, times: list[float] | np.ndarray, offsets: range | 
 
 def transition_ticks(weight: np.ndarray, pad: int = TRANSITION_PAD) -> np.ndarray:
     """(F,) bool: the ticks of transitions (the splice weight strictly between 0 and 1) and `pad`
-    ticks either side (frame 0 excluded: it has no speed)."""
+    ticks either side (frame 0 excluded: it has no speed), but for ticks that show all mocap
+    (weight 1) as the tick before did: their speed is the walk's own, which exceeds its 99th
+    percentile on ~2% of plain walking ticks by definition (counted, a Bandai knee's own late
+    swing two ticks after a fade in had ended read 1.046). The puppet's side keeps its pad: after
+    a fade out the feet's locks still blend out."""
     w = np.asarray(weight, dtype=float)
     out = np.zeros(len(w), dtype=bool)
     idx = np.flatnonzero((w > 0.0) & (w < 1.0))
     if len(idx):
         out[np.unique(np.clip(np.concatenate([idx + i for i in range(-pad, pad + 1)]), 1, len(w) - 1))] = True
+    out[1:] &= ~((w[1:] >= 1.0) & (w[:-1] >= 1.0))
     return out
 
 
@@ -232,7 +237,8 @@ def continuity_ratio(speeds: np.ndarray, reference: np.ndarray, rate: np.ndarray
 def splice_continuity_ratio(local: np.ndarray, root_rotation: np.ndarray, heading: np.ndarray,
                             puppet: np.ndarray, rate: np.ndarray, gaits: np.ndarray, t: np.ndarray,
                             dt: float, landings: list[float] | np.ndarray, joints: np.ndarray,
-                            references: dict[str, tuple[np.ndarray, ...]], largest: bool = False) -> np.ndarray:
+                            references: dict[str, tuple[np.ndarray, ...]], largest: bool = False,
+                            mocap: np.ndarray | None = None) -> np.ndarray:
     """(F, Jl + 1) `continuity_ratio` of a spliced motion's lower-body joints (and, last, the
     pelvis) on every tick.
 
@@ -245,7 +251,12 @@ def splice_continuity_ratio(local: np.ndarray, root_rotation: np.ndarray, headin
     are faster than any walk's, so a pooled reference would excuse a walk's spikes; a gait not in it
     takes the walk's. The bound is the 99th percentile (within LANDING_TICKS of a landing the larger
     of it and its near-landing one: a heel strike is an ankle's fastest moment), or with `largest`
-    the examples' maximum (SPEC §4's wording); the pelvis's is raised by the heading's own turning."""
+    the examples' maximum (SPEC §4's wording); the pelvis's is raised by the heading's own turning.
+    `mocap` (F, Jl + 1, 4): the mocap blended in, before the splice (its blend joints' locals and
+    root world rotation; NaN where there is none): its own speed is a floor too (for transitions,
+    whose crossfade cannot outrun both sources: the Bandai mocap's own pelvis, 1.15x its 99th
+    percentile on a fade's tick, otherwise read as the fade's). Not for seams: a seam's jolt is in
+    the mocap itself."""
     joints = np.asarray(joints, dtype=int)
     ang = np.concatenate([angular_speeds(np.asarray(local)[:, joints], dt),
                           angular_speeds(np.asarray(root_rotation)[:, None], dt)], axis=1)
@@ -261,6 +272,8 @@ def splice_continuity_ratio(local: np.ndarray, root_rotation: np.ndarray, headin
     allowance[:, -1] = turn
     puppet_speed = angular_speeds(np.asarray(puppet), dt)
     floor = np.concatenate([puppet_speed[:, joints], puppet_speed[:, :1]], axis=1)
+    if mocap is not None:
+        floor = np.fmax(floor, angular_speeds(np.asarray(mocap, dtype=float), dt))     # NaN: no mocap
     return continuity_ratio(ang, ref, rate, floor, allowance)
 
 

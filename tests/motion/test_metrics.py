@@ -131,6 +131,11 @@ def test_ticks_near_events_and_transition_ticks():
     np.testing.assert_array_equal(np.flatnonzero(metrics.transition_ticks(w, pad=1)), [3, 4, 5, 6])
     np.testing.assert_array_equal(np.flatnonzero(metrics.transition_ticks(np.r_[0.5, np.zeros(9)], pad=2)), [1, 2])
     assert not metrics.transition_ticks(np.ones(5)).any()
+    # all mocap on a tick and the one before is walking, not the transition; the puppet's side
+    # keeps its pad (the locks blend out after a fade out)
+    np.testing.assert_array_equal(np.flatnonzero(metrics.transition_ticks(w, pad=2)), [2, 3, 4, 5, 6])
+    fade_out = np.array([1, 1, 1, 0.6, 0.2, 0, 0, 0, 0, 0.0])
+    np.testing.assert_array_equal(np.flatnonzero(metrics.transition_ticks(fade_out, pad=2)), [3, 4, 5, 6])
 
 
 def test_continuity_ratio_is_the_speed_over_the_rate_scaled_reference_or_the_puppets():
@@ -175,6 +180,13 @@ def test_splice_continuity_ratio_picks_each_ticks_gait_and_landing_references():
     r_p = metrics.splice_continuity_ratio(local, local[:, 0], t * 0.0, fast, np.ones(f), gaits, t, DT,
                                           [], np.array([1, 2]), refs)
     np.testing.assert_allclose(r_p[1], 0.5)
+    # so does the mocap being blended in, where given (transitions), but not where there is none
+    mocap = _spin(4.5, f, 3)
+    mocap[:4] = np.nan
+    r_m = metrics.splice_continuity_ratio(local, local[:, 0], t * 0.0, puppet, np.ones(f), gaits, t, DT,
+                                          [], np.array([1, 2]), refs, mocap=mocap)
+    np.testing.assert_allclose(r_m[2], 1.5)         # no mocap yet: the walk's reference
+    np.testing.assert_allclose(r_m[5], 3.0 / 4.5)   # its own 4.5 rad/s
 
 
 def test_penetrations_count_overlapping_ticks():

@@ -14,12 +14,13 @@ from components.locomotion import Locomotion
 from components.navigation import Navigation
 from components.pose import GlobalPose, Pose
 from components.puppet import Puppet
-from components.splice import Gait, Motion
+from components.splice import Gait, Motion, SpliceState
 from game.config import SimConfig
 from game.motion import kinematics, metrics
 from game.motion.splice import continuity_references, reference_angular_speed
 from game.sensor.sources import open_source
 from game.simulation import Simulation
+from game.trace import mocap_source
 
 @dataclass
 class Recording:
@@ -41,6 +42,7 @@ class Recording:
     penetration: list = field(default_factory=list)
     rate: list = field(default_factory=list)
     gait: list = field(default_factory=list)
+    mocap: list = field(default_factory=list)          # (Jl + 1, 4) the mocap blended in (game.trace.mocap_source)
     blend_turn: list = field(default_factory=list)     # turn rate of the blended examples (rad/s)
     avatar_landings: list = field(default_factory=list)
     detected_landings: list = field(default_factory=list)   # the user's landings as detected
@@ -98,6 +100,7 @@ def run(timeline: list, seconds: float, *, character=None, level=None, config: S
             rec.penetration.append(lv.penetration(loc.position, config.locomotion.radius) if lv is not None else 0.0)
             rec.rate.append(gait.rate)
             rec.gait.append(gait.gait)
+            rec.mocap.append(mocap_source(s.get(SpliceState), gait, loc.heading, len(lib.joints)))
             space = lib.spaces.get(gait.gait)
             ex = space.examples[gait.lead] if space is not None else None
             rec.blend_turn.append(float(gait.weights @ ex.turn) if ex is not None and len(gait.weights) == len(ex)
@@ -173,11 +176,14 @@ def figures(rec: Recording, settle: float = 1.0, until: float = np.inf, gait: st
     ratio = metrics.splice_continuity_ratio(*args)
     # against the mocap's own maximum (SPEC §4's wording; the issue's is the 99th percentile)
     ratio_max = metrics.splice_continuity_ratio(*args, largest=True)
+    # a transition is bounded by the faster of its two sources (game.trace.continuity)
+    ratio_t = metrics.splice_continuity_ratio(*args, mocap=a["mocap"])
+    ratio_t_max = metrics.splice_continuity_ratio(*args, largest=True, mocap=a["mocap"])
     trans = np.flatnonzero(metrics.transition_ticks(a["weight"]))
     seams = np.flatnonzero(metrics.ticks_near(a["t"], landings, range(metrics.SEAM_TICKS + 1)))
-    out["transition_ratio"] = float(np.max(ratio[trans])) if len(trans) else float("nan")
+    out["transition_ratio"] = float(np.max(ratio_t[trans])) if len(trans) else float("nan")
     out["seam_ratio"] = float(np.max(ratio[seams])) if len(seams) else float("nan")
-    out["transition_ratio_max"] = float(np.max(ratio_max[trans])) if len(trans) else float("nan")
+    out["transition_ratio_max"] = float(np.max(ratio_t_max[trans])) if len(trans) else float("nan")
     out["seam_ratio_max"] = float(np.max(ratio_max[seams])) if len(seams) else float("nan")
     out["penetrations"] = float(metrics.penetrations(a["penetration"]))
     out["distance"] = float(np.linalg.norm(a["position"][-1] - a["position"][0]))
