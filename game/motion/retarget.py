@@ -178,9 +178,11 @@ def bandai_map() -> JointMap:
     .bandai_character folds its static joint_Root onto the pelvis, so joint_Root is the pelvis).
     Spine, the clavicles (Shoulder_*) and the toes are unmapped: they keep their rest rotation."""
     segs: tuple[Segment, ...] = (
-        Segment("joint_Root", "Spine", ("right_hip", "left_hip"), "pelvis", orientation="torso"),
-        Segment("Chest", "Neck", ("torso", "neck"), "chest", orientation="neck"),
-        Segment("Neck", "Head", ("neck", "head"), "head", orientation="head"),
+        # as the default map's: NiTE has no pelvis orientation (its torso joint's turns with the
+        # chest), so the pelvis is solved from the hip line
+        Segment("joint_Root", "Spine", ("right_hip", "left_hip"), "pelvis"),
+        Segment("Chest", "Neck", ("torso", "neck"), "chest", orientation="torso"),
+        Segment("Neck", "Head", ("neck", "head"), "head", orientation="neck"),
     )
     for side, s in (("left", "L"), ("right", "R")):
         segs += limb_segments(side, hip=f"UpperLeg_{s}", knee=f"LowerLeg_{s}", ankle=f"Foot_{s}",

@@ -285,3 +285,15 @@ def test_kernel_settings_follow_each_settings_object():
     R, r_quat = rt._world_basis(b.mirror, b.pitch_deg)
     ref = kernels.pack_settings(b.filter, b.filter_min_cutoff, b.filter_beta, b.confidence, R, r_quat)
     assert np.array_equal(rt._kernel_settings(b), ref)
+
+
+@pytest.mark.parametrize("joint_map", [rt.deepmimic_map, rt.bandai_map])
+def test_every_shipped_joint_map_solves_the_pelvis_from_the_hip_line(joint_map):
+    """NiTE reports no pelvis orientation: its torso joint's turns with the chest, so a pelvis
+    that took it twisted with every turn of the torso (the Bandai map did: steering a slalom by
+    the torso then failed the walk gesture's twist check, 35-58 degrees, and walking stopped
+    mid-course). The chest takes the torso's orientation, the neck the neck's."""
+    by_kind = {seg.kind: seg for seg in joint_map().segments}
+    assert by_kind["pelvis"].orientation is None
+    assert by_kind["chest"].orientation == "torso"
+    assert by_kind["head"].orientation == "neck"
