@@ -71,6 +71,12 @@ class LocomotionSystem(esper.Processor):
             loc.heading = lm.wrap_angle(heading0 + loc.turn_rate * dt)
             if s.heading_mode == "rate" and nav.active:
                 loc.frame_yaw = lm.wrap_angle(loc.heading - loc.facing)
+            elif s.heading_mode == "rate":
+                # fading out of walking: the heading turns with the body as in puppetry (where
+                # walking would set off), so heading = frame_yaw + facing still holds if walking
+                # resumes before the fade ends; frozen, the reset above then turned the puppet's
+                # placement at once (27 degrees in a tick, the body having turned meanwhile)
+                loc.heading = lm.idle_heading(loc.frame_yaw, loc.facing, s)
             dx, _, dz = gait.root_delta.tolist()
             dx, dz = lm.clip_delta_to_world_floats(dx, dz, heading0)
             disp = [w * dx, w * 0.0, w * dz]
