@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+import glob
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -137,3 +139,78 @@ def bandai_character(paths: list[str | Path] | tuple[str | Path, ...], name: str
     skeleton = adapter(folded.slice(0, 1)).skeleton
     sole = float(np.median(blend.ankle_level(g_pos, feet.ankle)))
     return make_character(name, skeleton, rt.bandai_map(), paths, sole, adapter)
+
+
+# -- characters by spec (scenarios' `character`, `wipnav run --character`) --------------------
+# A spec is "default" (the DeepMimic humanoid with the shipped clips) or "bandai:CLIPS": the Bandai
+# Namco dataset-2 skeleton walking with CLIPS, a BVH file, a folder of them or a glob.
+
+def clip_files(pattern: str, base_dir: Path | None = None) -> tuple[Path, ...]:
+    """The BVH files a clip pattern names, sorted: a file, a folder (its *.bvh) or a glob (`**`
+    too); a relative pattern is taken from base_dir (default: the working directory)."""
+    p = Path(pattern).expanduser()
+    if not p.is_absolute() and base_dir is not None:
+        p = base_dir / p
+    if p.is_dir():
+        return tuple(sorted(p.glob("*.bvh")))
+    if p.is_file():
+        return (p,)
+    return tuple(sorted(Path(f) for f in glob.glob(str(p), recursive=True) if Path(f).is_file()))
+
+
+def resolve_character(spec: str, base_dir: Path | None = None) -> tuple[str, tuple[Path, ...]]:
+    """(kind, clip files) of a character spec (above), checked: InputError naming the
+    spec when its kind is unknown or its pattern names no BVH file. Reads no clip."""
+    from game.errors import InputError
+
+    kind, sep, pattern = spec.strip().partition(":")
+    if kind == "default" and not sep:
+        return "default", ()
+    if kind != "bandai":
+        raise InputError(spec, "a character is 'default' or 'bandai:CLIPS' (a BVH file, a folder or a glob)")
+    if not pattern:
+        raise InputError(spec, "bandai needs its clips: bandai:FILE, bandai:FOLDER or bandai:GLOB")
+    files = tuple(f.resolve() for f in clip_files(pattern, base_dir) if f.suffix.lower() == ".bvh")
+    if not files:
+        where = Path(pattern) if base_dir is None or Path(pattern).is_absolute() else base_dir / pattern
+        raise InputError(spec, f"no BVH file matches {str(where)!r}")
+    return kind, files
+
+
+def absolute_character(spec: str, base_dir: Path | None = None) -> str:
+    """The same spec with a relative clip pattern taken from base_dir, checked (resolve_character):
+    it then means the same from any working directory."""
+    kind, files = resolve_character(spec, base_dir)
+    if kind == "default":
+        return kind
+    pattern = Path(spec.strip().partition(":")[2]).expanduser()
+    if not pattern.is_absolute():
+        pattern = (base_dir or Path.cwd()) / pattern
+    return f"{kind}:{pattern}"
+
+
+def character_from_spec(spec: str, base_dir: Path | None = None) -> CharacterSpec:
+    """The CharacterSpec a spec names (above), its motion library built and checked: an
+    InputError (one line, naming the spec) when the clips are not of the kind's skeleton or hold
+    no walking step of each foot, as a BVHError names a malformed file. Built once per
+    (kind, files) in a process, so scenarios of one character share its library."""
+    return _character(*resolve_character(spec, base_dir), spec)
+
+
+@functools.lru_cache(maxsize=8)
+def _build(kind: str, files: tuple[Path, ...]) -> CharacterSpec:
+    return default_character() if kind == "default" else bandai_character(files)
+
+
+def _character(kind: str, files: tuple[Path, ...], spec: str) -> CharacterSpec:
+    from game.errors import InputError
+    from game.motion.splice import library_for
+
+    try:
+        character = _build(kind, files)
+    except ValueError as e:                   # a joint the kind's joint map names is not there
+        raise InputError(spec, f"not the {kind} skeleton: {e}") from None
+    if "walk" not in library_for(character).spaces:
+        raise InputError(spec, f"its clips ({len(files)} file{'s' * (len(files) != 1)}) hold no walking step "
+                               "cycle of each foot: the character cannot walk")
+    return character

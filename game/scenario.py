@@ -43,6 +43,7 @@ from game.paths import asset
 if TYPE_CHECKING:
     from collections.abc import Callable, Iterable
 
+    from game.character import CharacterSpec
     from game.level import Level
     from game.sensor.frame import SensorSource
     from game.simulation import Simulation
@@ -99,6 +100,8 @@ class Scenario:
     start_position, start_heading: where the character starts (the level's start by default)
     end_at_goal:     end the run once the character reached the goal and came to rest there
     expect:          metric name -> a value it must equal, or (min, max) bounds (None: open)
+    character:       "default" or "bandai:CLIPS" (game.character.resolve_character), the clip
+                     pattern absolute
     """
 
     name: str
@@ -116,6 +119,7 @@ class Scenario:
     end_at_goal: bool = True
     expect: dict[str, Any] = field(default_factory=dict)
     path: Path | None = None
+    character: str = "default"
 
     def open_source(self) -> SensorSource:
         """A fresh source as the scenario describes it (each run needs its own)."""
@@ -131,8 +135,15 @@ class Scenario:
         from game.simulation import Simulation
 
         src = self.open_source() if source is None else source
-        return Simulation(src, level=self.level, config=self.config, gestures=gestures,
-                          position=self.start_position, heading=self.start_heading)
+        return Simulation(src, character=self.character_spec(), level=self.level, config=self.config,
+                          gestures=gestures, position=self.start_position, heading=self.start_heading)
+
+    def character_spec(self) -> CharacterSpec | None:
+        """The CharacterSpec this scenario walks (None: the default character), built once per
+        process (game.character.character_from_spec: its clips are read, its library built)."""
+        from game.character import character_from_spec
+
+        return None if self.character == "default" else character_from_spec(self.character)
 
     def replace(self, **changes: Any) -> Scenario:
         """A copy with some fields changed (e.g. a shorter duration, another level)."""
@@ -201,8 +212,8 @@ def _short(v: Any, limit: int = 40) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
-_TOP = {"format", "name", "description", "level", "duration", "dt", "end_at_goal", "source", "pilot",
-        "settings", "start", "expect"}
+_TOP = {"format", "name", "description", "level", "character", "duration", "dt", "end_at_goal", "source",
+        "pilot", "settings", "start", "expect"}
 
 
 class _Parser:
@@ -302,6 +313,7 @@ class _Parser:
         name = self.string(data, "name", "name", self.stem)
         description = self.string(data, "description", "description", "")
         level = self.level(data)
+        character = self.character(data)
         duration = self.number(data, "duration", "duration", positive=True)
         dt = self.number(data, "dt", "dt", SimConfig().dt, positive=True)
         if dt > 0.2:
@@ -317,7 +329,18 @@ class _Parser:
         expect = self.expect(data)
         path = Path(self.source) if self.source != "<dict>" else None
         return Scenario(name, level, spec, options, duration, dt, config, description, settings, pilot, position,
-                        heading, end_at_goal, expect, path)
+                        heading, end_at_goal, expect, path, character)
+
+    def character(self, data: dict) -> str:
+        """The scenario's character spec, checked (its clips exist; they are read at run time), a
+        relative clip pattern made absolute from the scenario's folder."""
+        from game.character import absolute_character
+
+        spec = self.string(data, "character", "character", "default")
+        try:
+            return absolute_character(spec, self.base_dir)
+        except InputError as e:
+            raise self.fail("character", e.reason) from None
 
     def level(self, data: dict) -> Level:
         from game.errors import LevelError

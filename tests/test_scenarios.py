@@ -118,6 +118,10 @@ def test_settings_start_pilot_and_expect_are_read(tmp_path):
     (BASE.replace('spec = "performer:2"', 'spec = "performer:x"'), 4, "seed must be an integer"),
     ("format = 2\n" + BASE, 1, "unsupported format"),
     ('level = "corridor"\nduration = = 3\n', 2, "invalid TOML"),
+    ('character = "robot"\n' + BASE, 1, "character: a character is 'default' or 'bandai:CLIPS'"),
+    ('character = "bandai:nowhere/*.bvh"\n' + BASE, 1, "character: no BVH file matches"),
+    ('character = "bandai:"\n' + BASE, 1, "character: bandai needs its clips"),
+    ("character = 3\n" + BASE, 1, "character: must be a string"),
 ])
 def test_bad_scenarios_are_one_line_errors_with_the_line(tmp_path, text, line, words):
     err = error_of(tmp_path, text)
@@ -351,6 +355,25 @@ def test_shipped_scenario_meets_its_expectations(name):
     assert np.all(level.penetration_many(res.trace.root_position) == 0.0)
 
 
+WALKING = tuple(n for n in SHIPPED if n != "demo")      # the demo runs: Bandai's walks have no run
+
+
+@pytest.mark.slow
+@pytest.mark.realdata
+@pytest.mark.parametrize("name", WALKING)
+def test_the_bandai_multi_speed_walks_meet_each_walking_scenarios_expectations(name):
+    """Issue 5 asks its targets of the default clips and of a Bandai multi-speed set (the 24
+    dataset-2 walks, 0.71-1.39 m/s): each walking scenario with the Bandai character meets its
+    [expect]ations, the issue's targets among them, as the default character does."""
+    from game.character import absolute_character
+
+    clips = shared("mocap", "bandai", "dataset-2") / "dataset-2_walk_*.bvh"
+    res = run_scenario(load_scenario(name).replace(character=absolute_character(f"bandai:{clips}")))
+    assert res.failures == [], res.failures
+    assert res.metrics["collisions"] == 0
+    assert res.trace.joint_names[0] == "joint_Root"
+
+
 @pytest.mark.slow
 def test_curve_turns_ninety_degrees_and_slalom_passes_the_poles_on_alternate_sides():
     curve = result_of("curve").trace
@@ -575,6 +598,34 @@ def test_wipnav_run_cli_writes_outputs_bvh_and_gif_and_reports_unmet_expectation
         assert gif.size == (160, 96)
         assert gif.n_frames == 45                                      # 3 s at 15 fps
     assert (tmp_path / "m.bvh").read_text().count("\n") > 90
+
+
+def test_a_scenario_walks_the_character_it_names_and_the_command_line_can_swap_it(tmp_path, capsys):
+    """`character = "bandai:CLIPS"` (relative to the scenario's folder) and `wipnav run
+    --character` (relative to the working directory) give the run that character; a pattern with
+    no BVH file, or clips of another skeleton, is a one-line error (exit 2)."""
+    from game.cli import main
+
+    bandai = shared("mocap", "bandai", "dataset-2")
+    (tmp_path / "clips").mkdir()
+    for name in ("dataset-2_walk_normal_001.bvh", "dataset-2_walk_active_001.bvh"):
+        (tmp_path / "clips" / name).symlink_to(bandai / name)
+    sc = load_scenario(write(tmp_path, 'character = "bandai:clips"\n' + BASE))
+    assert sc.character == f"bandai:{tmp_path / 'clips'}"
+    with sc.simulation() as sim:
+        assert "Hips" in sim.components()["Skeleton"].names
+    assert main(["run", str(write(tmp_path, BASE)), "--quiet", "--out", str(tmp_path / "o"),
+                 "--character", f"bandai:{tmp_path / 'clips' / '*_normal_*.bvh'}"]) in (0, 1)
+    trace = np.load(tmp_path / "o" / "trace.npz")
+    assert "Hips" in list(trace["joint_names"])
+    other = tmp_path / "humanoid.bvh"
+    other.symlink_to(ROOT / "assets" / "motions" / "humanoid3d_walk.bvh")
+    assert main(["run", str(write(tmp_path, BASE)), "--quiet", "--character", f"bandai:{other}"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1
+    assert "not the bandai skeleton" in err[0]
+    assert main(["run", "straight", "--quiet", "--character", "bandai:nowhere"]) == 2
+    assert "--character: bandai:nowhere: no BVH file matches" in capsys.readouterr().err
 
 
 def test_wipnav_run_bad_input_is_one_line_exit_2(tmp_path, capsys):

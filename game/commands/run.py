@@ -14,6 +14,8 @@ metrics.json, trace.npz, contact_timeline.png, blend_weights.png, path.png, spee
   wipnav run straight                       a shipped scenario by name
   wipnav run curve --out /tmp/curve --bvh /tmp/curve.bvh --video /tmp/curve.gif
   wipnav run my_scenario.toml
+  wipnav run straight --character 'bandai:../shared/data/mocap/bandai/dataset-2/dataset-2_walk_*.bvh'
+                                            another character and clip set (into runs/straight-bandai)
 
 Shipped scenarios: straight, curve, slalom, stop_and_go, wave_while_walking, walk_into_wall, demo.
 Exit status: 0 when the scenario's [expect]ations are met, 1 when one is not, 2 on bad input."""
@@ -26,6 +28,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--video", metavar="FILE", help="also render the run offscreen into a .gif or .mp4")
     parser.add_argument("--video-size", default="640x360", metavar="WxH", help="video size (default 640x360)")
     parser.add_argument("--duration", type=float, metavar="S", help="run at most this long (default: the scenario's)")
+    parser.add_argument("--character", metavar="SPEC",
+                        help="walk this character instead of the scenario's: default, or bandai:CLIPS (the "
+                             "Bandai Namco dataset-2 skeleton with CLIPS: a BVH file, a folder or a glob)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar and no summary")
 
 
@@ -79,12 +84,20 @@ def run(args: argparse.Namespace) -> int:
         if not args.duration > 0:
             raise InputError("--duration", f"must be a positive number of seconds, not {args.duration}")
         scenario = scenario.replace(duration=float(args.duration))
+    if args.character is not None:
+        from game.character import absolute_character
+
+        try:
+            scenario = scenario.replace(character=absolute_character(args.character))
+        except InputError as e:
+            raise InputError("--character", str(e)) from None
     size = parse_size(args.video_size, "--video-size")
     if args.video:
         from game.export import check_video_path
 
         check_video_path(args.video)                  # before the run, not after it
-    out = Path(args.out) if args.out else Path("runs") / scenario.name
+    suffix = "" if args.character is None else "-" + scenario.character.partition(":")[0]
+    out = Path(args.out) if args.out else Path("runs") / f"{scenario.name}{suffix}"
     result = run_with_progress(scenario, args.quiet)
     paths = save_result(result, out)
     if args.bvh:
