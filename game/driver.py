@@ -43,6 +43,7 @@ from components.skeleton import Skeleton
 from game.config import SimConfig
 
 if TYPE_CHECKING:
+    from game.character import CharacterSpec
     from game.level import Level
     from game.render.snapshot import RenderSnapshot
     from game.simulation import Simulation
@@ -79,12 +80,14 @@ class SimDriver:
                "replay:FILE", "openni"; opened afresh on every restart
     config:    SimConfig (defaults if None)
     autopilot: start with the autopilot on (the performer walks, the pilot steers)
+    character: the CharacterSpec to walk (None: the default character)
     options:   keyword options of the source (e.g. the performer's timeline, noise)
     """
 
     def __init__(self, level: Level, source: str = "performer", *, config: SimConfig | None = None,
-                 autopilot: bool = False, **options: Any) -> None:
+                 autopilot: bool = False, character: CharacterSpec | None = None, **options: Any) -> None:
         self.source_spec = source
+        self.character = character
         self.options = options
         self.config = config or SimConfig()
         self.autopilot = autopilot
@@ -100,7 +103,7 @@ class SimDriver:
 
         self.close()
         self.source = open_source(self.source_spec, **self.options)
-        self.sim = Simulation(self.source, level=self.level, config=self.config)
+        self.sim = Simulation(self.source, character=self.character, level=self.level, config=self.config)
         self.trail = [self.sim.locomotion.position.copy()]
         self.last_event = ""
         self.pilot = None

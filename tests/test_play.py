@@ -269,11 +269,32 @@ def test_missing_openni_runtime_is_one_line_and_exit_2(tmp_path):
         assert "Traceback" not in r.stderr
 
 
+@pytest.mark.realdata
+def test_the_driver_walks_the_character_it_is_given():
+    """`wipnav play --character` reaches the window's driver: a restart keeps the character."""
+    from game.character import character_from_spec
+    from tests.conftest import shared
+
+    clips = shared("mocap", "bandai", "dataset-2") / "dataset-2_walk_normal_00*.bvh"
+    d = SimDriver(load_level("corridor"), "performer:3", character=character_from_spec(f"bandai:{clips}"))
+    try:
+        assert d.sim.components()["Skeleton"].names[0] == "joint_Root"
+        d.press("w")
+        ticks(d, 3.0)
+        assert d.sim.locomotion.position[2] > load_level("corridor").start_position[2] + 0.3   # it walked
+        d.restart()
+        assert d.sim.components()["Skeleton"].names[0] == "joint_Root"
+    finally:
+        d.close()
+
+
 def test_play_argument_errors_are_one_line():
     for args, words in ((["--headless"], "--headless: renders a fixed number of frames"),
                         (["--screenshot", "x.png"], "--screenshot: needs --frames N"),
                         (["--size", "big"], "--size: must look like"),
-                        (["--frames", "0"], "--frames: must be at least 1")):
+                        (["--frames", "0"], "--frames: must be at least 1"),
+                        (["--frames", "1", "--character", "robot"], "--character: robot: a character is 'default'"),
+                        (["--character", "bandai:nowhere/*.bvh"], "--character: bandai:nowhere/*.bvh: no BVH file")):
         r = run_python(["-m", "game.cli", "play", *args], {})
         assert r.returncode == 2, (args, r.stderr)
         assert r.stderr.strip() == f"wipnav: {words}" or r.stderr.strip().startswith(f"wipnav: {words}"), r.stderr

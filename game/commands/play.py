@@ -41,6 +41,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "absolute (the character walks at the torso's angle)")
     parser.add_argument("--autopilot", action="store_true",
                         help="the performer walks in place and steers toward the level's waypoints (key A)")
+    parser.add_argument("--character", metavar="SPEC",
+                        help="default, or bandai:CLIPS (the Bandai Namco dataset-2 skeleton with CLIPS: a BVH file, "
+                             "a folder or a glob; with runs among them it runs in place too)")
     parser.add_argument("--out", metavar="DIR",
                         help="with no display: the headless demo run's folder (default runs/demo)")
 
@@ -76,7 +79,9 @@ def run(args: argparse.Namespace) -> int:
     level = load_level(args.level or "demo")
     base = SimConfig()
     config = dataclasses.replace(base, locomotion=dataclasses.replace(base.locomotion, heading_mode=args.heading))
-    driver = SimDriver(level, args.source, config=config, autopilot=args.autopilot)    # opens the source
+    character = _character(args.character)
+    driver = SimDriver(level, args.source, config=config, autopilot=args.autopilot,    # opens the source
+                       character=character)
     headless = True if args.headless else (None if args.frames is not None else False)
     if args.frames is not None and not args.headless and not os.environ.get("DISPLAY"):
         print("wipnav play: no display: rendering the frames through EGL")  # noqa: T201
@@ -91,6 +96,19 @@ def run(args: argparse.Namespace) -> int:
         if what:
             print(f"wrote {what}")  # noqa: T201
     return 0
+
+
+def _character(spec: str | None):
+    """The CharacterSpec --character names (None: the default), or a one-line error naming it."""
+    if spec is None:
+        return None
+    from game.character import character_from_spec
+    from game.errors import InputError
+
+    try:
+        return character_from_spec(spec)
+    except InputError as e:
+        raise InputError("--character", str(e)) from None
 
 
 def _headless_demo(args: argparse.Namespace) -> int:
@@ -118,6 +136,15 @@ def _headless_demo(args: argparse.Namespace) -> int:
             scenario = scenario.replace(source=spec)
         else:
             scenario = scenario.replace(source=spec, options={}, pilot=None, expect={})
+    if args.character is not None:
+        from game.character import absolute_character
+        from game.errors import InputError
+
+        try:
+            scenario = scenario.replace(character=absolute_character(args.character))
+        except InputError as e:
+            raise InputError("--character", str(e)) from None
+        scenario = scenario.replace(name=f"{scenario.name}-{scenario.character.partition(':')[0]}")
     out = Path(args.out) if args.out else Path("runs") / scenario.name
     print(f"wipnav play: no display (DISPLAY and WAYLAND_DISPLAY are unset), so the {scenario.level.name} level "  # noqa: T201
           f"runs headless (the '{scenario.name}' scenario); its metrics, trace and plots go to {out}/", flush=True)
