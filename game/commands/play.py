@@ -5,6 +5,8 @@ from __future__ import annotations
 import os
 from typing import TYPE_CHECKING
 
+from game.commands.run import CHARACTER_HELP
+
 if TYPE_CHECKING:
     import argparse
 
@@ -41,9 +43,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "absolute (the character walks at the torso's angle)")
     parser.add_argument("--autopilot", action="store_true",
                         help="the performer walks in place and steers toward the level's waypoints (key A)")
-    parser.add_argument("--character", metavar="SPEC",
-                        help="default, or bandai:CLIPS (the Bandai Namco dataset-2 skeleton with CLIPS: a BVH file, "
-                             "a folder or a glob; with runs among them it runs in place too)")
+    parser.add_argument("--character", metavar="SPEC", help="the character to walk: " + CHARACTER_HELP)
     parser.add_argument("--out", metavar="DIR",
                         help="with no display: the headless demo run's folder (default runs/demo)")
 
@@ -57,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
     import dataclasses
     from pathlib import Path
 
-    from game.commands.run import parse_size
+    from game.commands.run import character_arg, parse_size
     from game.config import SimConfig
     from game.errors import InputError
 
@@ -79,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
     level = load_level(args.level or "demo")
     base = SimConfig()
     config = dataclasses.replace(base, locomotion=dataclasses.replace(base.locomotion, heading_mode=args.heading))
-    character = _character(args.character)
+    character = character_arg(args.character, build=True) if args.character is not None else None
     driver = SimDriver(level, args.source, config=config, autopilot=args.autopilot,    # opens the source
                        character=character)
     headless = True if args.headless else (None if args.frames is not None else False)
@@ -98,24 +98,11 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _character(spec: str | None):
-    """The CharacterSpec --character names (None: the default), or a one-line error naming it."""
-    if spec is None:
-        return None
-    from game.character import character_from_spec
-    from game.errors import InputError
-
-    try:
-        return character_from_spec(spec)
-    except InputError as e:
-        raise InputError("--character", str(e)) from None
-
-
 def _headless_demo(args: argparse.Namespace) -> int:
     """No screen: the demo scenario (on --level, from --source) through the scenario runner."""
     from pathlib import Path
 
-    from game.commands.run import run_with_progress, summary
+    from game.commands.run import run_with_progress, summary, with_character
     from game.errors import WipnavError
     from game.scenario import load_scenario, save_result
 
@@ -137,14 +124,7 @@ def _headless_demo(args: argparse.Namespace) -> int:
         else:
             scenario = scenario.replace(source=spec, options={}, pilot=None, expect={})
     if args.character is not None:
-        from game.character import absolute_character
-        from game.errors import InputError
-
-        try:
-            scenario = scenario.replace(character=absolute_character(args.character))
-        except InputError as e:
-            raise InputError("--character", str(e)) from None
-        scenario = scenario.replace(name=f"{scenario.name}-{scenario.character.partition(':')[0]}")
+        scenario = with_character(scenario, args.character)
     out = Path(args.out) if args.out else Path("runs") / scenario.name
     print(f"wipnav play: no display (DISPLAY and WAYLAND_DISPLAY are unset), so the {scenario.level.name} level "  # noqa: T201
           f"runs headless (the '{scenario.name}' scenario); its metrics, trace and plots go to {out}/", flush=True)

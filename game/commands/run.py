@@ -28,10 +28,33 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--video", metavar="FILE", help="also render the run offscreen into a .gif or .mp4")
     parser.add_argument("--video-size", default="640x360", metavar="WxH", help="video size (default 640x360)")
     parser.add_argument("--duration", type=float, metavar="S", help="run at most this long (default: the scenario's)")
-    parser.add_argument("--character", metavar="SPEC",
-                        help="walk this character instead of the scenario's: default, or bandai:CLIPS (the "
-                             "Bandai Namco dataset-2 skeleton with CLIPS: a BVH file, a folder or a glob)")
+    parser.add_argument("--character", metavar="SPEC", help="walk this character instead of the scenario's: "
+                        + CHARACTER_HELP)
     parser.add_argument("--quiet", action="store_true", help="no progress bar and no summary")
+
+
+CHARACTER_HELP = ("default, or bandai:CLIPS (the Bandai Namco dataset-2 skeleton with CLIPS: a BVH file, a folder "
+                  "or a glob; with runs among them it runs in place too)")
+
+
+def character_arg(spec: str, build: bool = False):
+    """--character SPEC checked: the spec with its clip pattern made absolute
+    (game.character.absolute_character), or with `build` the CharacterSpec it names; a bad one is
+    a one-line error naming the option."""
+    from game.character import absolute_character, character_from_spec
+    from game.errors import InputError
+
+    try:
+        return character_from_spec(spec) if build else absolute_character(spec)
+    except InputError as e:
+        raise InputError("--character", str(e)) from None
+
+
+def with_character(scenario, spec: str):
+    """The scenario walking the character --character names, its name suffixed by the kind (so
+    its default folder is runs/NAME-bandai, beside the scenario's own)."""
+    character = character_arg(spec)
+    return scenario.replace(character=character, name=f"{scenario.name}-{character.partition(':')[0]}")
 
 
 def parse_size(text: str, what: str) -> tuple[int, int]:
@@ -85,19 +108,13 @@ def run(args: argparse.Namespace) -> int:
             raise InputError("--duration", f"must be a positive number of seconds, not {args.duration}")
         scenario = scenario.replace(duration=float(args.duration))
     if args.character is not None:
-        from game.character import absolute_character
-
-        try:
-            scenario = scenario.replace(character=absolute_character(args.character))
-        except InputError as e:
-            raise InputError("--character", str(e)) from None
+        scenario = with_character(scenario, args.character)
     size = parse_size(args.video_size, "--video-size")
     if args.video:
         from game.export import check_video_path
 
         check_video_path(args.video)                  # before the run, not after it
-    suffix = "" if args.character is None else "-" + scenario.character.partition(":")[0]
-    out = Path(args.out) if args.out else Path("runs") / f"{scenario.name}{suffix}"
+    out = Path(args.out) if args.out else Path("runs") / scenario.name
     result = run_with_progress(scenario, args.quiet)
     paths = save_result(result, out)
     if args.bvh:
