@@ -142,17 +142,26 @@ def bandai_character(paths: list[str | Path] | tuple[str | Path, ...], name: str
 
 
 # -- characters by spec (scenarios' `character`, `wipnav run --character`) --------------------
-# A spec is "default" (the DeepMimic humanoid with the shipped clips) or "bandai:CLIPS": the Bandai
-# Namco dataset-2 skeleton walking with CLIPS, a BVH file, a folder of them or a glob.
+# A spec is "default" (the DeepMimic humanoid with the shipped clips), "default:CLIPS" (the same
+# humanoid with other clips of its skeleton: BVH or DeepMimic motion files) or "bandai:CLIPS" (the
+# Bandai Namco dataset-2 skeleton walking with CLIPS, BVH files). CLIPS is a file, a folder or a
+# glob.
 
-def clip_files(pattern: str, base_dir: Path | None = None) -> tuple[Path, ...]:
-    """The BVH files a clip pattern names, sorted: a file, a folder (its *.bvh) or a glob (`**`
+CLIP_SUFFIXES = {"default": (".bvh", ".txt", ".json"), "bandai": (".bvh",)}
+
+
+def clip_files(pattern: str, base_dir: Path | None = None, suffixes: tuple[str, ...] = (".bvh",)) -> tuple[Path, ...]:
+    """The motion files a clip pattern names, sorted: a file, a folder (its files with one of
+    `suffixes` that hold a motion: a LICENSE.txt beside the clips is not one) or a glob (`**`
     too); a relative pattern is taken from base_dir (default: the working directory)."""
+    from game.motion.cycles import is_motion_file
+
     p = Path(pattern).expanduser()
     if not p.is_absolute() and base_dir is not None:
         p = base_dir / p
     if p.is_dir():
-        return tuple(sorted(p.glob("*.bvh")))
+        return tuple(sorted(f for f in p.iterdir()
+                            if f.is_file() and f.suffix.lower() in suffixes and is_motion_file(f)))
     if p.is_file():
         return (p,)
     return tuple(sorted(Path(f) for f in glob.glob(str(p), recursive=True) if Path(f).is_file()))
@@ -166,14 +175,17 @@ def resolve_character(spec: str, base_dir: Path | None = None) -> tuple[str, tup
     kind, sep, pattern = spec.strip().partition(":")
     if kind == "default" and not sep:
         return "default", ()
-    if kind != "bandai":
-        raise InputError(spec, "a character is 'default' or 'bandai:CLIPS' (a BVH file, a folder or a glob)")
+    if kind not in CLIP_SUFFIXES:
+        raise InputError(spec, "a character is 'default', 'default:CLIPS' or 'bandai:CLIPS' (a file, a folder or "
+                               "a glob of motion clips)")
     if not pattern:
-        raise InputError(spec, "bandai needs its clips: bandai:FILE, bandai:FOLDER or bandai:GLOB")
-    files = tuple(f.resolve() for f in clip_files(pattern, base_dir) if f.suffix.lower() == ".bvh")
+        raise InputError(spec, f"{kind}: needs its clips: {kind}:FILE, {kind}:FOLDER or {kind}:GLOB")
+    suffixes = CLIP_SUFFIXES[kind]
+    files = tuple(f.resolve() for f in clip_files(pattern, base_dir, suffixes) if f.suffix.lower() in suffixes)
     if not files:
         where = Path(pattern) if base_dir is None or Path(pattern).is_absolute() else base_dir / pattern
-        raise InputError(spec, f"no BVH file matches {str(where)!r}")
+        names = " or ".join(x.lstrip(".").upper() for x in suffixes)
+        raise InputError(spec, f"no {names} file matches {str(where)!r}")
     return kind, files
 
 
@@ -181,7 +193,7 @@ def absolute_character(spec: str, base_dir: Path | None = None) -> str:
     """The same spec with a relative clip pattern taken from base_dir, checked (resolve_character):
     it then means the same from any working directory."""
     kind, files = resolve_character(spec, base_dir)
-    if kind == "default":
+    if not files:
         return kind
     pattern = Path(spec.strip().partition(":")[2]).expanduser()
     if not pattern.is_absolute():
@@ -199,7 +211,26 @@ def character_from_spec(spec: str, base_dir: Path | None = None) -> CharacterSpe
 
 @functools.lru_cache(maxsize=8)
 def _build(kind: str, files: tuple[Path, ...]) -> CharacterSpec:
-    return default_character() if kind == "default" else bandai_character(files)
+    if kind == "bandai":
+        return bandai_character(files)
+    if not files:
+        return default_character()
+    return default_with_clips(files)
+
+
+def default_with_clips(paths: tuple[Path, ...]) -> CharacterSpec:
+    """The DeepMimic humanoid walking with other clips of its skeleton (BVH or DeepMimic motion
+    files: the same joints by name); ValueError naming the first clip that is not."""
+    from game.motion import cycles
+    from game.motion.clip import default_skeleton
+
+    skeleton = default_skeleton()
+    for path in paths:
+        names = cycles.analyse_file(path).clip.skeleton.names
+        if tuple(names) != tuple(skeleton.names):
+            raise ValueError(f"{Path(path).name} has joints {', '.join(names[:6])}..., not the humanoid's "
+                             f"{', '.join(skeleton.names)}")
+    return make_character("default", skeleton, rt.deepmimic_map(), tuple(paths), DEFAULT_SOLE_HEIGHT)
 
 
 def _character(kind: str, files: tuple[Path, ...], spec: str) -> CharacterSpec:

@@ -100,8 +100,8 @@ class Scenario:
     start_position, start_heading: where the character starts (the level's start by default)
     end_at_goal:     end the run once the character reached the goal and came to rest there
     expect:          metric name -> a value it must equal, or (min, max) bounds (None: open)
-    character:       "default" or "bandai:CLIPS" (game.character.resolve_character), the clip
-                     pattern absolute
+    character:       "default", "default:CLIPS" or "bandai:CLIPS" (game.character.resolve_character),
+                     the clip pattern absolute
     """
 
     name: str

@@ -118,9 +118,9 @@ def test_settings_start_pilot_and_expect_are_read(tmp_path):
     (BASE.replace('spec = "performer:2"', 'spec = "performer:x"'), 4, "seed must be an integer"),
     ("format = 2\n" + BASE, 1, "unsupported format"),
     ('level = "corridor"\nduration = = 3\n', 2, "invalid TOML"),
-    ('character = "robot"\n' + BASE, 1, "character: a character is 'default' or 'bandai:CLIPS'"),
+    ('character = "robot"\n' + BASE, 1, "character: a character is 'default', 'default:CLIPS' or 'bandai:CLIPS'"),
     ('character = "bandai:nowhere/*.bvh"\n' + BASE, 1, "character: no BVH file matches"),
-    ('character = "bandai:"\n' + BASE, 1, "character: bandai needs its clips"),
+    ('character = "bandai:"\n' + BASE, 1, "character: bandai: needs its clips"),
     ("character = 3\n" + BASE, 1, "character: must be a string"),
 ])
 def test_bad_scenarios_are_one_line_errors_with_the_line(tmp_path, text, line, words):
@@ -626,6 +626,35 @@ def test_a_scenario_walks_the_character_it_names_and_the_command_line_can_swap_i
     assert "not the bandai skeleton" in err[0]
     assert main(["run", "straight", "--quiet", "--character", "bandai:nowhere"]) == 2
     assert "--character: bandai:nowhere: no BVH file matches" in capsys.readouterr().err
+    bandai_clip = bandai / "dataset-2_walk_normal_001.bvh"
+    assert main(["run", str(write(tmp_path, BASE)), "--quiet", "--character", f"default:{bandai_clip}"]) == 2
+    assert "not the default skeleton" in capsys.readouterr().err
+
+
+def test_the_default_humanoid_walks_other_clips_of_its_skeleton(tmp_path, capsys):
+    """`default:CLIPS`: the shipped humanoid with a clip set of its own skeleton (here the five
+    walker clips alone, no run: a folder's LICENSE.txt and clips.json are not clips); clips of
+    another skeleton, or a folder with no motion in it, are one-line errors."""
+    from game.character import character_from_spec, resolve_character
+    from game.motion.splice import library_for
+
+    motions = ROOT / "assets" / "motions"
+    kind, files = resolve_character(f"default:{motions}")
+    assert kind == "default"
+    assert sorted(f.name for f in files) == ["humanoid3d_run.bvh", "humanoid3d_walk.bvh"]
+    walker = character_from_spec(f"default:{motions / 'walker'}")
+    assert len(walker.clips) == 5
+    assert set(library_for(walker).spaces) == {"walk"}
+    sc = load_scenario(write(tmp_path, f'character = "default:{motions / "walker"}"\n' + BASE))
+    res = run_scenario(sc)
+    assert res.trace.joint_names[0] == "root"
+    assert res.metrics["path_length_m"] > 0.5                   # it walked with them
+    (tmp_path / "empty").mkdir()
+    (tmp_path / "empty" / "LICENSE.txt").write_text("not a motion\n")
+    from game.cli import main
+
+    assert main(["run", str(write(tmp_path, BASE)), "--quiet", "--character", f"default:{tmp_path / 'empty'}"]) == 2
+    assert "no BVH or TXT or JSON file matches" in capsys.readouterr().err
 
 
 def test_wipnav_run_bad_input_is_one_line_exit_2(tmp_path, capsys):

@@ -33,8 +33,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quiet", action="store_true", help="no progress bar and no summary")
 
 
-CHARACTER_HELP = ("default, or bandai:CLIPS (the Bandai Namco dataset-2 skeleton with CLIPS: a BVH file, a folder "
-                  "or a glob; with runs among them it runs in place too)")
+CHARACTER_HELP = ("default; default:CLIPS (the default humanoid with other clips of its skeleton); or bandai:CLIPS "
+                  "(the Bandai Namco dataset-2 skeleton with its BVH takes). CLIPS: a file, a folder or a glob; with "
+                  "runs among them the character runs in place too")
 
 
 def character_arg(spec: str, build: bool = False):

@@ -621,6 +621,19 @@ def _sniff(path: Path) -> str:
     raise ClipError(str(path), "not a BVH or DeepMimic JSON motion (unknown content)")
 
 
+def is_motion_file(path: str | Path) -> bool:
+    """Whether a file looks like a motion `load_motion` reads: a BVH, or JSON with DeepMimic's
+    "Frames" near its start (a folder's clips.json or LICENSE.txt beside the clips is not one)."""
+    try:
+        kind = _sniff(Path(path))
+        if kind == "bvh":
+            return True
+        with open(path, "rb") as f:
+            return b'"Frames"' in f.read(4096)
+    except (ClipError, OSError):
+        return False
+
+
 def load_motion(path: str | Path, loop: bool | None = None) -> Clip:
     """A BVH or DeepMimic JSON motion, in file units.
 
