@@ -57,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
     import dataclasses
     from pathlib import Path
 
-    from game.commands.run import character_arg, parse_size
+    from game.commands.run import character_arg, compile_notice, parse_size
     from game.config import SimConfig
     from game.errors import InputError
 
@@ -80,6 +80,8 @@ def run(args: argparse.Namespace) -> int:
     base = SimConfig()
     config = dataclasses.replace(base, locomotion=dataclasses.replace(base.locomotion, heading_mode=args.heading))
     character = character_arg(args.character, build=True) if args.character is not None else None
+    if compile_notice("play"):
+        _warm_up(character)                  # before the window opens, not frozen inside it
     driver = SimDriver(level, args.source, config=config, autopilot=args.autopilot,    # opens the source
                        character=character)
     headless = True if args.headless else (None if args.frames is not None else False)
@@ -98,11 +100,21 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _warm_up(character) -> None:
+    """A few seconds of walking, headless: every kernel the window's ticks call gets compiled."""
+    from game.sensor.sources import open_source
+    from game.simulation import Simulation
+
+    timeline = [{"t": 0.0, "action": "stand"}, {"t": 0.5, "action": "walk"}, {"t": 3.0, "action": "stand"}]
+    with Simulation(open_source("performer:0", timeline=timeline), character=character) as sim:
+        sim.run(4.0)
+
+
 def _headless_demo(args: argparse.Namespace) -> int:
     """No screen: the demo scenario (on --level, from --source) through the scenario runner."""
     from pathlib import Path
 
-    from game.commands.run import run_with_progress, summary, with_character
+    from game.commands.run import compile_notice, run_with_progress, summary, with_character
     from game.errors import WipnavError
     from game.scenario import load_scenario, save_result
 
@@ -128,6 +140,7 @@ def _headless_demo(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("runs") / scenario.name
     print(f"wipnav play: no display (DISPLAY and WAYLAND_DISPLAY are unset), so the {scenario.level.name} level "  # noqa: T201
           f"runs headless (the '{scenario.name}' scenario); its metrics, trace and plots go to {out}/", flush=True)
+    compile_notice("play")
     result = run_with_progress(scenario)
     paths = save_result(result, out)
     print(summary(result, paths))  # noqa: T201

@@ -58,6 +58,20 @@ def with_character(scenario, spec: str):
     return scenario.replace(character=character, name=f"{scenario.name}-{character.partition(':')[0]}")
 
 
+def compile_notice(prog: str) -> bool:
+    """Say on stderr that the first run compiles the kernels (the run seems stuck meanwhile);
+    whether it had to."""
+    import sys
+
+    from game.motion.kernels import compiled_on_disk
+
+    if compiled_on_disk():
+        return False
+    print(f"wipnav {prog}: compiling the motion kernels (the first run only, about 20 s) ...",  # noqa: T201
+          file=sys.stderr, flush=True)
+    return True
+
+
 def parse_size(text: str, what: str) -> tuple[int, int]:
     from game.errors import InputError
 
@@ -116,6 +130,7 @@ def run(args: argparse.Namespace) -> int:
 
         check_video_path(args.video)                  # before the run, not after it
     out = Path(args.out) if args.out else Path("runs") / scenario.name
+    compile_notice("run")
     result = run_with_progress(scenario, args.quiet)
     paths = save_result(result, out)
     if args.bvh:

@@ -22,6 +22,8 @@ frames) and loops over joints in compiled code, which is what a compiled kernel 
 from __future__ import annotations
 
 import math
+import os
+from pathlib import Path
 
 import numpy as np
 
@@ -39,6 +41,21 @@ def _njit(fn):
     if not AVAILABLE:
         return fn
     return numba.njit(cache=True, nogil=True, error_model="numpy")(fn)
+
+
+def compiled_on_disk(dirs: list[Path] | None = None) -> bool:
+    """Whether these kernels are in numba's on-disk cache already (its index files, in the
+    package's __pycache__ or NUMBA_CACHE_DIR): a fresh clone has none, and its first run compiles
+    them as they are first called (~20 s on the project machine, then milliseconds to load).
+    True without numba (nothing to compile)."""
+    if not AVAILABLE:
+        return True
+    if dirs is None:
+        dirs = [Path(__file__).parent / "__pycache__"]
+        if os.environ.get("NUMBA_CACHE_DIR"):
+            dirs.append(Path(os.environ["NUMBA_CACHE_DIR"]))
+    stem = Path(__file__).stem
+    return any(next(Path(d).rglob(f"{stem}.*.nbi"), None) is not None for d in dirs if Path(d).is_dir())
 
 
 def as_batch(x: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:

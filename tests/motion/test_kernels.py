@@ -489,3 +489,22 @@ def test_blend_candidates_kernel_equals_numpy_on_hulls_with_edges_along_the_quer
         space = BlendSpace("walk", (ex, ex), (basis, basis), 2, False)
         turns = [*params[:, 1], -0.3, 0.0, 0.5, 0.6, *rng.uniform(-1.0, 1.0, 60)]
         _assert_candidates_equal(space, turns, rng, monkeypatch)
+
+
+@pytest.mark.skipif(not kernels.AVAILABLE, reason="numba is not installed: nothing is compiled")
+def test_compiled_on_disk_looks_for_numbas_index_files(tmp_path, monkeypatch, capsys):
+    """A fresh clone has no cache, and its first run compiles the kernels (~20 s): `wipnav run`
+    and `play` say so first (play also compiles them before its window opens)."""
+    from game.commands import run
+
+    assert not kernels.compiled_on_disk([tmp_path])
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "kernels.forward-120.py311.nbi").write_bytes(b"")
+    assert kernels.compiled_on_disk([tmp_path])
+    assert not kernels.compiled_on_disk([tmp_path / "nowhere"])
+    monkeypatch.setattr(kernels, "compiled_on_disk", lambda: False)
+    assert run.compile_notice("run")
+    assert "compiling the motion kernels (the first run only" in capsys.readouterr().err
+    monkeypatch.setattr(kernels, "compiled_on_disk", lambda: True)
+    assert not run.compile_notice("run")
+    assert capsys.readouterr().err == ""
