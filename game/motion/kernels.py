@@ -43,11 +43,16 @@ def _njit(fn):
     return numba.njit(cache=True, nogil=True, error_model="numpy")(fn)
 
 
-def compiled_on_disk(dirs: list[Path] | None = None) -> bool:
-    """Whether these kernels are in numba's on-disk cache already (its index files, in the
-    package's __pycache__ or NUMBA_CACHE_DIR): a fresh clone has none, and its first run compiles
-    them as they are first called (~20 s on the project machine, then milliseconds to load).
-    True without numba (nothing to compile)."""
+# kernels every walking tick calls (the splice, foot locking, contacts, the walk gesture): loading a
+# scenario already compiles others (forward kinematics, the retargeting solver)
+TICK_KERNELS = ("sample_blend", "decay_and_apply", "foot_lock", "place_legs", "contact_update", "swing_update")
+
+
+def compiled_on_disk(dirs: list[Path] | None = None, names: tuple[str, ...] = TICK_KERNELS) -> bool:
+    """Whether the kernels `names` are in numba's on-disk cache already (an index file each, in
+    the package's __pycache__ or NUMBA_CACHE_DIR): a fresh clone has none, and its first run
+    compiles them as they are first called (~20 s on the project machine, then milliseconds to
+    load). True without numba (nothing to compile)."""
     if not AVAILABLE:
         return True
     if dirs is None:
@@ -55,7 +60,8 @@ def compiled_on_disk(dirs: list[Path] | None = None) -> bool:
         if os.environ.get("NUMBA_CACHE_DIR"):
             dirs.append(Path(os.environ["NUMBA_CACHE_DIR"]))
     stem = Path(__file__).stem
-    return any(next(Path(d).rglob(f"{stem}.*.nbi"), None) is not None for d in dirs if Path(d).is_dir())
+    found = {p.name.split("-")[0] for d in dirs if Path(d).is_dir() for p in Path(d).rglob(f"{stem}.*.nbi")}
+    return all(f"{stem}.{n}" in found for n in names)
 
 
 def as_batch(x: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:

@@ -497,9 +497,13 @@ def test_compiled_on_disk_looks_for_numbas_index_files(tmp_path, monkeypatch, ca
     and `play` say so first (play also compiles them before its window opens)."""
     from game.commands import run
 
+    assert all(hasattr(getattr(kernels, n), "py_func") for n in kernels.TICK_KERNELS)   # numba kernels all
     assert not kernels.compiled_on_disk([tmp_path])
     (tmp_path / "sub").mkdir()
-    (tmp_path / "sub" / "kernels.forward-120.py311.nbi").write_bytes(b"")
+    (tmp_path / "sub" / "kernels.forward-120.py311.nbi").write_bytes(b"")     # loading compiles that one
+    assert not kernels.compiled_on_disk([tmp_path])
+    for i, name in enumerate(kernels.TICK_KERNELS):
+        (tmp_path / "sub" / f"kernels.{name}-{i}.py311.nbi").write_bytes(b"")
     assert kernels.compiled_on_disk([tmp_path])
     assert not kernels.compiled_on_disk([tmp_path / "nowhere"])
     monkeypatch.setattr(kernels, "compiled_on_disk", lambda: False)
