@@ -67,6 +67,8 @@ class SpliceState:
     mocap:       (Jl, 4) last blended lower-body rotations (with offsets), pelvis (4,), (3,)
     weights:     the current cycle's blend weights ("phase" priority picks them once per cycle,
                  so a cycle never changes its examples halfway), or None
+    by_speed:    those weights were picked for the speed, the user's step time being unknown then
+                 (the first cycle of a start), not for the step length
     landings:    times of the user's last landings (s, oldest first, at most 9): step prediction
     track, track_key: the examples' heading frames sampled at the end of the last tick, and for
                  which (lead, blend, g) (a cache: next tick's root motion starts there)
@@ -96,6 +98,7 @@ class SpliceState:
     pelvis_rot: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0, 0.0]))
     pelvis_pos: np.ndarray = field(default_factory=lambda: np.zeros(3))
     weights: np.ndarray | None = None
+    by_speed: bool = False
     landings: tuple = ()
     track: np.ndarray | None = None
     track_key: tuple = ()

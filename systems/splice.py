@@ -120,7 +120,8 @@ class SpliceSystem(esper.Processor):
         target = nav.target_speed if navigating else state.speed
         rate = sp.playback_rate(target, S, D, cadence, err, max_time_scale=s.max_time_scale,
                                 sync_band=s.sync_band, horizon=horizon, sync=s.step_sync and navigating,
-                                priority=s.sync_priority, phase_band=s.phase_band)
+                                priority=s.sync_priority, phase_band=s.phase_band,
+                                chosen_for_step=not state.by_speed)
         if navigating:
             state.fade_rate = rate
         else:
@@ -242,8 +243,10 @@ class SpliceSystem(esper.Processor):
                 return state.weights
             if step_time > 0:
                 state.weights = space.query_step_length(lead, state.goal * step_time, state.turn, step_time)[0]
+                state.by_speed = False
                 return state.weights
         state.weights = space.query(lead, state.speed, state.turn)[0]
+        state.by_speed = True
         return state.weights
 
     def _start(self, state: SpliceState, gait: Gait, space: sp.BlendSpace, last_landing: np.ndarray,

@@ -226,7 +226,8 @@ def sync_horizon(g: float, error: float, max_correction: float = 0.1) -> float:
 
 def playback_rate(speed_target: float, blend_speed: float, duration: float, cadence: float,
                   error: float, *, max_time_scale: float, sync_band: float, horizon: float = 1.0,
-                  sync: bool = True, priority: str = "speed", phase_band: float = 0.25) -> float:
+                  sync: bool = True, priority: str = "speed", phase_band: float = 0.25,
+                  chosen_for_step: bool = True) -> float:
     """The playback rate of the blended cycle (clip seconds per second).
 
     r_free = v* / S(w) reaches the target speed; r_speed is r_free bounded to the time scale
@@ -240,9 +241,13 @@ def playback_rate(speed_target: float, blend_speed: float, duration: float, cade
     priority "speed": r_sync bounded to r_speed (1 -+ sync_band), so speed tracking is never given
     up by more than that; "phase": r_sync within r_speed (1 + phase_band)^(-+1) and the time-scale
     bounds (the caller picks the blend whose step length makes c x step length = v*), and 1 (as
-    captured) until the user's step time is known. Either way the rate never exceeds r_free by
-    more than the band, even below the time-scale bound: a target speed below what the blend can
-    walk in step (the quick stop's braking ramp) is followed, phase sync giving way.
+    captured) until the user's step time is known; the band only where the blend was
+    `chosen_for_step` (the first cycle of a start is chosen for the speed, the step time unknown
+    then: holding it near r_speed kept a Bandai start's rate at 1.12 while the avatar was 0.3
+    steps ahead already, and it landed 4-8 frames early four times). Either way the rate never
+    exceeds r_free by more than the band, even below the time-scale bound: a target speed below
+    what the blend can walk in step (the quick stop's braking ramp) is followed, phase sync giving
+    way.
     """
     lo, hi = 1.0 / max_time_scale, max_time_scale
     r_free = max(float(speed_target), 0.0) / max(blend_speed, 1e-6)
@@ -255,7 +260,9 @@ def playback_rate(speed_target: float, blend_speed: float, duration: float, cade
     else:
         # (min(max(x, lo), hi) is np.clip's value for floats, without the NumPy calls per tick)
         r_sync = cadence * duration * (1.0 - min(max(float(error), -0.5), 0.5) / max(horizon, 1e-3))
-        if priority == "phase":
+        if priority == "phase" and not chosen_for_step:
+            r = min(max(r_sync, lo), hi)
+        elif priority == "phase":
             r = min(max(min(max(r_sync, r_speed / (1.0 + band)), r_speed * (1.0 + band)), lo), hi)
         else:
             r = min(max(r_sync, r_speed * (1.0 - band)), r_speed * (1.0 + band))

@@ -237,6 +237,20 @@ def test_playback_rate_phase_lock_slows_an_avatar_that_is_ahead():
     assert speed_first == pytest.approx(1.15)                     # the band bounds what sync may cost
 
 
+def test_playback_rate_phase_band_binds_only_a_blend_chosen_for_the_step():
+    """A Bandai start: the first cycle's blend was picked for the speed (0.75 m/s: the step time
+    unknown then), the target has since risen to 1.08 and the avatar is 0.26 steps ahead. Chosen
+    for the step, the band would hold the rate at r_speed / 1.25 = 1.12, so the avatar ran further
+    ahead; picked for the speed, only the time scale bounds the lock: it slows (0.76)."""
+    kw = {"max_time_scale": 1.4, "sync_band": 0.15, "priority": "phase", "phase_band": 0.25, "horizon": 1.99}
+    bound = sp.playback_rate(1.08, 0.75, 0.551, 1.0 / 0.633, 0.26, **kw)
+    free = sp.playback_rate(1.08, 0.75, 0.551, 1.0 / 0.633, 0.26, chosen_for_step=False, **kw)
+    assert bound == pytest.approx(1.4 / 1.25)
+    assert free == pytest.approx(0.551 / 0.633 * (1 - 0.26 / 1.99))
+    assert sp.playback_rate(1.08, 0.75, 0.551, 1.0 / 0.633, 0.5, chosen_for_step=False,
+                            **{**kw, "horizon": 0.6}) == pytest.approx(1 / 1.4)    # the time scale still binds
+
+
 def test_playback_rate_follows_a_braking_target_below_the_time_scale_bound():
     """The quick stop ramps the target to 0: phase sync gives way, the speed follows it (the rate
     stays within the band above the target's, below 1 / max_time_scale if need be)."""

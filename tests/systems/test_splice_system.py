@@ -20,7 +20,7 @@ from components.puppet import Puppet
 from components.splice import FootLock, Gait, Motion, SpliceState
 from game.character import default_character
 from game.config import FootLockSettings, LocomotionSettings, SimConfig, SpliceSettings
-from game.motion import quat
+from game.motion import metrics, quat
 from game.motion.splice import library_for
 from systems.footlock import FootLockSystem
 from systems.locomotion import LocomotionSystem
@@ -348,6 +348,25 @@ def test_straight_walk_bandai_multi_speed_set():
     _report("straight/bandai", {**f, "mocap_skating": own})
     assert f["speed_rmse"] <= 0.11
     _check_walk({**f, "speed_rmse": sc.figures(rec, settle=2.0, until=8.9)["speed_rmse"]}, own)   # BANDAI_START
+
+
+@pytest.mark.realdata
+def test_a_bandai_start_locks_on_within_three_steps():
+    """Performer seed 8: Bandai's quick cycles (0.51-0.56 s) against the user's 0.63 s steps, the
+    first cycle's blend picked for the speed. Its phase band held the rate at 1.12 while the
+    avatar was already ahead, and the second to fourth landings came 8.3, 5.9 and 4.0 frames
+    early; bound by the time scale alone there, 2.7, 1.3 and 1.0 (sp.playback_rate's
+    chosen_for_step)."""
+    from game.character import bandai_character
+
+    folder = shared("mocap", "bandai", "dataset-2")
+    bandai = bandai_character(sorted(folder.glob("dataset-2_walk_*.bvh")))
+    rec = sc.run([(0.0, "stand"), (1.0, *WALK), (9.0, "stand")], 5.0, character=bandai, seed=8)
+    start = rec.t[int(np.argmax(np.asarray(rec.weight) > 0))]
+    user = [(t, f) for t, f in rec.detected_landings if t > start][:4]
+    errors = metrics.landing_phase_error(user, rec.avatar_landings)
+    assert len(errors) == 4
+    assert np.all(np.abs(errors[1:]) <= 3.0), errors
 
 
 @pytest.mark.realdata
