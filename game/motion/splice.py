@@ -33,7 +33,6 @@ log = logging.getLogger(__name__)
 
 IN_STEP_TIME_SCALE = 1.3   # a blend steps with the user within this time scale (the phase lock has the
                            # rest of SpliceSettings.max_time_scale); systems/gesture.py bounds targets by it
-RUN_SPEED = 2.0       # m/s: a cycle faster than this with no double support is a run (walk-run transition)
 
 
 # -------------------------------------------------------------------------------------------------
@@ -475,10 +474,11 @@ class MotionLibrary:
 
 
 def cycle_gait(cycle) -> str:
-    """'run' if a cycle's k_1 is the lead foot's own lift-off (no double support) and it is faster
-    than RUN_SPEED, else 'walk'."""
-    lead_lift = cycle.key_events[1].startswith(cycle.lead)
-    return "run" if lead_lift and cycle.speed_mps > RUN_SPEED else "walk"
+    """'run' if a cycle's k_1 is the lead foot's own lift-off (no double support: a flight), else
+    'walk', whatever its speed: a blend space's key times must mean the same in all its examples
+    (k_1 a walk's trailing toe-off, a run's lead lift-off), and a slow jog's flight is a run's. A
+    2 m/s bar filed Bandai's exhausted jogs (48 cycles, 1.2-2 m/s, with flights) among the walks."""
+    return "run" if cycle.key_events[1].startswith(cycle.lead) else "walk"
 
 
 def select_cycles(cycles: list, scale: np.ndarray, min_separation: float = 0.25,

@@ -310,6 +310,10 @@ def test_cycle_gait_tells_runs_from_walks(library):
     gaits = {sp.cycle_gait(c) for c in load_clip_set() if "run" in c.file}
     assert gaits == {"run"}
     assert {sp.cycle_gait(c) for c in load_clip_set() if "walk" in c.file} == {"walk"}
+    # the gait is the key events' (a flight or a double support), not the speed
+    jog = dataclasses.make_dataclass("C", ["lead", "key_events", "speed_mps"])
+    assert sp.cycle_gait(jog("left", ("left_landing", "left_liftoff", "right_landing"), 1.3)) == "run"
+    assert sp.cycle_gait(jog("left", ("left_landing", "right_liftoff", "right_landing"), 2.4)) == "walk"
 
 
 def test_speed_bounds_are_what_both_leads_can_walk_in_step(library):
