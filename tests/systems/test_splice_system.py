@@ -641,7 +641,7 @@ def test_reach_limit_lets_the_lock_yield_rather_than_pin_a_leg_straight():
 def test_the_splice_on_the_real_kinect_walk_and_run_recordings():
     """The 16 Kinder-Gator walk- and run-in-place recordings through the whole pipeline (default
     clips): the live upper body exactly, no penetration, no transition faster than its bound and
-    no seam either (0.979 at most, p103 running; before the clips were re-grounded the run's
+    no seam either (0.986 at most, p106 running; before the clips were re-grounded the run's
     soles stood 1.8 cm in the floor and the ground contact bent the knee at its landings: 1.015;
     the tick before a switch is not its seam: counted, p577's own toe-off at rate 1.29 the tick
     before a re-sync read 1.074) and the planted skating within 0.035 (the locks yield rather than pin a leg
