@@ -69,6 +69,8 @@ class SpliceState:
                  so a cycle never changes its examples halfway), or None
     by_speed:    those weights were picked for the speed, the user's step time being unknown then
                  (the first cycle of a start), not for the step length
+    landed_at:   time of the avatar's last landing (s, NaN before the first)
+    held:        ticks the avatar has waited at the end of this swing (sp.hold_landing)
     landings:    times of the user's last landings (s, oldest first, at most 9): step prediction
     track, track_key: the examples' heading frames sampled at the end of the last tick, and for
                  which (lead, blend, g) (a cache: next tick's root motion starts there)
@@ -99,6 +101,8 @@ class SpliceState:
     pelvis_pos: np.ndarray = field(default_factory=lambda: np.zeros(3))
     weights: np.ndarray | None = None
     by_speed: bool = False
+    landed_at: float = float("nan")
+    held: int = 0
     landings: tuple = ()
     track: np.ndarray | None = None
     track_key: tuple = ()

@@ -114,6 +114,9 @@ class SpliceSettings:
                     phase lock's estimate of the user's landings takes (a fixed-gain Kalman
                     update: detection jitters by a frame, step times vary by a few %); 1 takes
                     the detected time as it is
+    landing_hold:   ticks the avatar may wait at the end of a swing for a user landing of that foot
+                    it has not seen yet (the user a little slower than predicted), its root moving
+                    on as on the tick before; 0: it lands when its own cycle says
     resync_error:   a user landing more than this out of phase (steps) restarts the cycle led by
                     that foot (inertialized) instead of waiting for the phase lock
     inertialization_halflife: decay of the offsets that hide cycle, gait and re-sync switches (s)
@@ -135,6 +138,7 @@ class SpliceSettings:
     phase_band: float = 0.25
     sync_correction: float = 0.1
     landing_gain: float = 0.7
+    landing_hold: int = 1
     resync_error: float = 0.5
     inertialization_halflife: float = 0.08
     query_halflife: float = 0.15
@@ -150,6 +154,8 @@ class SpliceSettings:
             raise ValueError(f"max_time_scale must be at least 1, not {self.max_time_scale!r}")
         if not 0.0 <= self.sync_band < 1.0:
             raise ValueError(f"sync_band must be in [0, 1), not {self.sync_band!r}")
+        if isinstance(self.landing_hold, bool) or not isinstance(self.landing_hold, int) or self.landing_hold < 0:
+            raise ValueError(f"landing_hold must be a whole number of ticks >= 0, not {self.landing_hold!r}")
         if not 0.0 < self.landing_gain <= 1.0:
             raise ValueError(f"landing_gain must be in (0, 1], not {self.landing_gain!r}")
         if not 0.0 < self.sync_correction < 1.0:

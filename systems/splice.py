@@ -130,6 +130,7 @@ class SpliceSystem(esper.Processor):
         # the heading frames at g: last tick's sample when it was taken for this cycle and blend
         same = state.track is not None and state.track_key == (lead, id(w), round(g, 12))
         track_a = state.track if same else blend.sample_track(ex, g, knots)
+        g_new, holding = self._hold(state, stepping, lead, g_new, step, navigating)
         if g_new >= 1.0:                                     # the other foot lands: its cycle starts
             gait.landed = 1 - lead
             gait.landed_t = t - dt + dt * (1.0 - g) / max(g_new - g, 1e-9)
@@ -159,8 +160,10 @@ class SpliceSystem(esper.Processor):
                 gait.landed, gait.landed_t = lead, t
         (rot, prot, ppos, planted), state.track = blend.sample_blend(ex, g, w, knots)
         state.track_key = (lead, id(w), round(g, 12))
-        if delta is None:       # the same heading frames blend.sample_track(ex, g, knots) gives
-            delta, yaw = blend.track_delta(track_a, state.track, w)
+        if delta is None:       # the same heading frames blend.sample_track(ex, g, knots) gives; holding,
+            # the root goes on as on the tick before (the speed does not dip)
+            delta, yaw = ((np.array(gait.root_delta, dtype=float), float(gait.yaw_delta)) if holding
+                          else blend.track_delta(track_a, state.track, w))
         gait.lead, gait.phase, gait.weights = lead, g, w
         gait.root_delta, gait.yaw_delta = delta, yaw
         gait.rate, gait.clip_speed, gait.phase_error = rate, rate * S, err
@@ -183,6 +186,19 @@ class SpliceSystem(esper.Processor):
             pose.rotations = sp.splice_pose(puppet.rotations, mocap, legs, gait.weight)
 
     # -- helpers -------------------------------------------------------------------------------------
+    def _hold(self, state: SpliceState, stepping: Stepping | None, lead: int, g_new: float, step: float,
+              navigating: bool) -> tuple[float, bool]:
+        """(g_new, holding): the avatar about to land a foot the user has not landed yet waits
+        a tick just short of the landing (sp.hold_landing, SpliceSettings.landing_hold)."""
+        s = self.settings
+        if not (g_new >= 1.0 and s.step_sync and navigating and stepping is not None):
+            return g_new, False
+        if not sp.hold_landing(float(stepping.last_landing[1 - lead]), state.landed_at, step, state.held,
+                               s.landing_hold):
+            return g_new, False
+        state.held += 1
+        return math.nextafter(1.0, 0.0), True
+
     def _follow_user(self, state: SpliceState, nav: Navigation, stepping: Stepping | None,
                      loc: Locomotion | None, dt: float) -> None:
         """While navigating: the blend query follows the target, and the user's landings of this tick
@@ -263,6 +279,7 @@ class SpliceSystem(esper.Processor):
         gait.lead, gait.phase = lead, float(np.clip(since / max(D, 1e-6), 0.0, lift))
         gait.gait = space.gait
         state.active = True
+        state.landed_at, state.held = float("nan"), 0
         state.user_landing = np.array(last_landing, dtype=float)
         state.offset_rot = np.zeros((n_joints + 1, 3))
         state.offset_vel = np.zeros((n_joints + 1, 3))
@@ -316,6 +333,8 @@ class SpliceSystem(esper.Processor):
         frame, heading = (loc.frame_yaw, loc.heading) if loc is not None else (0.0, 0.0)
         state.last = (puppet.rotations, frame, state.mocap if mocap else None, state.pelvis_rot, heading,
                       gait.weight if mocap else 0.0)
+        if gait.landed >= 0:            # the avatar landed this tick: the next swing may wait again
+            state.landed_at, state.held = gait.landed_t, 0
 
     @staticmethod
     def _puppetry(state: SpliceState, gait: Gait, pose: Pose, puppet: Puppet, loc: Locomotion | None) -> None:

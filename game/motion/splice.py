@@ -200,6 +200,25 @@ def filter_landing(estimate: np.ndarray, foot: int, t_detected: float, step_time
     return out
 
 
+def hold_landing(user_landing: float, avatar_landing: float, step_time: float, held: int,
+                 most: int) -> bool:
+    """Whether the avatar, about to land a foot, waits a tick: the user has not landed that foot
+    since the avatar's last landing (of the other foot; `user_landing` the user's last landing of
+    it, `avatar_landing` the avatar's last, s, NaN if none), allowing half a step (`step_time`,
+    s; 0.3 s when unknown) for a user already ahead, and the avatar has waited fewer than `most`
+    ticks (`held`) in this swing.
+
+    The step prediction misses real users' landings by 2 frames (median): a user a little slower
+    than predicted lands after the avatar, and no rate the lock picks can know it. Waiting a
+    tick at the end of the swing, where the foot is just over the ground, lands it with the user
+    instead (the real recordings' phase median 1.27 -> 1.00 frames); the root goes on meanwhile,
+    so the speed does not dip."""
+    if held >= most or not math.isfinite(avatar_landing):
+        return False
+    margin = 0.5 * step_time if step_time > 0 else 0.3
+    return not (math.isfinite(user_landing) and user_landing > avatar_landing - margin)
+
+
 def phase_error(phi_a: float, phi_u: float) -> float:
     """phi_a - phi_u wrapped into (-1, 1] steps: + when the avatar is ahead of the user."""
     e = (phi_a - phi_u) % 2.0

@@ -68,6 +68,12 @@ def test_a_negative_transition_hold_is_refused_by_name():
         SpliceSettings(transition_hold_s=-0.1)
 
 
+@pytest.mark.parametrize("bad", [-1, 1.5, True])
+def test_a_landing_hold_must_be_a_whole_number_of_ticks(bad):
+    with pytest.raises(ValueError, match="landing_hold"):
+        SpliceSettings(landing_hold=bad)
+
+
 def _about_z(angles):
     return quat.from_axis_angle(np.array([0.0, 0.0, 1.0]), np.asarray(angles, dtype=float))
 
@@ -249,6 +255,20 @@ def test_playback_rate_phase_band_binds_only_a_blend_chosen_for_the_step():
     assert free == pytest.approx(0.551 / 0.633 * (1 - 0.26 / 1.99))
     assert sp.playback_rate(1.08, 0.75, 0.551, 1.0 / 0.633, 0.5, chosen_for_step=False,
                             **{**kw, "horizon": 0.6}) == pytest.approx(1 / 1.4)    # the time scale still binds
+
+
+def test_hold_landing_waits_for_a_user_landing_not_yet_seen_and_no_longer_than_allowed():
+    """The avatar landed its right foot at 10.0 s; about to land its left, it waits while the
+    user's last left landing is older than that (less half a step), for at most `most` ticks."""
+    assert sp.hold_landing(9.4, 10.0, 0.6, held=0, most=1)              # the user's left: before
+    assert not sp.hold_landing(10.05, 10.0, 0.6, held=0, most=1)        # it has landed: go
+    assert not sp.hold_landing(9.75, 10.0, 0.6, held=0, most=1)         # the user ahead: go
+    assert not sp.hold_landing(9.4, 10.0, 0.6, held=1, most=1)          # waited enough
+    assert sp.hold_landing(9.4, 10.0, 0.6, held=1, most=2)
+    assert not sp.hold_landing(9.4, 10.0, 0.6, held=0, most=0)          # off
+    assert not sp.hold_landing(9.4, float("nan"), 0.6, held=0, most=1)  # no landing of its own yet
+    assert sp.hold_landing(float("nan"), 10.0, float("nan"), held=0, most=1)   # the user none yet
+    assert not sp.hold_landing(9.75, 10.0, float("nan"), held=0, most=1)       # 0.3 s when unknown
 
 
 def test_playback_rate_follows_a_braking_target_below_the_time_scale_bound():

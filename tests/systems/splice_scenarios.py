@@ -166,6 +166,7 @@ def figures(rec: Recording, settle: float = 1.0, until: float = np.inf, gait: st
     out["phase_landings"] = float(len(user))
     det = [x for x in metrics.landings_at(rec.detected_landings, t_steady, dt) if x[0] <= until]
     out["phase_detected_frames"] = metrics.median_phase_error(det, rec.avatar_landings)
+    out["phase_detected_errors"] = metrics.landing_phase_error(det, rec.avatar_landings)   # per landing
     # continuity: lower-body local angular speeds of the final pose at transitions (the weight
     # between 0 and 1, +-2 ticks) and cycle seams (an avatar landing's tick and SEAM_TICKS after),
     # over the larger of the mocap's own 99th percentile at the playback rate (its percentile

@@ -316,20 +316,12 @@ def test_bandai_curved_walk_fades_back_to_puppetry_without_a_spike():
     f = sc.figures(rec, settle=1.0, until=8.9)
     _report("curve-stop/bandai", f)
     assert f["transition_ratio"] <= 1.05
-    # on the curve too, from 2 s of walking (BANDAI_START; 0.109 from 1 s)
-    assert sc.figures(rec, settle=2.0, until=8.9)["speed_rmse"] <= 0.10
+    assert f["speed_rmse"] <= 0.10          # on the curve too (0.109 with the smoothed target's choice)
     a = rec.arrays()
     t, v = a["t"], a["speed"]
     assert t[(t > 9.0) & (v < 0.05)][0] < 10.0                  # and it still comes to rest promptly
 
 
-# BANDAI_START: on this performer (seed 3) the Bandai character's speed is scored from 2 s of
-# walking. Since its pelvis is solved from the hip line like the default's (the sensor's torso
-# orientation twisted it with every turn of the torso, and steering a slalom failed the walk
-# gesture's twist check), walking starts 0.2 s sooner, before the performer's slow first steps
-# (0.57-0.73 s): the avatar's first landings come 3-5 frames early, the rate is held at its 0.71
-# time-scale floor, and the lock closes the gap by 6 s: 0.109 m/s RMSE from 1 s, 0.096 from 2 s
-# (0.072 and 0.072 before). Seeds 1, 2, 4-8 are unchanged (0.044-0.076 from 1 s).
 @pytest.mark.realdata
 def test_straight_walk_bandai_multi_speed_set():
     from game.character import bandai_character
@@ -346,8 +338,7 @@ def test_straight_walk_bandai_multi_speed_set():
     f = sc.figures(rec, settle=1.0, until=8.9)
     own = sc.mocap_skating(bandai)
     _report("straight/bandai", {**f, "mocap_skating": own})
-    assert f["speed_rmse"] <= 0.11
-    _check_walk({**f, "speed_rmse": sc.figures(rec, settle=2.0, until=8.9)["speed_rmse"]}, own)   # BANDAI_START
+    _check_walk(f, own)
 
 
 @pytest.mark.realdata
@@ -645,9 +636,9 @@ def test_the_splice_on_the_real_kinect_walk_and_run_recordings():
     soles stood 1.8 cm in the floor and the ground contact bent the knee at its landings: 1.015;
     the tick before a switch is not its seam: counted, p577's own toe-off at rate 1.29 the tick
     before a re-sync read 1.074) and the planted skating within 0.035 (the locks yield rather than pin a leg
-    straight). Phase against the detected landings is reported,
-    not asserted: these users step irregularly and the detector misses steps (docs/splicing.md,
-    "On the real Kinect recordings")."""
+    straight). Phase against the detected landings: per recording it is reported, not asserted
+    (1-7 landings each; these users step irregularly and the detector misses steps:
+    docs/splicing.md, "On the real Kinect recordings"); pooled over them, issue 5's <= 1 frame."""
     root = shared("kinect", "kinder-gator-dev")
     files = sorted(p for p in root.glob("*/*.csv") if "in-place" in p.name)
     assert len(files) == 16
@@ -662,6 +653,10 @@ def test_the_splice_on_the_real_kinect_walk_and_run_recordings():
         assert not f["skate_planted"] > 0.035, path.name       # NaN: too little walking to score
     phases = np.array([f["phase_detected_frames"] for _, f in rows])
     print("\nreal recordings: phase vs detected, median frames", np.round(phases, 2))
+    # issue 5's phase target, pooled over the steady landings of all 16 (53): 1.00 frames, at the
+    # bound (1.27 before the avatar could wait a tick for a landing: sp.hold_landing)
+    pooled = np.concatenate([f["phase_detected_errors"] for _, f in rows])
+    assert np.median(np.abs(pooled[np.isfinite(pooled)])) <= 1.0
     assert sum(f["walk_s"] > 1.0 for _, f in rows) >= 13
 
 
