@@ -220,10 +220,10 @@ class FootLockSystem(esper.Processor):
         contacts = np.array([c for *_, c in locking], dtype=bool)
         anim = np.array([g_pos[k, char.feet] for k, _, char, _ in locking])
         sole = np.array([np.asarray(char.sole_height, dtype=float) for _, _, char, _ in locking])
-        legs = [self._leg_arrays(skel, char) for _, _, char, _ in locking]    # hips, knee and foot offsets
+        legs = [self._leg_arrays(skel, char) for _, _, char, _ in locking]    # hips, ..., bone lengths
         hips = np.array([g_pos[k, leg[0]] for (k, *_), leg in zip(locking, legs, strict=True)])
-        thigh = np.array([np.linalg.norm(leg[3], axis=-1) for leg in legs])
-        shin = np.array([np.linalg.norm(leg[4], axis=-1) for leg in legs])
+        thigh = np.array([leg[8] for leg in legs])
+        shin = np.array([leg[9] for leg in legs])
         new, target = foot_lock_update(batch, contacts, anim, dt, s, sole, carry, (hips, thigh, shin))
         weight_on = ((new.weight > 1e-4) | (target[..., 1] > anim[..., 1])).any(axis=-1).tolist()
         for i, (k, lock, char, _) in enumerate(locking):
@@ -274,7 +274,7 @@ class FootLockSystem(esper.Processor):
     def _leg_arrays(self, skel: Skeleton, char: Character) -> tuple:
         """The static leg arrays kernels.foot_lock reads, made once per skeleton and character:
         hips, knees, feet (int64), the knees' and feet's rest offsets, the feet's sole heights, the
-        joints below the feet and which foot each follows."""
+        joints below the feet and which foot each follows; then the thigh and shin lengths (2,)."""
         key = (id(skel), id(char))
         if key not in self._legs:
             knees, feet = np.asarray(char.knees, dtype=np.int64), np.asarray(char.feet, dtype=np.int64)
@@ -282,5 +282,6 @@ class FootLockSystem(esper.Processor):
             below, side = self._subtrees(skel, char.feet)
             self._legs[key] = (np.asarray(skel.parents, dtype=np.int64)[knees], knees, feet, offsets[knees],
                                offsets[feet], np.asarray(char.sole_height, dtype=float).reshape(2),
-                               below.astype(np.int64), side.astype(np.int64))
+                               below.astype(np.int64), side.astype(np.int64),
+                               np.linalg.norm(offsets[knees], axis=-1), np.linalg.norm(offsets[feet], axis=-1))
         return self._legs[key]
