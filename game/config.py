@@ -114,9 +114,14 @@ class SpliceSettings:
                     phase lock's estimate of the user's landings takes (a fixed-gain Kalman
                     update: detection jitters by a frame, step times vary by a few %); 1 takes
                     the detected time as it is
-    landing_hold:   ticks the avatar may wait at the end of a swing for a user landing of that foot
-                    it has not seen yet (the user a little slower than predicted), its root moving
-                    on as on the tick before; 0: it lands when its own cycle says
+    landing_hold:   ticks the avatar may slow the end of a swing by, for a user landing of that foot
+                    it has not seen yet (the user a little slower than predicted): a held tick plays
+                    half the swing left (sp.held_phase), its root moving on as on the tick before;
+                    0: it lands when its own cycle says
+    land_with_user: an avatar landing that falls on the tick the user lands that foot comes at the
+                    tick itself (the user's landing time), not part way through it, and a held
+                    landing comes on the tick the user's does (sp.lands_with_user); the root goes
+                    on as on the tick before
     resync_error:   a user landing more than this out of phase (steps) restarts the cycle led by
                     that foot (inertialized) instead of waiting for the phase lock
     inertialization_halflife: decay of the offsets that hide cycle, gait and re-sync switches (s)
@@ -139,6 +144,7 @@ class SpliceSettings:
     sync_correction: float = 0.1
     landing_gain: float = 0.7
     landing_hold: int = 1
+    land_with_user: bool = True
     resync_error: float = 0.5
     inertialization_halflife: float = 0.08
     query_halflife: float = 0.15

@@ -130,7 +130,7 @@ class SpliceSystem(esper.Processor):
         # the heading frames at g: last tick's sample when it was taken for this cycle and blend
         same = state.track is not None and state.track_key == (lead, id(w), round(g, 12))
         track_a = state.track if same else blend.sample_track(ex, g, knots)
-        g_new, holding = self._hold(state, stepping, lead, g_new, step, navigating)
+        g_new, keep_root = self._landing_timing(state, stepping, nav, lead, g, g_new, step, navigating)
         if g_new >= 1.0:                                     # the other foot lands: its cycle starts
             gait.landed = 1 - lead
             gait.landed_t = t - dt + dt * (1.0 - g) / max(g_new - g, 1e-9)
@@ -160,10 +160,10 @@ class SpliceSystem(esper.Processor):
                 gait.landed, gait.landed_t = lead, t
         (rot, prot, ppos, planted), state.track = blend.sample_blend(ex, g, w, knots)
         state.track_key = (lead, id(w), round(g, 12))
-        if delta is None:       # the same heading frames blend.sample_track(ex, g, knots) gives; holding,
-            # the root goes on as on the tick before (the speed does not dip)
-            delta, yaw = ((np.array(gait.root_delta, dtype=float), float(gait.yaw_delta)) if holding
-                          else blend.track_delta(track_a, state.track, w))
+        # a held or slowed landing: the root goes on as on the tick before (the speed does not dip);
+        # else from the same heading frames blend.sample_track(ex, g, knots) gives, unless set above
+        delta, yaw = ((np.array(gait.root_delta, dtype=float), float(gait.yaw_delta)) if keep_root
+                      else blend.track_delta(track_a, state.track, w) if delta is None else (delta, yaw))
         gait.lead, gait.phase, gait.weights = lead, g, w
         gait.root_delta, gait.yaw_delta = delta, yaw
         gait.rate, gait.clip_speed, gait.phase_error = rate, rate * S, err
@@ -186,18 +186,23 @@ class SpliceSystem(esper.Processor):
             pose.rotations = sp.splice_pose(puppet.rotations, mocap, legs, gait.weight)
 
     # -- helpers -------------------------------------------------------------------------------------
-    def _hold(self, state: SpliceState, stepping: Stepping | None, lead: int, g_new: float, step: float,
-              navigating: bool) -> tuple[float, bool]:
-        """(g_new, holding): the avatar about to land a foot the user has not landed yet waits
-        a tick just short of the landing (sp.hold_landing, SpliceSettings.landing_hold)."""
+    def _landing_timing(self, state: SpliceState, stepping: Stepping | None, nav: Navigation, lead: int,
+                        g: float, g_new: float, step: float, navigating: bool) -> tuple[float, bool]:
+        """(g_new, keep_root) for a tick on which the avatar would land the other foot (g_new >= 1):
+        a foot the user has not landed yet is held, the tick playing half the way left to the
+        landing (sp.hold_landing, sp.held_phase, SpliceSettings.landing_hold); a foot the user
+        lands on this tick lands at the tick itself, g_new = 1 (sp.lands_with_user,
+        SpliceSettings.land_with_user). Either way the root goes on as on the tick before."""
         s = self.settings
         if not (g_new >= 1.0 and s.step_sync and navigating and stepping is not None):
             return g_new, False
-        if not sp.hold_landing(float(stepping.last_landing[1 - lead]), state.landed_at, step, state.held,
-                               s.landing_hold):
-            return g_new, False
-        state.held += 1
-        return math.nextafter(1.0, 0.0), True
+        if sp.hold_landing(float(stepping.last_landing[1 - lead]), state.landed_at, step, state.held,
+                           s.landing_hold):
+            state.held += 1
+            return sp.held_phase(g), True
+        if s.land_with_user and sp.lands_with_user(g_new, nav.landed, 1 - lead):
+            return 1.0, True
+        return g_new, False
 
     def _follow_user(self, state: SpliceState, nav: Navigation, stepping: Stepping | None,
                      loc: Locomotion | None, dt: float) -> None:

@@ -219,6 +219,25 @@ def hold_landing(user_landing: float, avatar_landing: float, step_time: float, h
     return not (math.isfinite(user_landing) and user_landing > avatar_landing - margin)
 
 
+HOLD_ADVANCE = 0.5          # of the swing left to its landing, a held tick plays (held_phase)
+
+
+def held_phase(g: float) -> float:
+    """The phase a tick held by `hold_landing` shows: HOLD_ADVANCE of the way from last tick's
+    phase g to the landing (g = 1). The foot slows over the swing's last ticks, rather than
+    stopping just over the ground, and lands a tick later than it would have."""
+    return float(g) + HOLD_ADVANCE * (1.0 - float(g))
+
+
+def lands_with_user(g_new: float, user_landed: int, foot: int) -> bool:
+    """Whether the avatar, landing `foot` on this tick (its phase reaches g_new >= 1), lands at the
+    tick itself: the user has landed that foot on this tick (`user_landed`, -1 for none), so the
+    user's landing is seen at the tick's time, and the avatar lands with it rather than part way
+    through the tick before it (a fraction of a tick later; after a held tick, the landing it
+    waited for)."""
+    return g_new >= 1.0 and user_landed == foot
+
+
 def phase_error(phi_a: float, phi_u: float) -> float:
     """phi_a - phi_u wrapped into (-1, 1] steps: + when the avatar is ahead of the user."""
     e = (phi_a - phi_u) % 2.0

@@ -257,6 +257,22 @@ def test_playback_rate_phase_band_binds_only_a_blend_chosen_for_the_step():
                             **{**kw, "horizon": 0.6}) == pytest.approx(1 / 1.4)    # the time scale still binds
 
 
+def test_a_held_tick_plays_half_the_swing_left_so_the_foot_lands_a_tick_later():
+    """Last tick at g = 0.97, a tick advancing 0.05: the held tick shows 0.985, short of the
+    landing, and the tick after it lands (g >= 1), as it would have one tick earlier."""
+    held = sp.held_phase(0.97)
+    assert held == pytest.approx(0.985)
+    assert 0.97 < held < 1.0
+    assert held + 0.05 >= 1.0
+
+
+def test_the_avatar_lands_with_the_user_only_on_the_tick_the_user_lands_that_foot():
+    assert sp.lands_with_user(1.02, 0, 0)              # both land the left on this tick
+    assert not sp.lands_with_user(0.98, 0, 0)          # the avatar does not land on this tick
+    assert not sp.lands_with_user(1.02, 1, 0)          # the user landed the other foot
+    assert not sp.lands_with_user(1.02, -1, 0)         # no user landing on this tick
+
+
 def test_hold_landing_waits_for_a_user_landing_not_yet_seen_and_no_longer_than_allowed():
     """The avatar landed its right foot at 10.0 s; about to land its left, it waits while the
     user's last left landing is older than that (less half a step), for at most `most` ticks."""

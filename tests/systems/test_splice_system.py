@@ -341,6 +341,38 @@ def test_straight_walk_bandai_multi_speed_set():
     _check_walk(f, own)
 
 
+def _on_the_users_tick(rec: sc.Recording) -> tuple[int, int]:
+    """(avatar landings that fall on the tick a user landing of the same foot is detected, how
+    many of them come at that tick's time exactly)."""
+    on = exact = 0
+    for t_user, foot in rec.detected_landings:
+        for t, f in rec.avatar_landings:
+            if f == foot and t_user - rec.dt < t <= t_user + 1e-9:
+                on += 1
+                exact += abs(t - t_user) < 1e-9
+    return on, exact
+
+
+def test_the_avatar_lands_on_the_tick_the_user_lands_that_foot():
+    """Performer seed 3 walking 18 s: an avatar landing that falls on the tick the user's landing
+    of that foot is seen comes at the tick itself, with it, not part way through the tick before
+    (SpliceSettings.land_with_user; after a held tick this is the landing it waited for): 8 of 27
+    landings, none of them at the tick without the rule. Against the performer's true landings
+    the phase is then nearer (0.61 frames, 0.83 without), and the speed tracks as well."""
+    timeline = [(0.0, "stand"), (1.0, *WALK), (19.0, "stand")]
+    on = sc.run(timeline, 19.0)
+    off = sc.run(timeline, 19.0, config=SimConfig(splice=SpliceSettings(land_with_user=False)))
+    n_on, exact_on = _on_the_users_tick(on)
+    n_off, exact_off = _on_the_users_tick(off)
+    assert n_on >= 6
+    assert exact_on == n_on
+    assert n_off >= 6
+    assert exact_off == 0
+    f_on, f_off = sc.figures(on, until=18.9), sc.figures(off, until=18.9)
+    assert f_on["phase_median_frames"] < f_off["phase_median_frames"]
+    assert f_on["speed_rmse"] <= f_off["speed_rmse"] + 0.01
+
+
 @pytest.mark.realdata
 def test_a_bandai_start_locks_on_within_three_steps():
     """Performer seed 8: Bandai's quick cycles (0.51-0.56 s) against the user's 0.63 s steps, the
@@ -653,10 +685,11 @@ def test_the_splice_on_the_real_kinect_walk_and_run_recordings():
         assert not f["skate_planted"] > 0.035, path.name       # NaN: too little walking to score
     phases = np.array([f["phase_detected_frames"] for _, f in rows])
     print("\nreal recordings: phase vs detected, median frames", np.round(phases, 2))
-    # issue 5's phase target, pooled over the steady landings of all 16 (53): 1.00 frames, at the
-    # bound (1.27 before the avatar could wait a tick for a landing: sp.hold_landing)
+    # issue 5's phase target (<= 1 frame), pooled over the steady landings of all 16 (53): 0.57
+    # frames (1.27 before the avatar could wait a tick for a landing, sp.hold_landing; 1.00 with
+    # a wait of a tick just short of the landing, before sp.held_phase and sp.lands_with_user)
     pooled = np.concatenate([f["phase_detected_errors"] for _, f in rows])
-    assert np.median(np.abs(pooled[np.isfinite(pooled)])) <= 1.0
+    assert np.median(np.abs(pooled[np.isfinite(pooled)])) <= 0.75
     assert sum(f["walk_s"] > 1.0 for _, f in rows) >= 13
 
 
