@@ -209,10 +209,10 @@ def hold_landing(user_landing: float, avatar_landing: float, step_time: float, h
     ticks (`held`) in this swing.
 
     The step prediction misses real users' landings by 2 frames (median): a user a little slower
-    than predicted lands after the avatar, and no rate the lock picks can know it. Waiting a
-    tick at the end of the swing, where the foot is just over the ground, lands it with the user
-    instead (the real recordings' phase median 1.27 -> 1.00 frames); the root goes on meanwhile,
-    so the speed does not dip."""
+    than predicted lands after the avatar, and no rate the lock picks can know it. Slowing the
+    end of the swing by a tick (`held_phase`), where the foot is just over the ground, lands it
+    with the user instead (`lands_with_user`; the real recordings' phase median 1.27 -> 0.57
+    frames); the root goes on meanwhile, so the speed does not dip."""
     if held >= most or not math.isfinite(avatar_landing):
         return False
     margin = 0.5 * step_time if step_time > 0 else 0.3
