@@ -64,7 +64,9 @@ class Trace:
     (game.motion.splice.continuity_references; empty without clips).
     mocap (F, Jl + 1, 4): the mocap the splice blended in on each tick, before the splice: the
     blend joints' locals and (last) its root's world rotation as walking places it; NaN while
-    there is none (puppetry).
+    there is none (puppetry). blend (F, Jl + 1, 4): the same before the inertialization offsets
+    (the clips' own blend); blend_continues (F,) bool: that blend continues the tick before's (the
+    same cycle and weights), so its change is the clips' own motion (metrics.own_speeds).
     """
 
     dt: float
@@ -104,6 +106,8 @@ class Trace:
     blend_joints: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
     references: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=dict)
     mocap: np.ndarray | None = None
+    blend: np.ndarray | None = None
+    blend_continues: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.t)
@@ -130,6 +134,15 @@ def mocap_source(state: SpliceState, gait: Gait, heading: float, joints: int) ->
     return np.concatenate([np.asarray(state.mocap, dtype=float), root[None]], axis=0)
 
 
+def blend_source(state: SpliceState, heading: float, joints: int) -> np.ndarray:
+    """(joints + 1, 4) the clips' blend this tick before the inertialization offsets, laid out as
+    `mocap_source` (the root's world rotation last); NaN while the splice plays none."""
+    if not state.active or state.blend is None:
+        return np.full((joints + 1, 4), np.nan)
+    root = quat.mul(quat.from_yaw(heading), np.asarray(state.blend_pelvis, dtype=float))
+    return np.concatenate([np.asarray(state.blend, dtype=float), root[None]], axis=0)
+
+
 class TraceRecorder:
     """Records a Simulation's first character after every tick (`record(sim)`), then `finish()`."""
 
@@ -142,7 +155,7 @@ class TraceRecorder:
         self.rows: dict[str, list] = {k: [] for k in (
             "t", "positions", "rotations", "root_position", "heading", "root_speed", "target_speed", "state",
             "collided", "in_contact", "mocap_contacts", "weight", "weights", "cadence", "p_max", "v_max",
-            "puppet", "sensor", "confidence", "gait", "rate", "mocap")}
+            "puppet", "sensor", "confidence", "gait", "rate", "mocap", "blend", "blend_continues")}
         self.events: list[tuple[float, str, str, dict]] = []
         self.avatar_landings: list[tuple[float, int]] = []
         self.user_landings: list[tuple[float, int]] = []
@@ -179,7 +192,10 @@ class TraceRecorder:
         r["confidence"].append(np.array(conf, dtype=float))
         r["gait"].append(gait.gait)
         r["rate"].append(gait.rate)
-        r["mocap"].append(mocap_source(get(SpliceState), gait, loc.heading, len(self.blend_joints)))
+        state = get(SpliceState)
+        r["mocap"].append(mocap_source(state, gait, loc.heading, len(self.blend_joints)))
+        r["blend"].append(blend_source(state, loc.heading, len(self.blend_joints)))
+        r["blend_continues"].append(bool(state.active and state.blend_continues))
         self.events += [(e.t, e.name, e.kind, dict(e.data)) for e in get(Gestures).events]
         if gait.landed >= 0:
             self.avatar_landings.append((float(gait.landed_t), int(gait.landed)))
@@ -220,7 +236,9 @@ class TraceRecorder:
             gait=np.array(r["gait"], dtype=str), rate=np.array(r["rate"], dtype=float), events=list(self.events),
             avatar_landings=list(self.avatar_landings), user_landings=list(self.user_landings),
             blend_joints=self.blend_joints, references=self.references,
-            mocap=np.array(r["mocap"], dtype=float).reshape(f, len(self.blend_joints) + 1, 4))
+            mocap=np.array(r["mocap"], dtype=float).reshape(f, len(self.blend_joints) + 1, 4),
+            blend=np.array(r["blend"], dtype=float).reshape(f, len(self.blend_joints) + 1, 4),
+            blend_continues=np.array(r["blend_continues"], dtype=bool).reshape(f))
 
 
 # ------------------------------------------------------------------------------------ metrics
@@ -328,7 +346,11 @@ def continuity(trace: Trace, local: np.ndarray | None = None) -> tuple[float | N
             landings, trace.blend_joints, trace.references)
     seams = metrics.ticks_near(trace.t, landings, range(metrics.SEAM_TICKS + 1))
     trans = metrics.transition_ticks(trace.weight)
-    seam = float(np.max(metrics.splice_continuity_ratio(*args)[seams])) if seams.any() else None
+    # a seam is bounded by the clips' own speed in the blend shown too (their toe-off a few ticks
+    # after a landing is theirs, not the seam's)
+    own = (metrics.own_speeds(trace.blend, trace.blend_continues, trace.dt)
+           if trace.blend is not None and trace.blend_continues is not None else None)
+    seam = float(np.max(metrics.splice_continuity_ratio(*args, own=own)[seams])) if seams.any() else None
     # a transition blends two sources: it is bounded by the faster of them (as the governor holds it)
     transition = (float(np.max(metrics.splice_continuity_ratio(*args, mocap=trace.mocap)[trans]))
                   if trans.any() else None)

@@ -44,6 +44,15 @@ def _blend(ex: blend.Examples, g: float, w: np.ndarray) -> tuple:
     return blend.sample_blend(ex, g, w)[0]
 
 
+def _remember_blend(state: SpliceState, lead: int, w: np.ndarray, g: float, rot: np.ndarray,
+                    prot: np.ndarray) -> None:
+    """Keep this tick's blend before its offsets, and whether it continues last tick's: the same
+    lead and weights (the array itself: the phase priority keeps one per cycle), the phase not back."""
+    key = state.blend_key
+    state.blend_continues = bool(key) and key[0] == lead and key[1] is w and g >= key[2]
+    state.blend, state.blend_pelvis, state.blend_key = rot, prot, (lead, w, g)
+
+
 def _user_step_time(state: SpliceState) -> float:
     """sp.user_step_time of the state's landings and cadence, memoised: they change only at the
     user's landings, so per tick the same arguments come again (a lookup instead of ~5 us)."""
@@ -160,6 +169,7 @@ class SpliceSystem(esper.Processor):
                 gait.landed, gait.landed_t = lead, t
         (rot, prot, ppos, planted), state.track = blend.sample_blend(ex, g, w, knots)
         state.track_key = (lead, id(w), round(g, 12))
+        _remember_blend(state, lead, w, g, rot, prot)
         # a held or slowed landing: the root goes on as on the tick before (the speed does not dip);
         # else from the same heading frames blend.sample_track(ex, g, knots) gives, unless set above
         delta, yaw = ((np.array(gait.root_delta, dtype=float), float(gait.yaw_delta)) if keep_root
@@ -345,6 +355,7 @@ class SpliceSystem(esper.Processor):
     def _puppetry(state: SpliceState, gait: Gait, pose: Pose, puppet: Puppet, loc: Locomotion | None) -> None:
         """No mocap: the pose is the puppet's (and the governor's last output)."""
         state.active = False
+        state.blend_key, state.blend_continues = (), False
         gait.gait, gait.root_delta, gait.yaw_delta, gait.clip_speed = "", np.zeros(3), 0.0, 0.0
         gait.contacts = np.zeros(2, dtype=bool)
         gait.phase_error = float("nan")

@@ -234,11 +234,20 @@ def continuity_ratio(speeds: np.ndarray, reference: np.ndarray, rate: np.ndarray
     return np.asarray(speeds, dtype=float) / np.maximum(bound, 1e-9)
 
 
+def own_speeds(blend: np.ndarray, continues: np.ndarray, dt: float) -> np.ndarray:
+    """(F, Jl + 1) rad/s: the angular speed of the clips' own blend (F, Jl + 1, 4) on each tick
+    where it `continues` (F,) the tick before's (the same cycle and weights: what changed is the
+    clips' own motion at the playback rate); NaN on the others (a cycle's first tick, a re-sync,
+    puppetry), whose change is a switch between blends, which the offsets hide."""
+    w = angular_speeds(np.asarray(blend, dtype=float), dt)
+    return np.where(np.asarray(continues, dtype=bool)[:, None], w, np.nan)
+
+
 def splice_continuity_ratio(local: np.ndarray, root_rotation: np.ndarray, heading: np.ndarray,
                             puppet: np.ndarray, rate: np.ndarray, gaits: np.ndarray, t: np.ndarray,
                             dt: float, landings: list[float] | np.ndarray, joints: np.ndarray,
                             references: dict[str, tuple[np.ndarray, ...]], largest: bool = False,
-                            mocap: np.ndarray | None = None) -> np.ndarray:
+                            mocap: np.ndarray | None = None, own: np.ndarray | None = None) -> np.ndarray:
     """(F, Jl + 1) `continuity_ratio` of a spliced motion's lower-body joints (and, last, the
     pelvis) on every tick.
 
@@ -256,7 +265,10 @@ def splice_continuity_ratio(local: np.ndarray, root_rotation: np.ndarray, headin
     root world rotation; NaN where there is none): its own speed is a floor too (for transitions,
     whose crossfade cannot outrun both sources: the Bandai mocap's own pelvis, 1.15x its 99th
     percentile on a fade's tick, otherwise read as the fade's). Not for seams: a seam's jolt is in
-    the mocap itself."""
+    that mocap itself (its offsets). `own` (F, Jl + 1) rad/s: the clips' own speed in the blend
+    shown (`own_speeds`, NaN where unknown), a floor for seams: a blend's own toe-off or heel
+    strike a few ticks after a landing exceeds the pooled 99th percentile by that percentile's
+    definition (Bandai's toes flick at up to 674 deg/s), and is no pop of the seam's."""
     joints = np.asarray(joints, dtype=int)
     ang = np.concatenate([angular_speeds(np.asarray(local)[:, joints], dt),
                           angular_speeds(np.asarray(root_rotation)[:, None], dt)], axis=1)
@@ -274,6 +286,8 @@ def splice_continuity_ratio(local: np.ndarray, root_rotation: np.ndarray, headin
     floor = np.concatenate([puppet_speed[:, joints], puppet_speed[:, :1]], axis=1)
     if mocap is not None:
         floor = np.fmax(floor, angular_speeds(np.asarray(mocap, dtype=float), dt))     # NaN: no mocap
+    if own is not None:
+        floor = np.fmax(floor, np.asarray(own, dtype=float))
     return continuity_ratio(ang, ref, rate, floor, allowance)
 
 

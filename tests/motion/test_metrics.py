@@ -189,5 +189,27 @@ def test_splice_continuity_ratio_picks_each_ticks_gait_and_landing_references():
     np.testing.assert_allclose(r_m[5], 3.0 / 4.5)   # its own 4.5 rad/s
 
 
+def test_a_seam_is_not_blamed_for_the_clips_own_speed_in_the_blend_shown():
+    """Joints spinning at 3 rad/s over a walk's reference of 2 (1.5): where the clips' own blend
+    turns as fast on a tick that continues the tick before's blend, they set the bound (1.0); not
+    on a cycle's first tick, whose change is a switch between blends (1.5 again)."""
+    f = 12
+    t = np.arange(f) * DT
+    local = _spin(3.0, f, 3)
+    refs = {"walk": (np.full(3, 2.0), np.full(3, 2.0), np.full(3, 4.0))}
+    puppet = np.repeat(quat.identity((f, 1)), 3, axis=1)
+    continues = np.ones(f, dtype=bool)
+    continues[6] = False                            # a cycle starts on tick 6
+    own = metrics.own_speeds(_spin(3.0, f, 3), continues, DT)
+    assert np.isnan(own[6]).all()
+    np.testing.assert_allclose(own[5], 3.0)
+    args = (local, local[:, 0], t * 0.0, puppet, np.ones(f), np.array(["walk"] * f), t, DT, [], np.array([1, 2]),
+            refs)
+    r = metrics.splice_continuity_ratio(*args, own=own)
+    np.testing.assert_allclose(r[5], 1.0)
+    np.testing.assert_allclose(r[6], 1.5)
+    np.testing.assert_allclose(metrics.splice_continuity_ratio(*args)[5], 1.5)
+
+
 def test_penetrations_count_overlapping_ticks():
     assert metrics.penetrations(np.array([0.0, 0.0, 0.01, 0.0, 0.2])) == 2

@@ -20,7 +20,7 @@ from game.motion import kinematics, metrics
 from game.motion.splice import continuity_references, reference_angular_speed
 from game.sensor.sources import open_source
 from game.simulation import Simulation
-from game.trace import mocap_source
+from game.trace import blend_source, mocap_source
 
 @dataclass
 class Recording:
@@ -43,6 +43,8 @@ class Recording:
     rate: list = field(default_factory=list)
     gait: list = field(default_factory=list)
     mocap: list = field(default_factory=list)          # (Jl + 1, 4) the mocap blended in (game.trace.mocap_source)
+    blend: list = field(default_factory=list)          # the same before its offsets (game.trace.blend_source)
+    blend_continues: list = field(default_factory=list)  # that blend continues the tick before's
     blend_turn: list = field(default_factory=list)     # turn rate of the blended examples (rad/s)
     avatar_landings: list = field(default_factory=list)
     detected_landings: list = field(default_factory=list)   # the user's landings as detected
@@ -100,7 +102,10 @@ def run(timeline: list, seconds: float, *, character=None, level=None, config: S
             rec.penetration.append(lv.penetration(loc.position, config.locomotion.radius) if lv is not None else 0.0)
             rec.rate.append(gait.rate)
             rec.gait.append(gait.gait)
-            rec.mocap.append(mocap_source(s.get(SpliceState), gait, loc.heading, len(lib.joints)))
+            state = s.get(SpliceState)
+            rec.mocap.append(mocap_source(state, gait, loc.heading, len(lib.joints)))
+            rec.blend.append(blend_source(state, loc.heading, len(lib.joints)))
+            rec.blend_continues.append(bool(state.active and state.blend_continues))
             space = lib.spaces.get(gait.gait)
             ex = space.examples[gait.lead] if space is not None else None
             rec.blend_turn.append(float(gait.weights @ ex.turn) if ex is not None and len(gait.weights) == len(ex)
@@ -174,9 +179,11 @@ def figures(rec: Recording, settle: float = 1.0, until: float = np.inf, gait: st
     landings = [x for x, _ in rec.avatar_landings]
     args = (final_local, a["g_rot"][:, 0], a["heading"], a["puppet"], a["rate"], a["gait"], a["t"], dt,
             landings, rec.joints, rec.gait_references)
-    ratio = metrics.splice_continuity_ratio(*args)
+    # seams: also over the clips' own speed in the blend shown (game.trace.continuity)
+    own = metrics.own_speeds(a["blend"], a["blend_continues"], dt)
+    ratio = metrics.splice_continuity_ratio(*args, own=own)
     # against the mocap's own maximum (SPEC §4's wording; the issue's is the 99th percentile)
-    ratio_max = metrics.splice_continuity_ratio(*args, largest=True)
+    ratio_max = metrics.splice_continuity_ratio(*args, largest=True, own=own)
     # a transition is bounded by the faster of its two sources (game.trace.continuity)
     ratio_t = metrics.splice_continuity_ratio(*args, mocap=a["mocap"])
     ratio_t_max = metrics.splice_continuity_ratio(*args, largest=True, mocap=a["mocap"])

@@ -341,6 +341,30 @@ def test_straight_walk_bandai_multi_speed_set():
     _check_walk(f, own)
 
 
+def test_the_trace_keeps_the_clips_blend_before_its_offsets_and_where_it_continues():
+    """The blend the seams' floor is measured on (game.trace.blend_source): the mocap shown less
+    its inertialization offsets, so equal to it until the first landing makes offsets, and not
+    after; it does not continue the tick before's on an avatar landing's tick (a cycle starts)
+    and does on the ticks between."""
+    rec = sc.run([(0.0, "stand"), (1.0, *WALK), (9.0, "stand")], 6.0)
+    a = rec.arrays()
+    t = a["t"]
+    active = ~np.isnan(a["blend"][:, 0, 0])
+    first_landing = rec.avatar_landings[0][0]
+    before = active & (t < first_landing - 1e-9)
+    assert before.sum() >= 5
+    np.testing.assert_allclose(np.abs(np.sum(a["blend"][before] * a["mocap"][before], axis=-1)), 1.0, atol=1e-9)
+    after = active & (t > first_landing + 1e-9) & (t < first_landing + 0.1)
+    assert np.max(quat.angle_between(a["blend"][after], a["mocap"][after])) > 1e-3
+    cont = np.asarray(a["blend_continues"], dtype=bool)
+    landing_ticks = sorted({int(np.searchsorted(t, x - 1e-9)) for x, _ in rec.avatar_landings})
+    assert len(landing_ticks) >= 6
+    assert not cont[landing_ticks].any()
+    between = active & ~np.isin(np.arange(len(t)), landing_ticks)
+    between[: int(np.argmax(active)) + 1] = False    # the walk's first tick continues nothing
+    assert cont[between].all()
+
+
 def _on_the_users_tick(rec: sc.Recording) -> tuple[int, int]:
     """(avatar landings that fall on the tick a user landing of the same foot is detected, how
     many of them come at that tick's time exactly)."""
