@@ -74,7 +74,8 @@ class SpliceState:
                  so a cycle never changes its examples halfway), or None
     by_speed:    those weights were picked for the speed, the user's step time being unknown then
                  (the first cycle of a start), not for the step length
-    landed_at:   time of the avatar's last landing (s, NaN before the first)
+    landed_at:   time of the avatar's last landing (s; from a start, the user's last landing of the
+                 lead foot, where the avatar's cycle starts; NaN if none)
     held:        ticks the avatar has waited at the end of this swing (sp.hold_landing)
     landings:    times of the user's last landings (s, oldest first, at most 9): step prediction
     track, track_key: the examples' heading frames sampled at the end of the last tick, and for

@@ -294,7 +294,9 @@ class SpliceSystem(esper.Processor):
         gait.lead, gait.phase = lead, float(np.clip(since / max(D, 1e-6), 0.0, lift))
         gait.gait = space.gait
         state.active = True
-        state.landed_at, state.held = float("nan"), 0
+        # the cycle starts at the user's last landing of the lead: the first landing may be held
+        # for the other foot like any other (sp.hold_landing)
+        state.landed_at, state.held = float(last_landing[lead]), 0
         state.user_landing = np.array(last_landing, dtype=float)
         state.offset_rot = np.zeros((n_joints + 1, 3))
         state.offset_vel = np.zeros((n_joints + 1, 3))

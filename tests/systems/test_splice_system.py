@@ -397,6 +397,21 @@ def test_the_avatar_lands_on_the_tick_the_user_lands_that_foot():
     assert f_on["speed_rmse"] <= f_off["speed_rmse"] + 0.01
 
 
+def test_a_walks_first_landing_may_be_held_for_the_users():
+    """Performer seeds 1-8 starting to walk: the avatar's first landing, before any step time is
+    known, came up to 3.6 frames before the user's (seed 3) while only later landings could be
+    held; the walk starts at the user's last landing of the lead foot, so the first may be held
+    as well (SpliceState.landed_at): at most 2.8 frames early, and two of them with the user's."""
+    firsts = []
+    for seed in range(1, 9):
+        rec = sc.run([(0.0, "stand"), (1.0, *WALK), (9.0, "stand")], 4.0, seed=seed)
+        start = rec.t[int(np.argmax(np.asarray(rec.weight) > 0))]
+        user = [(t, f) for t, f in rec.detected_landings if t > start][:1]
+        firsts.append(float(metrics.landing_phase_error(user, rec.avatar_landings)[0]))
+    assert min(firsts) >= -3.0, firsts
+    assert sum(abs(e) < 1e-6 for e in firsts) >= 2, firsts
+
+
 @pytest.mark.realdata
 def test_a_bandai_start_locks_on_within_three_steps():
     """Performer seed 8: Bandai's quick cycles (0.51-0.56 s) against the user's 0.63 s steps, the
