@@ -104,9 +104,10 @@ class SpliceSystem(esper.Processor):
         space = lib.space(nav.gait if navigating else gait.gait)
         last_landing = stepping.last_landing if stepping is not None else np.full(2, np.nan)
         joints = lib.joints
+        switched = state.active and space.gait != gait.gait     # walk <-> run on this tick
         if not state.active:
             self._start(state, gait, space, last_landing, t, len(joints))
-        elif space.gait != gait.gait:                       # walk <-> run: keep the phase
+        elif switched:                                      # keep the phase
             self._switch(state, gait, gait.lead, gait.phase, gait.lead, gait.phase,
                          lib.space(gait.gait), space)
             state.landings = state.landings[-1:]            # the other gait's steps predict nothing
@@ -118,7 +119,10 @@ class SpliceSystem(esper.Processor):
         w = self._weights(space, lead, state, step, new_cycle=False)
         D, S, knots = self._blend_constants(ex, w)
         err, horizon = float("nan"), 1.0
-        if s.step_sync and navigating:
+        # not on a gait switch's tick: its phase is the old gait's, mapped, and its error against
+        # the user's is no news of the new gait's (it asked the demo's run for 25% over the target
+        # on that one tick, 3.47 m/s between 1.07 and 2.62): the rate reaches the target there
+        if s.step_sync and navigating and not switched:
             # g is the phase shown at the last tick (t - dt): compare it with the user's then
             phi_u = sp.user_phase(state.user_landing, t - dt, step)
             err = sp.phase_error(sp.avatar_phase(lead, g), phi_u)

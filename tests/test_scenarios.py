@@ -271,6 +271,20 @@ def test_demo_tour_never_touches_an_obstacle():
     assert not tr.collided.any()
 
 
+@pytest.mark.slow
+def test_demo_gait_switches_do_not_overshoot_the_target():
+    """The demo runs in place and walks again: on each walk <-> run switch's tick the root goes no
+    faster than both the tick before and the target (+2%). On the walk-to-run tick the phase lock
+    measured the old gait's phase against the user's and asked the run for its band's top, 3.47
+    m/s between 1.07 and 2.62 for a target of 2.79."""
+    tr = result_of("demo").trace
+    switches = [i for i in range(1, len(tr)) if tr.gait[i] != tr.gait[i - 1] and tr.gait[i] and tr.gait[i - 1]]
+    assert len(switches) >= 2
+    for i in switches:
+        bound = 1.02 * max(tr.root_speed[i - 1], tr.target_speed[i])
+        assert tr.root_speed[i] <= bound, (tr.t[i], tr.root_speed[i - 2:i + 3], tr.target_speed[i])
+
+
 def test_a_blocked_character_turns_on_the_spot_with_rate_heading(tmp_path):
     """Stopped at the wall, stepping on with the torso turned: rate heading turns the character
     where it stands until the way is clear, and it walks on along the wall (before: it stood
