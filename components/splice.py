@@ -66,10 +66,10 @@ class SpliceState:
     offset_pos:  (3,) pelvis position offset; offset_pos_vel its velocity
     mocap:       (Jl, 4) last blended lower-body rotations (with offsets), pelvis (4,), (3,)
     blend, blend_pelvis: (Jl, 4), (4,) this tick's blend of the clips before the inertialization
-                 offsets (the pelvis relative to its heading frame); blend_key the (lead, weights,
-                 phase) it was sampled at; blend_continues: it continues last tick's blend (the
-                 same lead and weights, the phase not back), so its change since is the clips' own
-                 motion at the playback rate (the seams' floor: game.motion.metrics.own_speeds)
+                 offsets (the pelvis relative to its heading frame); blend_continues: it continues
+                 last tick's blend (track_key's lead and weights the same, the phase not back), so
+                 its change since is the clips' own motion at the playback rate (the seams' floor:
+                 game.motion.metrics.own_speeds)
     weights:     the current cycle's blend weights ("phase" priority picks them once per cycle,
                  so a cycle never changes its examples halfway), or None
     by_speed:    those weights were picked for the speed, the user's step time being unknown then
@@ -107,7 +107,6 @@ class SpliceState:
     pelvis_pos: np.ndarray = field(default_factory=lambda: np.zeros(3))
     blend: np.ndarray | None = None
     blend_pelvis: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0, 0.0]))
-    blend_key: tuple = ()
     blend_continues: bool = False
     weights: np.ndarray | None = None
     by_speed: bool = False

@@ -124,23 +124,25 @@ class Trace:
                 "state": np.asarray(self.state, dtype=str)}
 
 
-def mocap_source(state: SpliceState, gait: Gait, heading: float, joints: int) -> np.ndarray:
-    """(joints + 1, 4) the mocap the splice blends in this tick, before the splice: the blend
-    joints' locals and (last) the root's world rotation as walking places it (heading, then the
-    blended pelvis); NaN while the splice plays none."""
-    if not state.active or state.mocap is None:
+def _placed(active: bool, rotations: np.ndarray | None, pelvis: np.ndarray, heading: float,
+            joints: int) -> np.ndarray:
+    """(joints + 1, 4): the blend joints' locals and (last) the root's world rotation as walking
+    places it (heading, then the pelvis); NaN while the splice plays none."""
+    if not active or rotations is None:
         return np.full((joints + 1, 4), np.nan)
-    root = quat.mul(quat.from_yaw(heading), np.asarray(gait.pelvis_rotation, dtype=float))
-    return np.concatenate([np.asarray(state.mocap, dtype=float), root[None]], axis=0)
+    root = quat.mul(quat.from_yaw(heading), np.asarray(pelvis, dtype=float))
+    return np.concatenate([np.asarray(rotations, dtype=float), root[None]], axis=0)
+
+
+def mocap_source(state: SpliceState, gait: Gait, heading: float, joints: int) -> np.ndarray:
+    """(joints + 1, 4) the mocap the splice blends in this tick, before the splice (`_placed`)."""
+    return _placed(state.active, state.mocap, gait.pelvis_rotation, heading, joints)
 
 
 def blend_source(state: SpliceState, heading: float, joints: int) -> np.ndarray:
     """(joints + 1, 4) the clips' blend this tick before the inertialization offsets, laid out as
-    `mocap_source` (the root's world rotation last); NaN while the splice plays none."""
-    if not state.active or state.blend is None:
-        return np.full((joints + 1, 4), np.nan)
-    root = quat.mul(quat.from_yaw(heading), np.asarray(state.blend_pelvis, dtype=float))
-    return np.concatenate([np.asarray(state.blend, dtype=float), root[None]], axis=0)
+    `mocap_source`."""
+    return _placed(state.active, state.blend, state.blend_pelvis, heading, joints)
 
 
 class TraceRecorder:

@@ -44,13 +44,14 @@ def _blend(ex: blend.Examples, g: float, w: np.ndarray) -> tuple:
     return blend.sample_blend(ex, g, w)[0]
 
 
-def _remember_blend(state: SpliceState, lead: int, w: np.ndarray, g: float, rot: np.ndarray,
-                    prot: np.ndarray) -> None:
+def _remember_blend(state: SpliceState, last_key: tuple, rot: np.ndarray, prot: np.ndarray) -> None:
     """Keep this tick's blend before its offsets, and whether it continues last tick's: the same
-    lead and weights (the array itself: the phase priority keeps one per cycle), the phase not back."""
-    key = state.blend_key
-    state.blend_continues = bool(key) and key[0] == lead and key[1] is w and g >= key[2]
-    state.blend, state.blend_pelvis, state.blend_key = rot, prot, (lead, w, g)
+    lead and weights as `last_key` (last tick's track_key; the phase priority keeps one weights
+    array per cycle, and _blend_constants' cache holds it, so its id is not reused meanwhile), the
+    phase not back."""
+    key = state.track_key
+    state.blend_continues = bool(last_key) and last_key[:2] == key[:2] and key[2] >= last_key[2]
+    state.blend, state.blend_pelvis = rot, prot
 
 
 def _user_step_time(state: SpliceState) -> float:
@@ -172,8 +173,8 @@ class SpliceSystem(esper.Processor):
                 knots = blend.knots_for(ex, w)
                 gait.landed, gait.landed_t = lead, t
         (rot, prot, ppos, planted), state.track = blend.sample_blend(ex, g, w, knots)
-        state.track_key = (lead, id(w), round(g, 12))
-        _remember_blend(state, lead, w, g, rot, prot)
+        last_key, state.track_key = state.track_key, (lead, id(w), round(g, 12))
+        _remember_blend(state, last_key, rot, prot)
         # a held or slowed landing: the root goes on as on the tick before (the speed does not dip);
         # else from the same heading frames blend.sample_track(ex, g, knots) gives, unless set above
         delta, yaw = ((np.array(gait.root_delta, dtype=float), float(gait.yaw_delta)) if keep_root
@@ -361,7 +362,7 @@ class SpliceSystem(esper.Processor):
     def _puppetry(state: SpliceState, gait: Gait, pose: Pose, puppet: Puppet, loc: Locomotion | None) -> None:
         """No mocap: the pose is the puppet's (and the governor's last output)."""
         state.active = False
-        state.blend_key, state.blend_continues = (), False
+        state.track_key, state.blend_continues = (), False
         gait.gait, gait.root_delta, gait.yaw_delta, gait.clip_speed = "", np.zeros(3), 0.0, 0.0
         gait.contacts = np.zeros(2, dtype=bool)
         gait.phase_error = float("nan")
