@@ -16,6 +16,8 @@ class Gait:
     phase:       generic time g in [0, 1) of the current step cycle (time normalisation)
     lead:        the foot leading the current cycle (0 left, 1 right)
     gait:        "walk" or "run" blend space in use ("" in puppetry)
+    crossfade:   the gait a walk <-> run crossfade comes from while it runs ("" otherwise): the
+                 pose mixes both (SpliceSettings.gait_crossfade)
     root_delta:  (3,) this tick's root (heading-frame) translation, in the clip's heading frame (m)
     yaw_delta:   this tick's heading change of the blended clip (rad; curved clips turn)
     weights:     blend weights of the current lead's examples (for plots)
@@ -33,6 +35,7 @@ class Gait:
     phase: float = 0.0
     lead: int = 0
     gait: str = ""
+    crossfade: str = ""
     root_delta: np.ndarray = field(default_factory=lambda: np.zeros(3))
     yaw_delta: float = 0.0
     weights: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -86,6 +89,9 @@ class SpliceState:
     held_s:      how long the transition under way has been held back by the governor (s)
     last:        last tick's puppet rotations, puppet frame yaw, mocap lower body, pelvis, heading
                  and weight (references), which the governor measures this tick's turn from
+    xfade_from:  the gait a walk <-> run crossfade comes from (its BlendSpace), None when none runs;
+                 xfade_t its time so far (s); xfade_weights that gait's blend weights per lead
+                 (None until its cycle of that lead comes); xfade_speed the speed they are for
     """
 
     ramp: float = 0.0
@@ -119,6 +125,10 @@ class SpliceState:
     fade_t: float = 0.0
     held_s: float = 0.0
     last: tuple | None = None
+    xfade_from: object | None = None
+    xfade_t: float = 0.0
+    xfade_weights: list = field(default_factory=lambda: [None, None])
+    xfade_speed: float = 0.0
 
 
 @dataclass(frozen=True, eq=False)

@@ -125,6 +125,10 @@ class SpliceSettings:
     resync_error:   a user landing more than this out of phase (steps) restarts the cycle led by
                     that foot (inertialized) instead of waiting for the phase lock
     inertialization_halflife: decay of the offsets that hide cycle, gait and re-sync switches (s)
+    gait_crossfade: a walk <-> run switch crossfades the two gaits' blends over this long (s), in
+                    step: both play at one generic time (their contact keys line up) at the new
+                    gait's timing, the root covering the mixed step length, so the root speed
+                    ramps with the legs instead of jumping; 0: the new gait at once (inertialized)
     query_halflife: the blend query (target speed, turn rate) follows its target with this
                     halflife (s): the target changes in steps at the user's landings
     transition_governor: a transition's weight is held back on a tick where the ramp's step would
@@ -147,6 +151,7 @@ class SpliceSettings:
     land_with_user: bool = True
     resync_error: float = 0.5
     inertialization_halflife: float = 0.08
+    gait_crossfade: float = 0.4
     query_halflife: float = 0.15
     transition_governor: bool = True
     transition_hold_s: float = 0.3
@@ -156,6 +161,8 @@ class SpliceSettings:
             raise ValueError(f"transition_s must be positive, not {self.transition_s!r}")
         if not self.transition_hold_s >= 0:
             raise ValueError(f"transition_hold_s must be zero or more, not {self.transition_hold_s!r}")
+        if not self.gait_crossfade >= 0:
+            raise ValueError(f"gait_crossfade must be zero or more, not {self.gait_crossfade!r}")
         if not self.max_time_scale >= 1.0:
             raise ValueError(f"max_time_scale must be at least 1, not {self.max_time_scale!r}")
         if not 0.0 <= self.sync_band < 1.0:

@@ -54,7 +54,8 @@ class Trace:
     cadence (F,) steps/s;  p_max, v_max (F, 2) contact thresholds;  puppet (F, J, 4) the
     retargeted sensor locals;  sensor (F, 15, 3), confidence (F, 15) the raw sensor frame (NaN /
     0 before the first);  gait (F,) the gait the mocap plays ("walk", "run"; puppetry keeps the
-    last);  rate (F,) its playback rate;  events: (t, gesture, kind, data) of every gesture event;
+    last);  crossfade (F,) the gait a walk <-> run crossfade comes from on that tick ("" none);
+    rate (F,) its playback rate;  events: (t, gesture, kind, data) of every gesture event;
     avatar_landings, user_landings: (t, foot 0 left / 1 right) of every landing of the avatar's
     feet (the splice's cycle starts and re-syncs) and of the user's as the ContactSystem detected
     them (their contact-run starts).
@@ -108,6 +109,7 @@ class Trace:
     mocap: np.ndarray | None = None
     blend: np.ndarray | None = None
     blend_continues: np.ndarray | None = None
+    crossfade: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.t)
@@ -157,7 +159,7 @@ class TraceRecorder:
         self.rows: dict[str, list] = {k: [] for k in (
             "t", "positions", "rotations", "root_position", "heading", "root_speed", "target_speed", "state",
             "collided", "in_contact", "mocap_contacts", "weight", "weights", "cadence", "p_max", "v_max",
-            "puppet", "sensor", "confidence", "gait", "rate", "mocap", "blend", "blend_continues")}
+            "puppet", "sensor", "confidence", "gait", "rate", "mocap", "blend", "blend_continues", "crossfade")}
         self.events: list[tuple[float, str, str, dict]] = []
         self.avatar_landings: list[tuple[float, int]] = []
         self.user_landings: list[tuple[float, int]] = []
@@ -193,6 +195,7 @@ class TraceRecorder:
         r["sensor"].append(np.array(pos, dtype=float))
         r["confidence"].append(np.array(conf, dtype=float))
         r["gait"].append(gait.gait)
+        r["crossfade"].append(gait.crossfade)
         r["rate"].append(gait.rate)
         state = get(SpliceState)
         r["mocap"].append(mocap_source(state, gait, loc.heading, len(self.blend_joints)))
@@ -240,7 +243,8 @@ class TraceRecorder:
             blend_joints=self.blend_joints, references=self.references,
             mocap=np.array(r["mocap"], dtype=float).reshape(f, len(self.blend_joints) + 1, 4),
             blend=np.array(r["blend"], dtype=float).reshape(f, len(self.blend_joints) + 1, 4),
-            blend_continues=np.array(r["blend_continues"], dtype=bool).reshape(f))
+            blend_continues=np.array(r["blend_continues"], dtype=bool).reshape(f),
+            crossfade=np.array(r["crossfade"], dtype=str).reshape(f))
 
 
 # ------------------------------------------------------------------------------------ metrics
@@ -346,15 +350,16 @@ def continuity(trace: Trace, local: np.ndarray | None = None) -> tuple[float | N
     local = trace.local_rotations if local is None else local
     args = (local, trace.rotations[:, 0], trace.heading, trace.puppet, trace.rate, trace.gait, trace.t, trace.dt,
             landings, trace.blend_joints, trace.references)
+    kw = {"crossfade": trace.crossfade}
     seams = metrics.ticks_near(trace.t, landings, range(metrics.SEAM_TICKS + 1))
     trans = metrics.transition_ticks(trace.weight)
     # a seam is bounded by the clips' own speed in the blend shown too (their toe-off a few ticks
     # after a landing is theirs, not the seam's)
     own = (metrics.own_speeds(trace.blend, trace.blend_continues, trace.dt)
            if trace.blend is not None and trace.blend_continues is not None else None)
-    seam = float(np.max(metrics.splice_continuity_ratio(*args, own=own)[seams])) if seams.any() else None
+    seam = float(np.max(metrics.splice_continuity_ratio(*args, own=own, **kw)[seams])) if seams.any() else None
     # a transition blends two sources: it is bounded by the faster of them (as the governor holds it)
-    transition = (float(np.max(metrics.splice_continuity_ratio(*args, mocap=trace.mocap)[trans]))
+    transition = (float(np.max(metrics.splice_continuity_ratio(*args, mocap=trace.mocap, **kw)[trans]))
                   if trans.any() else None)
     return seam, transition
 

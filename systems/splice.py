@@ -10,7 +10,8 @@ Each tick while navigating (or fading out): the blend weights of the current lea
 (target speed, turn rate) (eq. 6, clamped to the hull), the playback rate (time scale to reach the
 speed, phase-locked to the user's steps), the generic time advance g += dt · rate / D(w) (eq. 8,
 9), a new cycle of the other lead at g = 1, the examples sampled at their own frames and blended;
-cycle switches, gait switches and step re-syncs are inertialized; transitions to and from puppetry
+cycle switches and step re-syncs are inertialized, a walk <-> run switch crossfades the two gaits'
+blends in step (SpliceSettings.gait_crossfade, sp.mix_blends); transitions to and from puppetry
 last as long as the two poses' difference needs (sp.transition_time), and a transition tick whose
 step would turn a blended joint faster than the gait's 99th percentile and both its sources' own
 speeds is held back (sp.governed_weight). Upper-body joints keep the puppet's rotations exactly.
@@ -44,13 +45,15 @@ def _blend(ex: blend.Examples, g: float, w: np.ndarray) -> tuple:
     return blend.sample_blend(ex, g, w)[0]
 
 
-def _remember_blend(state: SpliceState, last_key: tuple, rot: np.ndarray, prot: np.ndarray) -> None:
+def _remember_blend(state: SpliceState, last_key: tuple, rot: np.ndarray, prot: np.ndarray,
+                    mixing: bool = False) -> None:
     """Keep this tick's blend before its offsets, and whether it continues last tick's: the same
     lead and weights as `last_key` (last tick's track_key; the phase priority keeps one weights
     array per cycle, and _blend_constants' cache holds it, so its id is not reused meanwhile), the
-    phase not back."""
+    phase not back, and no gait crossfade `mixing` (its weight moves: not the clips' own motion)."""
     key = state.track_key
-    state.blend_continues = bool(last_key) and last_key[:2] == key[:2] and key[2] >= last_key[2]
+    state.blend_continues = (not mixing and bool(last_key) and last_key[:2] == key[:2]
+                             and key[2] >= last_key[2])
     state.blend, state.blend_pelvis = rot, prot
 
 
@@ -109,8 +112,7 @@ class SpliceSystem(esper.Processor):
         if not state.active:
             self._start(state, gait, space, last_landing, t, len(joints))
         elif switched:                                      # keep the phase
-            self._switch(state, gait, gait.lead, gait.phase, gait.lead, gait.phase,
-                         lib.space(gait.gait), space)
+            self._switch(state, gait, lib.space(gait.gait), space)
             state.landings = state.landings[-1:]            # the other gait's steps predict nothing
         gait.gait = space.gait
 
@@ -119,6 +121,8 @@ class SpliceSystem(esper.Processor):
         step = _user_step_time(state)       # NaN until the cadence is known
         w = self._weights(space, lead, state, step, new_cycle=False)
         D, S, knots = self._blend_constants(ex, w)
+        mixing = state.xfade_from is not None               # a gait crossfade runs (this tick at least)
+        alpha = self._crossfade_alpha(state, dt)
         err, horizon = float("nan"), 1.0
         # not on a gait switch's tick: its phase is the old gait's, mapped, and its error against
         # the user's is no news of the new gait's (it asked the demo's run for 25% over the target
@@ -155,7 +159,8 @@ class SpliceSystem(esper.Processor):
             knots = blend.knots_for(ex2, w2)
             d2, y2 = blend.track_delta(blend.sample_track(ex2, 0.0, knots), blend.sample_track(ex2, g2, knots), w2)
             delta, yaw = blend.compose_deltas(d1, y1, d2, y2)
-            self._inertialize(state, _blend(ex, g_new, w), _blend(ex2, g2, w2))
+            self._inertialize(state, self._shown(state, ex, lead, g_new, w, alpha),
+                              self._shown(state, ex2, lead2, g2, w2, alpha))
             lead, g, ex, w = lead2, g2, ex2, w2
         else:
             g = g_new
@@ -168,20 +173,28 @@ class SpliceSystem(esper.Processor):
                     delta, yaw = blend.track_delta(track_a, blend.sample_track(ex, g, knots), w)
                 exn = space.examples[nav.landed]
                 wn = self._weights(space, nav.landed, state, step)
-                self._inertialize(state, _blend(ex, g, w), _blend(exn, 0.0, wn))
+                self._inertialize(state, self._shown(state, ex, lead, g, w, alpha),
+                                  self._shown(state, exn, nav.landed, 0.0, wn, alpha))
                 lead, g, ex, w = nav.landed, 0.0, exn, wn
                 knots = blend.knots_for(ex, w)
                 gait.landed, gait.landed_t = lead, t
-        (rot, prot, ppos, planted), state.track = blend.sample_blend(ex, g, w, knots)
+        sample, state.track = blend.sample_blend(ex, g, w, knots)
+        rot, prot, ppos, planted = self._mix(state, sample, lead, g, alpha)
         last_key, state.track_key = state.track_key, (lead, id(w), round(g, 12))
-        _remember_blend(state, last_key, rot, prot)
+        _remember_blend(state, last_key, rot, prot, mixing)
         # a held or slowed landing: the root goes on as on the tick before (the speed does not dip);
         # else from the same heading frames blend.sample_track(ex, g, knots) gives, unless set above
-        delta, yaw = ((np.array(gait.root_delta, dtype=float), float(gait.yaw_delta)) if keep_root
-                      else blend.track_delta(track_a, state.track, w) if delta is None else (delta, yaw))
+        # (a gait crossfade's: the new gait's path, as long as the mix's step)
+        ratio = self._length_ratio(state, lead, D * S, alpha) if mixing else 1.0
+        if keep_root:
+            delta, yaw = np.array(gait.root_delta, dtype=float), float(gait.yaw_delta)
+        else:
+            delta, yaw = blend.track_delta(track_a, state.track, w) if delta is None else (delta, yaw)
+            delta = delta * ratio if mixing else delta
         gait.lead, gait.phase, gait.weights = lead, g, w
+        gait.crossfade = state.xfade_from.gait if state.xfade_from is not None else ""
         gait.root_delta, gait.yaw_delta = delta, yaw
-        gait.rate, gait.clip_speed, gait.phase_error = rate, rate * S, err
+        gait.rate, gait.clip_speed, gait.phase_error = rate, rate * S * ratio, err
         gait.contacts = planted
         state.mocap, state.pelvis_rot, state.pelvis_pos = springs.decay_and_apply(   # (the offsets in place)
             state.offset_rot, state.offset_vel, state.offset_pos, state.offset_pos_vel,
@@ -298,7 +311,7 @@ class SpliceSystem(esper.Processor):
         since = t - last_landing[lead] if np.isfinite(last_landing[lead]) else 0.0
         gait.lead, gait.phase = lead, float(np.clip(since / max(D, 1e-6), 0.0, lift))
         gait.gait = space.gait
-        state.active = True
+        state.active, state.xfade_from = True, None
         # the cycle starts at the user's last landing of the lead: the first landing may be held
         # for the other foot like any other (sp.hold_landing)
         state.landed_at, state.held = float(last_landing[lead]), 0
@@ -307,14 +320,73 @@ class SpliceSystem(esper.Processor):
         state.offset_vel = np.zeros((n_joints + 1, 3))
         state.offset_pos, state.offset_pos_vel = np.zeros(3), np.zeros(3)
 
-    def _switch(self, state: SpliceState, gait: Gait, lead0: int, g0: float, lead1: int, g1: float,
-                old: sp.BlendSpace | None, new: sp.BlendSpace) -> None:
+    def _switch(self, state: SpliceState, gait: Gait, old: sp.BlendSpace | None, new: sp.BlendSpace) -> None:
+        """A walk <-> run switch at the phase shown (the lead and g kept): the old gait's blend
+        crossfades into the new one's over gait_crossfade, both at one generic time (the pose
+        shown goes on as it was: the crossfade starts from the old gait); with no crossfade the
+        new one comes at once, inertialized. A switch back during a crossfade turns it round."""
         if old is None:
             return
-        w0 = self._weights(old, lead0, state)
-        w1 = self._weights(new, lead1, state)
-        self._inertialize(state, _blend(old.examples[lead0], g0, w0), _blend(new.examples[lead1], g1, w1))
-        gait.lead, gait.phase = lead1, g1
+        lead, g, T = gait.lead, gait.phase, self.settings.gait_crossfade
+        w0 = gait.weights if gait.weights is not None and len(gait.weights) == len(old.examples[lead]) else None
+        w0 = self._weights(old, lead, state) if w0 is None else w0
+        src = self._shown(state, old.examples[lead], lead, g, w0, self._alpha(state))
+        back = state.xfade_from is new
+        w1 = self._weights(new, lead, state)
+        if T > 0:
+            state.xfade_t = max(T - state.xfade_t, 0.0) if back else 0.0
+            state.xfade_from, state.xfade_weights = old, [None, None]
+            state.xfade_weights[lead] = w0
+            state.xfade_speed = float(w0 @ old.examples[lead].speed)
+        else:
+            state.xfade_from = None
+        self._inertialize(state, src, self._shown(state, new.examples[lead], lead, g, w1, self._alpha(state)))
+
+    def _alpha(self, state: SpliceState) -> float:
+        """The new gait's weight in the gait crossfade under way (1: none)."""
+        if state.xfade_from is None:
+            return 1.0
+        return float(sp.smoothstep(state.xfade_t / self.settings.gait_crossfade))
+
+    def _crossfade_alpha(self, state: SpliceState, dt: float) -> float:
+        """The gait crossfade one tick on: the new gait's weight this tick (1 once it is over)."""
+        if state.xfade_from is None:
+            return 1.0
+        state.xfade_t += dt
+        alpha = self._alpha(state)
+        if alpha >= 1.0:
+            state.xfade_from = None
+        return alpha
+
+    def _old_weights(self, state: SpliceState, lead: int) -> np.ndarray:
+        """The crossfade's old gait's blend weights for `lead`: as it played at the switch, and for
+        the other lead, when its cycle comes, eq. 6's for the speed those were for."""
+        w = state.xfade_weights[lead]
+        if w is None:
+            w = state.xfade_weights[lead] = state.xfade_from.query(lead, state.xfade_speed, state.turn)[0]
+        return w
+
+    def _length_ratio(self, state: SpliceState, lead: int, length: float, alpha: float) -> float:
+        """sp.crossfade_length_ratio of the old gait's step (its blend for `lead`) and the new
+        one's, `length` (m), while a gait crossfade runs; 1 otherwise."""
+        if alpha >= 1.0 or state.xfade_from is None:
+            return 1.0
+        w = self._old_weights(state, lead)
+        ex = state.xfade_from.examples[lead]
+        return sp.crossfade_length_ratio(float(w @ ex.speed) * float(w @ ex.duration), length, alpha)
+
+    def _shown(self, state: SpliceState, ex: blend.Examples, lead: int, g: float, w: np.ndarray,
+               alpha: float) -> tuple:
+        """The blend shown at (lead, g): the playing gait's blend w of ex, mixed with the old
+        gait's while a crossfade runs (sp.mix_blends)."""
+        return self._mix(state, _blend(ex, g, w), lead, g, alpha)
+
+    def _mix(self, state: SpliceState, sample: tuple, lead: int, g: float, alpha: float) -> tuple:
+        """A blend `sample` of the playing gait at (lead, g), mixed as `_shown` says."""
+        if alpha >= 1.0 or state.xfade_from is None:
+            return sample
+        old = _blend(state.xfade_from.examples[lead], g, self._old_weights(state, lead))
+        return sp.mix_blends(old, sample, alpha)
 
     def _advance_ramp(self, state: SpliceState, navigating: bool, puppet: Puppet, lib, loc: Locomotion | None,
                       dt: float, gait: str) -> None:
@@ -361,9 +433,10 @@ class SpliceSystem(esper.Processor):
     @staticmethod
     def _puppetry(state: SpliceState, gait: Gait, pose: Pose, puppet: Puppet, loc: Locomotion | None) -> None:
         """No mocap: the pose is the puppet's (and the governor's last output)."""
-        state.active = False
+        state.active, state.xfade_from = False, None
         state.track_key, state.blend_continues = (), False
         gait.gait, gait.root_delta, gait.yaw_delta, gait.clip_speed = "", np.zeros(3), 0.0, 0.0
+        gait.crossfade = ""
         gait.contacts = np.zeros(2, dtype=bool)
         gait.phase_error = float("nan")
         pose.rotations = puppet.rotations

@@ -285,6 +285,30 @@ def test_demo_gait_switches_do_not_overshoot_the_target():
         assert tr.root_speed[i] <= bound, (tr.t[i], tr.root_speed[i - 2:i + 3], tr.target_speed[i])
 
 
+def test_demo_gait_switches_ramp_the_speed_over_the_gait_crossfade():
+    """At each walk <-> run switch the two gaits' blends crossfade in step over 0.4 s
+    (SpliceSettings.gait_crossfade), the root covering the mixed step length: the speed changes
+    on the switch's tick by at most half the way between the gaits (switched at once it went all
+    the way: 1.07 -> 2.78 m/s on the walk-to-run tick, 3.94 -> 1.27 on the run-to-walk one), and
+    by at most 0.3 m/s a tick over the rest of the crossfade. The switch's own step is the new
+    gait's timing: the walk, at its largest time scale, steps 2.0 times a second where the run
+    stepped 2.85 (3.94 -> 2.86 m/s); walk to run, 0.01."""
+    tr = result_of("demo").trace
+    switches = [i for i in range(1, len(tr)) if tr.gait[i] != tr.gait[i - 1] and tr.gait[i] and tr.gait[i - 1]]
+    assert len(switches) >= 2
+    for i in switches:
+        n = 0
+        while tr.crossfade[i + n]:
+            n += 1
+        assert n >= 11, (tr.t[i], n)                # 0.4 s of crossfade (12 ticks)
+        assert set(tr.crossfade[i:i + n]) == {tr.gait[i - 1]}
+        v = tr.root_speed[i - 1:i + n]
+        gap = abs(v[-1] - v[0])
+        assert gap > 1.0                                                  # it does change gait
+        assert abs(v[1] - v[0]) <= 0.5 * gap, (tr.t[i], np.round(v, 2))
+        assert np.abs(np.diff(v[1:])).max() <= 0.3, (tr.t[i], np.round(v, 2))
+
+
 def test_a_blocked_character_turns_on_the_spot_with_rate_heading(tmp_path):
     """Stopped at the wall, stepping on with the torso turned: rate heading turns the character
     where it stands until the way is clear, and it walks on along the wall (before: it stood

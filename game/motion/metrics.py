@@ -247,7 +247,8 @@ def splice_continuity_ratio(local: np.ndarray, root_rotation: np.ndarray, headin
                             puppet: np.ndarray, rate: np.ndarray, gaits: np.ndarray, t: np.ndarray,
                             dt: float, landings: list[float] | np.ndarray, joints: np.ndarray,
                             references: dict[str, tuple[np.ndarray, ...]], largest: bool = False,
-                            mocap: np.ndarray | None = None, own: np.ndarray | None = None) -> np.ndarray:
+                            mocap: np.ndarray | None = None, own: np.ndarray | None = None,
+                            crossfade: np.ndarray | None = None) -> np.ndarray:
     """(F, Jl + 1) `continuity_ratio` of a spliced motion's lower-body joints (and, last, the
     pelvis) on every tick.
 
@@ -268,16 +269,22 @@ def splice_continuity_ratio(local: np.ndarray, root_rotation: np.ndarray, headin
     that mocap itself (its offsets). `own` (F, Jl + 1) rad/s: the clips' own speed in the blend
     shown (`own_speeds`, NaN where unknown), a floor for seams: a blend's own toe-off or heel
     strike a few ticks after a landing exceeds the pooled 99th percentile by that percentile's
-    definition (Bandai's toes flick at up to 674 deg/s), and is no pop of the seam's."""
+    definition (Bandai's toes flick at up to 674 deg/s), and is no pop of the seam's.
+    `crossfade` (F,): the gait a walk <-> run crossfade comes from on each tick ("" none): the pose
+    shown then mixes both gaits, so the bound is the larger of their references."""
     joints = np.asarray(joints, dtype=int)
     ang = np.concatenate([angular_speeds(np.asarray(local)[:, joints], dt),
                           angular_speeds(np.asarray(root_rotation)[:, None], dt)], axis=1)
     first = references.get("walk", next(iter(references.values())))
-    pick = [references.get(str(g), first) for g in gaits]
     k = (2, 2) if largest else (0, 1)
-    ref = np.array([r[k[0]] for r in pick])
+    pick = [references.get(str(g), first) for g in gaits]
+    ref, ref_near = np.array([r[k[0]] for r in pick]), np.array([r[k[1]] for r in pick])
+    if crossfade is not None:
+        other = [references.get(str(c), first) if c else r for c, r in zip(crossfade, pick, strict=True)]
+        ref = np.maximum(ref, np.array([r[k[0]] for r in other]))
+        ref_near = np.maximum(ref_near, np.array([r[k[1]] for r in other]))
     near = ticks_near(t, landings, range(-LANDING_TICKS, LANDING_TICKS + 1))
-    ref = np.where(near[:, None], np.maximum(np.array([r[k[1]] for r in pick]), ref), ref)
+    ref = np.where(near[:, None], np.maximum(ref_near, ref), ref)
     h = np.unwrap(np.asarray(heading, dtype=float))
     turn = np.abs(np.diff(h, prepend=h[:1])) / dt
     allowance = np.zeros_like(ang)

@@ -189,6 +189,25 @@ def test_splice_continuity_ratio_picks_each_ticks_gait_and_landing_references():
     np.testing.assert_allclose(r_m[5], 3.0 / 4.5)   # its own 4.5 rad/s
 
 
+def test_a_gait_crossfade_is_bounded_by_the_faster_of_its_two_gaits_references():
+    """Joints spinning at 3 rad/s, labelled walk (reference 2: 1.5): on ticks a crossfade from the
+    run (reference 6) shows, the pose mixes both gaits and the run's bound holds (0.5)."""
+    f = 12
+    t = np.arange(f) * DT
+    local = _spin(3.0, f, 3)
+    refs = {"walk": (np.full(3, 2.0), np.full(3, 2.0), np.full(3, 4.0)),
+            "run": (np.full(3, 6.0), np.full(3, 6.0), np.full(3, 9.0))}
+    puppet = np.repeat(quat.identity((f, 1)), 3, axis=1)
+    crossfade = np.array([""] * 4 + ["run"] * 4 + [""] * 4)
+    args = (local, local[:, 0], t * 0.0, puppet, np.ones(f), np.array(["walk"] * f), t, DT, [], np.array([1, 2]),
+            refs)
+    r = metrics.splice_continuity_ratio(*args, crossfade=crossfade)
+    np.testing.assert_allclose(r[2], 1.5)
+    np.testing.assert_allclose(r[5], 0.5)
+    np.testing.assert_allclose(r[10], 1.5)
+    np.testing.assert_allclose(metrics.splice_continuity_ratio(*args)[5], 1.5)
+
+
 def test_a_seam_is_not_blamed_for_the_clips_own_speed_in_the_blend_shown():
     """Joints spinning at 3 rad/s over a walk's reference of 2 (1.5): where the clips' own blend
     turns as fast on a tick that continues the tick before's blend, they set the bound (1.0); not

@@ -55,6 +55,30 @@ def test_transition_time_is_as_long_as_the_travel_needs_within_its_bounds():
     assert 1.5 * 0.5 / t == pytest.approx(0.3 * 4.0)
 
 
+def test_a_gait_crossfade_covers_the_mixed_step_length():
+    """A walk's 0.6 m steps into a run's 1.4 m: the run's root path is scaled to the walk's step
+    at 0 (3/7), the run's own at 1, 1.0 m halfway; and back, the walk's to the run's at 0."""
+    assert sp.crossfade_length_ratio(0.6, 1.4, 0.0) == pytest.approx(0.6 / 1.4)
+    assert sp.crossfade_length_ratio(0.6, 1.4, 1.0) == pytest.approx(1.0)
+    assert sp.crossfade_length_ratio(0.6, 1.4, 0.5) == pytest.approx(1.0 / 1.4)
+    assert sp.crossfade_length_ratio(1.4, 0.6, 0.0) == pytest.approx(1.4 / 0.6)
+
+
+def test_a_gait_crossfades_pose_slerps_from_the_old_gaits_and_plants_the_feet_both_plant():
+    rng = np.random.default_rng(4)
+    old = (random_quats(rng, (5,)), random_quats(rng, ()), np.array([0.0, 0.9, 0.0]), np.array([True, True]))
+    new = (random_quats(rng, (5,)), random_quats(rng, ()), np.array([0.0, 1.0, 0.2]), np.array([True, False]))
+    at0, at1 = sp.mix_blends(old, new, 0.0), sp.mix_blends(old, new, 1.0)
+    assert_same_rotation(at0[0], old[0])
+    assert_same_rotation(at1[1], new[1])
+    np.testing.assert_allclose(at1[2], new[2])
+    half = sp.mix_blends(old, new, 0.5)
+    np.testing.assert_allclose(quat.angle_between(half[0], old[0]), quat.angle_between(half[0], new[0]), atol=1e-9)
+    np.testing.assert_allclose(half[2], [0.0, 0.95, 0.1])
+    assert sp.mix_blends(old, new, 0.1)[3].tolist() == [True, False]     # not the walk's double support
+    assert sp.mix_blends(old, new, 0.9)[3].tolist() == [True, False]
+
+
 def test_smoothstep_inverse_finds_where_the_ramp_stands_for_a_weight():
     x = np.linspace(0.0, 1.0, 101)
     back = np.array([sp.smoothstep_inverse(float(y)) for y in sp.smoothstep(x)])
@@ -66,6 +90,8 @@ def test_smoothstep_inverse_finds_where_the_ramp_stands_for_a_weight():
 def test_a_negative_transition_hold_is_refused_by_name():
     with pytest.raises(ValueError, match="transition_hold_s"):
         SpliceSettings(transition_hold_s=-0.1)
+    with pytest.raises(ValueError, match="gait_crossfade"):
+        SpliceSettings(gait_crossfade=-0.1)
 
 
 @pytest.mark.parametrize("bad", [-1, 1.5, True])

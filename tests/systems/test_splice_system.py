@@ -615,6 +615,32 @@ def test_running_in_place_locks_the_stance_feet(walk_run):
     assert f["skate_planted"] <= 0.005
 
 
+def _largest_running_slide(rec) -> float:
+    """The furthest any running stance's sole moves from where it was planted (m)."""
+    a = rec.arrays()
+    running = (a["gait"] == "run") & (a["weight"] >= 0.999)
+    sole = a["feet"][..., [0, 2]]
+    worst = 0.0
+    for foot in (0, 1):
+        on = a["contacts"][:, foot] & running
+        for s0 in np.flatnonzero(on & ~np.concatenate([[False], on[:-1]])):
+            e = s0 + int(np.argmin(on[s0:])) if not on[s0:].all() else len(on)
+            worst = max(worst, float(np.linalg.norm(sole[s0:e, foot] - sole[s0, foot], axis=-1).max()))
+    return worst
+
+
+@pytest.mark.parametrize("seed", [1, 6, 8])
+def test_the_walk_to_run_crossfade_plants_the_feet_both_gaits_plant(spec, seed):
+    """Over the walk-to-run crossfade a foot is planted only where the walk and the run both plant
+    it (sp.mix_blends): one planted in the other gait's swing moves in the mixed pose, and planted
+    as the dominant gait had it, these performers' running stances slid 2.3, 8.5 and 7.9 cm under
+    the lock."""
+    rec = sc.run([(0.0, "stand"), (1.0, *WALK), (4.0, "run", {"cadence": 3.0}), (8.0, "stand")], 8.0,
+                 character=spec, seed=seed)
+    assert any(rec.arrays()["crossfade"] == "walk")
+    assert _largest_running_slide(rec) <= 0.005
+
+
 def test_a_running_toe_off_leaves_the_lock_without_a_snap(walk_run):
     """A run's toe-off leaves at 1.3-1.7 m/s. Held back from a fixed anchor while the lock's weight
     decayed, the released foot lagged the animation and the leg snapped after it for three ticks:
