@@ -131,6 +131,43 @@ def test_a_fade_in_too_quick_for_the_legs_is_held_back_and_still_ends(spec):
     assert np.all(np.diff(weights[:done + 1]) > 0.0)    # held back, never stalled
 
 
+def test_a_gait_switch_back_during_the_crossfade_turns_it_round_without_a_jump(world, spec):
+    """Walking, then the run asked for 4 ticks, then the walk again: the crossfade from the walk
+    starts, and the switch back turns it round from where it stood (4 ticks back to the walk, not
+    the whole 0.4 s); no tick over both switches turns a leg joint faster than the faster gait's
+    own 99th percentile (0.77 of it at most: the run's legs coming in)."""
+    nav = Navigation(gesture="walk_in_place", gait="walk", target_speed=1.0, cadence=1.6)
+    ent = _entity(spec, nav)
+    esper.add_processor(SpliceSystem(SpliceSettings(transition_governor=False)))
+    lib = esper.component_for_entity(ent, Motion).library
+    legs, fades, rates = [], [], []
+
+    def tick(n: int) -> None:
+        for _ in range(n):
+            esper.process(DT)
+            gait = esper.component_for_entity(ent, Gait)
+            legs.append(esper.component_for_entity(ent, Pose).rotations[lib.joints].copy())
+            fades.append(gait.crossfade)
+            rates.append(gait.rate)
+
+    tick(30)
+    esper.add_component(ent, dataclasses.replace(nav, gesture="run_in_place", gait="run", target_speed=3.0,
+                                                 cadence=2.5))
+    tick(4)
+    esper.add_component(ent, nav)
+    tick(14)
+    assert fades[:30] == [""] * 30
+    assert fades[30:34] == ["walk"] * 4                 # from the walk, toward the run
+    # turned round: from the run back to the walk, as far as it had come (4 ticks; the 4th all walk)
+    assert fades[34:37] == ["run"] * 3
+    assert fades[37:] == [""] * len(fades[37:])
+    assert esper.component_for_entity(ent, Gait).gait == "walk"
+    bound = np.maximum(lib.reference("walk"), lib.reference("run"))[:-1] * DT
+    ratios = [float(np.max(quat.angle_between(legs[k - 1], legs[k]) / (bound * max(rates[k], 1.0))))
+              for k in range(30, 45)]
+    assert max(ratios) <= 1.0, np.round(ratios, 2)
+
+
 def test_locomotion_system_turns_the_clip_motion_onto_the_heading_and_stops_at_walls(world, spec):
     from game.level.level import load_level
 
