@@ -350,16 +350,17 @@ def continuity(trace: Trace, local: np.ndarray | None = None) -> tuple[float | N
     local = trace.local_rotations if local is None else local
     args = (local, trace.rotations[:, 0], trace.heading, trace.puppet, trace.rate, trace.gait, trace.t, trace.dt,
             landings, trace.blend_joints, trace.references)
-    kw = {"crossfade": trace.crossfade}
     seams = metrics.ticks_near(trace.t, landings, range(metrics.SEAM_TICKS + 1))
     trans = metrics.transition_ticks(trace.weight)
     # a seam is bounded by the clips' own speed in the blend shown too (their toe-off a few ticks
     # after a landing is theirs, not the seam's)
     own = (metrics.own_speeds(trace.blend, trace.blend_continues, trace.dt)
            if trace.blend is not None and trace.blend_continues is not None else None)
-    seam = float(np.max(metrics.splice_continuity_ratio(*args, own=own, **kw)[seams])) if seams.any() else None
+    seam = (float(np.max(metrics.splice_continuity_ratio(*args, own=own, crossfade=trace.crossfade)[seams]))
+            if seams.any() else None)
     # a transition blends two sources: it is bounded by the faster of them (as the governor holds it)
-    transition = (float(np.max(metrics.splice_continuity_ratio(*args, mocap=trace.mocap, **kw)[trans]))
+    transition = (float(np.max(metrics.splice_continuity_ratio(*args, mocap=trace.mocap,
+                                                               crossfade=trace.crossfade)[trans]))
                   if trans.any() else None)
     return seam, transition
 

@@ -185,12 +185,12 @@ class SpliceSystem(esper.Processor):
         # a held or slowed landing: the root goes on as on the tick before (the speed does not dip);
         # else from the same heading frames blend.sample_track(ex, g, knots) gives, unless set above
         # (a gait crossfade's: the new gait's path, as long as the mix's step)
-        ratio = self._length_ratio(state, lead, D * S, alpha) if mixing else 1.0
+        ratio = self._length_ratio(state, lead, D * S, alpha)
         if keep_root:
             delta, yaw = np.array(gait.root_delta, dtype=float), float(gait.yaw_delta)
         else:
             delta, yaw = blend.track_delta(track_a, state.track, w) if delta is None else (delta, yaw)
-            delta = delta * ratio if mixing else delta
+            delta = delta * ratio if alpha < 1.0 else delta
         gait.lead, gait.phase, gait.weights = lead, g, w
         gait.crossfade = state.xfade_from.gait if state.xfade_from is not None else ""
         gait.root_delta, gait.yaw_delta = delta, yaw
@@ -329,7 +329,7 @@ class SpliceSystem(esper.Processor):
             return
         lead, g, T = gait.lead, gait.phase, self.settings.gait_crossfade
         w0 = gait.weights if gait.weights is not None and len(gait.weights) == len(old.examples[lead]) else None
-        w0 = self._weights(old, lead, state) if w0 is None else w0
+        w0 = old.query(lead, state.speed, state.turn)[0] if w0 is None else w0
         src = self._shown(state, old.examples[lead], lead, g, w0, self._alpha(state))
         back = state.xfade_from is new
         w1 = self._weights(new, lead, state)
@@ -368,8 +368,8 @@ class SpliceSystem(esper.Processor):
 
     def _length_ratio(self, state: SpliceState, lead: int, length: float, alpha: float) -> float:
         """sp.crossfade_length_ratio of the old gait's step (its blend for `lead`) and the new
-        one's, `length` (m), while a gait crossfade runs; 1 otherwise."""
-        if alpha >= 1.0 or state.xfade_from is None:
+        one's, `length` (m), while a gait crossfade runs (alpha < 1); 1 otherwise."""
+        if alpha >= 1.0:
             return 1.0
         w = self._old_weights(state, lead)
         ex = state.xfade_from.examples[lead]
@@ -382,8 +382,9 @@ class SpliceSystem(esper.Processor):
         return self._mix(state, _blend(ex, g, w), lead, g, alpha)
 
     def _mix(self, state: SpliceState, sample: tuple, lead: int, g: float, alpha: float) -> tuple:
-        """A blend `sample` of the playing gait at (lead, g), mixed as `_shown` says."""
-        if alpha >= 1.0 or state.xfade_from is None:
+        """A blend `sample` of the playing gait at (lead, g), mixed as `_shown` says (alpha < 1: a
+        crossfade runs; `_alpha` is 1 whenever none does)."""
+        if alpha >= 1.0:
             return sample
         old = _blend(state.xfade_from.examples[lead], g, self._old_weights(state, lead))
         return sp.mix_blends(old, sample, alpha)
