@@ -102,12 +102,15 @@ def parse_floats(tokens: list[str], source: str, line: int, what: str = "value")
 def finalize(timestamps: np.ndarray, positions: np.ndarray, confidence: np.ndarray, *,
              orientations: np.ndarray | None = None, tracked: np.ndarray | None = None,
              bad_values: np.ndarray | None = None, valid: np.ndarray | None = None,
-             user_ids: np.ndarray | None = None, meta: dict | None = None) -> FrameSequence:
+             user_ids: np.ndarray | None = None, meta: dict | None = None,
+             reference_feet: np.ndarray | None = None) -> FrameSequence:
     """Apply the shared bad-frame rules (module docstring) and build the FrameSequence.
 
     bad_values: (F,) bool, frames where the file held a literal NaN/inf joint value (the parser
     knows what "missing" looks like in its format; this flags everything else).
     valid:      (F,) bool, validity already stated by the file (wipnav's own format).
+    reference_feet: (F, 2, 3) the file's own foot joints (FrameSequence.reference_feet), NaN where
+                the frame is invalid or the joint missing.
     """
     timestamps = np.asarray(timestamps, dtype=float).reshape(-1)
     f = len(timestamps)
@@ -140,9 +143,13 @@ def finalize(timestamps: np.ndarray, positions: np.ndarray, confidence: np.ndarr
     meta = dict(meta or {})
     meta.setdefault("joints", list(JOINTS))
     meta["has_orientations"] = orientations is not None
+    if reference_feet is not None:
+        reference_feet = np.array(reference_feet, dtype=float).reshape(f, 2, 3)
+        reference_feet[~ok | np.all(reference_feet == 0.0, axis=2).any(axis=1)] = np.nan
     return FrameSequence(timestamps, positions, confidence, orientations,
                          np.ones(f, dtype=bool) if tracked is None else np.asarray(tracked, dtype=bool),
-                         ok, meta, np.zeros(0, dtype=int) if user_ids is None else np.asarray(user_ids, dtype=int))
+                         ok, meta, np.zeros(0, dtype=int) if user_ids is None else np.asarray(user_ids, dtype=int),
+                         reference_feet)
 
 
 def corrupt_rows(joints: np.ndarray) -> np.ndarray:

@@ -123,6 +123,9 @@ class FrameSequence:
     timestamps (F,), positions (F, 15, 3), confidence (F, 15), orientations (F, 15, 4) or None,
     tracked (F,) bool, valid (F,) bool; meta: source, format, nominal fps, notes.
     user_ids (F,) int: the user id of each frame (defaults to meta["user_id"], else 0).
+    reference_feet (F, 2, 3) or None: the file's own foot joints (Kinect v1 FootLeft, FootRight),
+    which the 15-joint model does not use (its feet are the steadier ankles) but SPEC §4's
+    reference events are taken from; None where a format has none (then the model's feet stand in).
     """
 
     timestamps: np.ndarray
@@ -133,6 +136,7 @@ class FrameSequence:
     valid: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
     meta: dict = field(default_factory=dict)
     user_ids: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    reference_feet: np.ndarray | None = None
     # (positions, confidence, orientations, whether their rows are frames as SensorFrame makes them):
     # `frame` checks the arrays once, not per frame, while the same arrays stay in place
     _checked: tuple | None = field(default=None, init=False, repr=False)

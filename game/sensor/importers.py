@@ -19,7 +19,7 @@ import numpy as np
 
 from game.errors import RecordingError
 from game.sensor.formats import corrupt_rows, decode_text, finalize, parse_floats, split_lines
-from game.sensor.frame import JOINTS, NUM_JOINTS, FrameSequence
+from game.sensor.frame import JOINTS, FrameSequence
 
 # Kinect SDK v1 joint names in NUI_SKELETON_POSITION_INDEX order (Kinder-Gator's and UTKinect's order).
 KINECT_V1_JOINTS: tuple[str, ...] = (
@@ -59,9 +59,10 @@ def _take(order: tuple[str, ...]) -> np.ndarray:
 
 KINECT_V1_TAKE = _take(KINECT_V1_JOINTS)
 MSR_TAKE = _take(MSR_JOINTS)
+# FootLeft, FootRight: kept beside the 15 joints for SPEC §4's reference events (FrameSequence.reference_feet)
+KINECT_V1_FEET = np.array([KINECT_V1_JOINTS.index("FootLeft"), KINECT_V1_JOINTS.index("FootRight")])
+MSR_FEET = np.array([MSR_JOINTS.index("FootLeft"), MSR_JOINTS.index("FootRight")])
 
-# our joints fed by joints MSR's tracker derives without scoring them (parse_msr_skeleton)
-MSR_DERIVED = np.array([JOINTS.index("neck"), JOINTS.index("torso")])
 
 MSR_FPS = 15.0          # MSR Action3D: 15 frames per second, no timestamps in the file
 UTK_FRAME_RATE = 30.0   # UTKinect frame numbers count 30 Hz sensor frames (docs/sensor.md)
@@ -131,7 +132,8 @@ def parse_kinect_v1_csv(data: bytes, source: str) -> FrameSequence:
         action = rows[0][1][index["Action"]].strip()
     meta = {"nominal_fps": 30.0, "notes": f"action: {action}" if action else "", "action": action,
             "user_id": int(users[0]) if f else 0, "dropped_torn_line": dropped_torn}
-    return finalize(t, pos, conf, bad_values=bad, user_ids=users, meta=meta)
+    return finalize(t, pos, conf, bad_values=bad, user_ids=users, meta=meta,
+                    reference_feet=joints20[:, KINECT_V1_FEET])
 
 
 # ------------------------------------------------------------------------------------ msr-skeleton
@@ -139,11 +141,11 @@ def parse_kinect_v1_csv(data: bytes, source: str) -> FrameSequence:
 def parse_msr_skeleton(data: bytes, source: str) -> FrameSequence:
     """MSR Action3D `*_skeleton3D.txt`: 20 lines `x y z c` per frame, metres, 15 fps, no timestamps.
 
-    c is the tracker's per-joint score in [0, 1]. Five joints (ShoulderCenter, Spine, HipCenter and
-    both Foot joints) carry c = 0 in 90-100 % of the frames of every sample while their positions
-    are as steady as the scored joints': the tracker does not score the joints it derives. Of those
-    we use ShoulderCenter (neck) and Spine (torso); they get max(c, 0.5), NiTE's "inferred", where
-    their position is finite. Every other c is kept as it is.
+    c is the tracker's per-joint score in [0, 1], not NiTE's tracking state: a joint with a finite
+    position becomes 0.5 + 0.5 c (inferred to tracked). Five joints (ShoulderCenter, Spine,
+    HipCenter and both Foot joints) carry c = 0 in 90-100 % of the frames of every sample while
+    their positions are as steady as the scored joints' (the tracker does not score the joints it
+    derives), and subject 3's hips score 0.02 all through its clips.
     """
     lines = split_lines(decode_text(data, source))
     for ln in lines:
@@ -164,11 +166,17 @@ def parse_msr_skeleton(data: bytes, source: str) -> FrameSequence:
     bad = np.any(~np.isfinite(frames), axis=(1, 2)) | corrupt_rows(frames[..., :3])
     pos = frames[:, MSR_TAKE, :3]
     c = frames[:, MSR_TAKE, 3]
-    derived = np.isin(np.arange(NUM_JOINTS), MSR_DERIVED)
-    conf = np.where(derived & np.all(np.isfinite(pos), axis=2), np.fmax(c, 0.5), c)
+    # MSR's c is its tracker's per-joint fit score, not NiTE's tracking state (0 lost, 0.5 inferred,
+    # 1 tracked): a joint whose position is there is tracked or inferred, so c in [0, 1] becomes
+    # 0.5 + 0.5 c. Left as scored, a fifth of the leg joints fell under the retargeting's
+    # confidence gate, whole clips of them (subject 3's hips score 0.02): the legs were held and
+    # no step was seen. A score outside [0, 1] stays as it is (the shared rules mark the frame).
+    finite = np.all(np.isfinite(pos), axis=2)
+    in_range = (c >= 0.0) & (c <= 1.0)
+    conf = np.where(finite & in_range, 0.5 + 0.5 * c, np.where(finite, c, 0.0))
     t = np.arange(f) / MSR_FPS
     meta = {"nominal_fps": MSR_FPS, "has_timestamps": False}
-    return finalize(t, pos, conf, bad_values=bad, meta=meta)
+    return finalize(t, pos, conf, bad_values=bad, meta=meta, reference_feet=frames[:, MSR_FEET, :3])
 
 
 # -------------------------------------------------------------------------------------- utk-joints
@@ -207,4 +215,5 @@ def parse_utk_joints(data: bytes, source: str) -> FrameSequence:
     conf = np.where(np.all(np.isfinite(pos), axis=2), 1.0, 0.0)
     meta = {"nominal_fps": 15.0, "frame_numbers": numbers, "frame_number_rate": UTK_FRAME_RATE,
             "dropped_torn_line": dropped_torn}
-    return finalize(numbers / UTK_FRAME_RATE, pos, conf, bad_values=bad, meta=meta)
+    return finalize(numbers / UTK_FRAME_RATE, pos, conf, bad_values=bad, meta=meta,
+                    reference_feet=joints20[:, KINECT_V1_FEET])

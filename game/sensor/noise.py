@@ -260,4 +260,6 @@ def add_noise(seq: FrameSequence, noise: Any, seed: int = 0) -> FrameSequence:
             ori[i] = o
     conf[~seq.valid] = 0.0
     meta = {**seq.meta, "noise": repr(sn.noise), "noise_seed": seed}
-    return FrameSequence(seq.timestamps.copy(), pos, conf, ori, tracked, seq.valid.copy(), meta, seq.user_ids.copy())
+    feet = None if seq.reference_feet is None else seq.reference_feet.copy()
+    return FrameSequence(seq.timestamps.copy(), pos, conf, ori, tracked, seq.valid.copy(), meta, seq.user_ids.copy(),
+                         feet)

@@ -20,7 +20,7 @@ pytestmark = pytest.mark.realdata
 def kinder_gator_files() -> list:
     root = shared("kinect", "kinder-gator-dev")
     files = sorted(root.glob("*/*.csv"))
-    assert len(files) >= 70, "Kinder-Gator dev set should have ~76 recordings"
+    assert len(files) >= 140, "Kinder-Gator dev set should have ~150 recordings"
     return files
 
 
@@ -43,13 +43,15 @@ def test_every_kinder_gator_recording_loads_with_all_rows_at_about_31_fps():
 
 
 def test_kinder_gator_is_already_in_the_sensor_frame():
-    """+Y up (head above feet), +Z away (the user ~3 m out), the user's right hand toward +X."""
+    """+Y up (head above feet), +Z away (the user ~3 m out), the user's right hand toward +X.
+
+    The hip line's sign is what is checked: a child's Kinect hips are as little as 7.6 cm apart."""
     for path in kinder_gator_files():
         p = read_recording(path).positions
-        assert np.median(p[:, INDEX["head"], 1] - p[:, INDEX["left_foot"], 1]) > 0.7
+        assert np.median(p[:, INDEX["head"], 1] - p[:, INDEX["left_foot"], 1]) > 0.5      # (a child: 0.69 m)
         assert 2.0 < np.median(p[:, INDEX["torso"], 2]) < 4.5
         assert np.median(p[:, INDEX["right_shoulder"], 0] - p[:, INDEX["left_shoulder"], 0]) > 0.15
-        assert np.median(p[:, INDEX["right_hip"], 0] - p[:, INDEX["left_hip"], 0]) > 0.08
+        assert np.median(p[:, INDEX["right_hip"], 0] - p[:, INDEX["left_hip"], 0]) > 0.04
 
 
 def test_kinder_gator_repeated_timestamps_become_invalid_frames():

@@ -150,13 +150,12 @@ def _stride_hz(t, y):
 def test_walking_in_place_feet_look_like_kinder_gator():
     """Left-foot (ankle) height peak-to-peak and step rate of the default walk vs the real walks."""
     real_p2p, real_rate = [], []
-    for path in sorted(shared("kinect", "kinder-gator-dev").glob("*/*_17-Walk-in-place-*.csv")) + \
-            sorted(shared("kinect", "kinder-gator-dev").glob("*/*_52-Walk-in-place-*.csv")):
+    for path in sorted(shared("kinect", "kinder-gator-dev").glob("*/*-Walk-in-place-[0-9]*.csv")):
         seq = read_recording(path)
         y = seq.positions[seq.valid, INDEX["left_foot"], 1]
         real_p2p.append(np.percentile(y, 98) - np.percentile(y, 2))
         real_rate.append(2 * _stride_hz(seq.timestamps[seq.valid], y))
-    assert len(real_p2p) == 4
+    assert len(real_p2p) >= 4                          # one per participant
     _, seq, _ = _gen([{"t": 0.0, "action": "walk"}], 12.0)
     t, y = seq.timestamps[60:], seq.positions[60:, INDEX["left_foot"], 1]
     p2p = np.percentile(y, 98) - np.percentile(y, 2)
