@@ -35,6 +35,8 @@ class Puppet:
     ratio:            character/user leg-length ratio r (eq. 2)
     airborne:         how far the lower sole is above the standing level (m): flight or a jump
     segment_ok:       (N,) segments that read trusted joints this frame
+    legs_crossed:     the sensor frame's leg labels are swapped (contact.legs_crossed): ContactSystem
+                      holds such a frame
     """
 
     rotations: np.ndarray
@@ -47,3 +49,4 @@ class Puppet:
     ratio: float = 1.0
     airborne: float = 0.0
     segment_ok: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    legs_crossed: bool = False

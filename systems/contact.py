@@ -1,6 +1,6 @@
 """ContactSystem: foot contacts of the puppet, in the character domain (paper §3.2.1).
 
-Reads: Puppet, Character.  Writes: Contact.
+Reads: Puppet (with the sensor frame's legs_crossed), Character.  Writes: Contact.
 Runs on fresh puppet poses only (the sensor's rate); on other ticks `landed` and `lifted` are
 cleared and everything else keeps the last frame's values. A frame whose feet or knees are
 crossed (the tracker swapped left and right) is held, not acted on. The per-frame maths is
@@ -56,10 +56,10 @@ class ContactSystem(esper.Processor):
             pelvis = np.array([p.global_rotations[0] for p, _, _ in rows])
             height = legs[:, 0, :, 1] - np.array([c.sole_height for _, c, _ in rows])
         feet, hips, knees = legs[:, 0], legs[:, 1], legs[:, 2]
-        knee, swapped = ct.leg_cues(feet, hips, knees, pelvis)
+        knee, _ = ct.leg_cues(feet, hips, knees, pelvis)        # (crossing: on the sensor skeleton, below)
         steps = [p.t - k.t if k.prev_foot is not None else dt for p, _, k in rows]
         new = ct.contact_updates([k for _, _, k in rows], self.settings, feet, height, knee,
                                  [p.airborne for p, _, _ in rows], [p.t for p, _, _ in rows],
-                                 [s if s > 0 else dt for s in steps], (~swapped).tolist())
+                                 [s if s > 0 else dt for s in steps], [not p.legs_crossed for p, _, _ in rows])
         for (_, _, contact), state in zip(rows, new, strict=True):
             vars(contact).update(vars(state))       # the component keeps its identity; every field replaced

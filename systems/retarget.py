@@ -1,6 +1,7 @@
 """RetargetSystem: turns each fresh sensor frame into the puppet pose (paper §3.1).
 
-Reads: SensorInput, Retargeting.  Writes: Puppet, Retargeting.state.
+Reads: SensorInput, Retargeting.  Writes: Puppet (and whether the frame's leg labels are
+swapped: contact.legs_crossed, on the sensor skeleton), Retargeting.state.
 Works only on fresh frames (sensor rate); between them the puppet keeps its last pose and
 `Puppet.updated` is False, so the contact and gesture systems also run at the sensor's rate.
 The characters with a fresh frame are retargeted together, one batched call per plan and
@@ -13,6 +14,7 @@ import esper
 
 from components.puppet import Puppet, Retargeting
 from components.sensor import SensorInput
+from game.motion import contact as ct
 from game.motion import retarget as rt
 from typing import TYPE_CHECKING
 
@@ -46,7 +48,7 @@ class RetargetSystem(esper.Processor):
             results = rt.retarget_frames(plan, settings, [rtg.state for _, rtg, _ in batch],
                                          [f.positions for f in frames], [f.confidence for f in frames],
                                          [f.orientations for f in frames], [inp.dt or dt for inp, _, _ in batch])
-            for (_, rtg, puppet), (out, state) in zip(batch, results, strict=True):
+            for (inp, rtg, puppet), (out, state) in zip(batch, results, strict=True):
                 rtg.state = state
                 puppet.rotations = out.rotations
                 puppet.root_position = out.root_position
@@ -56,5 +58,6 @@ class RetargetSystem(esper.Processor):
                 puppet.airborne = out.airborne
                 puppet.segment_ok = out.segment_ok
                 puppet.ratio = out.ratio
+                puppet.legs_crossed = ct.legs_crossed(inp.frame.positions)
                 puppet.t = t
                 puppet.updated = True
