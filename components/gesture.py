@@ -36,6 +36,8 @@ class GestureActivity:
     since:      when it started (s)
     precedence: higher wins among active locomotion gestures (not `priority`: esper overwrites a
                 processor's `priority` attribute with its run order)
+    brake:      the quick stop's ramp (1 while stepping, toward 0 as the user is seen to stand):
+                the character's root slows with it
     """
 
     locomotion: bool = False
@@ -44,6 +46,7 @@ class GestureActivity:
     cadence: float = 0.0
     since: float = 0.0
     precedence: int = 0
+    brake: float = 1.0
 
 
 @dataclass(eq=False)

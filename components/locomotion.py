@@ -25,6 +25,9 @@ class Locomotion:
     speed_state, accel: the reported speed smoothed by a spring, and its rate (m/s, m/s^2)
     turn_rate:     the turn rate the heading mapping asks for this tick (rad/s; + turns left);
                    SpliceSystem blends curved clips for it on the next tick
+    brake:         the quick stop's brake on the root: Navigation.brake while navigating, held from
+                   the last navigating tick through the fade out (the root does not speed up again
+                   once the user was seen to stand), 1 again when walking fades in
     blocked:       an obstacle ahead stops walking along the heading (a probe step would make
                    less than a third of its way): SpliceSystem returns to puppetry until it clears
     """
@@ -43,3 +46,4 @@ class Locomotion:
     accel: float = 0.0
     turn_rate: float = 0.0
     blocked: bool = False
+    brake: float = 1.0

@@ -16,6 +16,7 @@ class Navigation:
     landed:       foot the user landed this tick (0 left, 1 right, -1 none): the splice starts a
                   cycle led by that foot (step sync)
     since:        time the current navigation started (s), NaN when idle
+    brake:        the winning gesture's quick-stop ramp (GestureActivity.brake), 1 when idle
     """
 
     gesture: str = ""
@@ -24,6 +25,7 @@ class Navigation:
     cadence: float = 0.0
     landed: int = -1
     since: float = float("nan")
+    brake: float = 1.0
 
     @property
     def active(self) -> bool:

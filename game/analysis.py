@@ -44,11 +44,10 @@ MODES: dict[str, dict[str, dict[str, Any]]] = {
     "adaptive": {},
     "faithful": {"contact": {"mode": "faithful"}, "walk": {"start_rule": "landing"}},
 }
-# Further start rules measured for the latency section of docs/evaluation.md (adaptive contacts).
+# The other start rules docs/evaluation.md compares with the verified one (adaptive contacts).
 LATENCY_VARIANTS: dict[str, dict[str, dict[str, Any]]] = {
-    "paper timing (second valid landing)": {"walk": {"start_rule": "step"}},
-    "default (lift after a step)": {},
-    "first lift": {"walk": {"start_rule": "first"}},
+    "hand rules (lift after a checked step: the default before the verifier)": {"walk": {"start_rule": "lift"}},
+    "paper timing (second checked landing)": {"walk": {"start_rule": "step"}},
 }
 
 
@@ -210,71 +209,69 @@ def analyze_file(path: str | Path, config: SimConfig | None = None, format: str 
 # --------------------------------------------------------------------------------------------
 # Reference times from the raw sensor joints (independent of the recogniser)
 
-REF_STANDING_S = 0.5     # the recording's first half second is the standing reference
-REF_FRACTION = 0.3       # a lift counts once it reaches this fraction of the recording's 95th percentile
-REF_FLOOR = 0.02         # ... and at least this much (m)
-REF_SMOOTH = 5           # frames of median filter against Kinect spikes
+REF_PERCENTILE = 10      # SPEC §4: each foot against its own 10th-percentile height over the file
+REF_LIFT = 0.04          # a lift: the foot this far above it (m) ...
+REF_LIFT_FRAMES = 2      # ... on this many consecutive frames
+REF_LANDED = 0.015       # a landing: the foot back within this of it (m)
 
 
-def stepping_signal(seq: FrameSequence) -> tuple[np.ndarray, np.ndarray]:
-    """(t, s): how far the legs are from their standing configuration, from the raw sensor joints.
-
-    Per frame, s = max(|(k_l - k_r) - (k_l - k_r)_0|, |(y_l - y_r) - (y_l - y_r)_0|): k the forward
-    distance of each knee from its hip (perpendicular to the hip line, horizontal, toward the
-    sensor), y the height of each ankle, and _0 their medians over the first REF_STANDING_S seconds
-    (standing). Differences between the legs: lifting one foot moves one side only, while a
-    squat, a bow or a sway moves both. Median-filtered over REF_SMOOTH frames. Frames without
-    finite hips, knees and ankles are left out.
-    """
-    from scipy.ndimage import median_filter
-
-    p = seq.positions
-    keep = seq.valid & seq.tracked
+def reference_foot_heights(seq: FrameSequence) -> tuple[np.ndarray, np.ndarray]:
+    """(t, h): the time of each usable frame (s from the first frame, as ReplaySource plays it) and
+    each foot's height above its own 10th percentile over the file (F, 2), from the file's own
+    foot joints (Kinect v1 FootLeft / FootRight: FrameSequence.reference_feet), the model's feet
+    (the ankles) where a format has none. Frames without both feet finite are left out."""
     t = np.asarray(seq.timestamps, dtype=float)
-    idx = [INDEX[j] for j in ("left_hip", "right_hip", "left_knee", "right_knee", "left_foot", "right_foot")]
-    finite_t = np.isfinite(t)
-    keep &= np.all(np.isfinite(p[:, idx]), axis=(1, 2)) & finite_t
+    feet = seq.reference_feet
+    y = (seq.positions[:, [INDEX["left_foot"], INDEX["right_foot"]], 1] if feet is None else feet[:, :, 1])
+    keep = seq.valid & seq.tracked & np.isfinite(t) & np.all(np.isfinite(y), axis=1)
     if keep.sum() < 2:
-        return np.zeros(0), np.zeros(0)
-    t, p = t[keep] - t[finite_t][0], p[keep]          # from the first frame, as ReplaySource plays it
-    lateral = p[:, INDEX["left_hip"]] - p[:, INDEX["right_hip"]]
-    fwd = np.stack([lateral[:, 2], np.zeros(len(p)), -lateral[:, 0]], axis=1)     # up x lateral
-    fwd /= np.maximum(np.linalg.norm(fwd, axis=1, keepdims=True), 1e-9)
-    fwd = np.where(fwd[:, 2:3] > 0, -fwd, fwd)                                   # toward the sensor (-Z)
-    knee = np.stack([np.einsum("ij,ij->i", p[:, INDEX[f"{s}_knee"]] - p[:, INDEX[f"{s}_hip"]], fwd)
-                     for s in ("left", "right")], axis=1)
-    ankle = p[:, [INDEX["left_foot"], INDEX["right_foot"]], 1]
-    dk, da = knee[:, 0] - knee[:, 1], ankle[:, 0] - ankle[:, 1]
-    stand = t < t[0] + REF_STANDING_S
-    s = np.maximum(np.abs(dk - np.median(dk[stand])), np.abs(da - np.median(da[stand])))
-    return t, median_filter(s, REF_SMOOTH, mode="nearest")
+        return np.zeros(0), np.zeros((0, 2))
+    t0 = t[np.isfinite(t)][0]
+    y = y[keep]
+    return t[keep] - t0, y - np.percentile(y, REF_PERCENTILE, axis=0)
 
 
-def _lift_threshold(s: np.ndarray) -> float:
-    return max(REF_FRACTION * float(np.percentile(s, 95)), REF_FLOOR)
+def _lift_frames(h: np.ndarray) -> np.ndarray:
+    """(F, 2) bool: frames that begin a lift of each foot (REF_LIFT above its level on
+    REF_LIFT_FRAMES consecutive frames) or continue one."""
+    up = h >= REF_LIFT
+    run = up.copy()
+    for k in range(1, REF_LIFT_FRAMES):        # a handful of shifted ANDs, once per recording
+        run[:-k] &= up[k:]
+        run[-k:] = False
+    return run
 
 
 def first_lift(seq: FrameSequence) -> float:
-    """Reference time of the user's first foot lift (s from the first frame): the first frame
-    whose stepping signal exceeds max(0.3 x its 95th percentile, 2 cm). NaN if it never does."""
-    t, s = stepping_signal(seq)
-    if not len(s):
+    """SPEC §4's first lift: the earliest frame at which either raw foot joint is REF_LIFT (4 cm) or
+    more above its own 10th-percentile height on two consecutive frames (s from the first frame);
+    NaN if neither ever is."""
+    t, h = reference_foot_heights(seq)
+    if not len(t):
         return float("nan")
-    above = np.flatnonzero(s > _lift_threshold(s))
-    return float(t[above[0]]) if len(above) else float("nan")
+    lifts = np.flatnonzero(_lift_frames(h).any(axis=1))
+    return float(t[lifts[0]]) if len(lifts) else float("nan")
 
 
 def last_landing(seq: FrameSequence) -> float:
-    """Reference time of the user's last landing: the last frame at which the stepping signal falls
-    back under the first_lift threshold. NaN if it never rises, or is still up at the end."""
-    t, s = stepping_signal(seq)
-    if not len(s):
+    """SPEC §4's last landing: after each foot's last lift, the first frame at which that foot is
+    back within REF_LANDED (1.5 cm) of its level; the later of the two feet (s). A foot that never
+    lifts does not count; NaN if neither lifts, or a lifted foot never comes back down."""
+    t, h = reference_foot_heights(seq)
+    if not len(t):
         return float("nan")
-    up = s > _lift_threshold(s)
-    falls = np.flatnonzero(up[:-1] & ~up[1:])
-    if not len(falls) or up[-1]:
-        return float("nan")
-    return float(t[falls[-1] + 1])
+    lifts = _lift_frames(h)
+    out = float("nan")
+    for f in range(2):
+        starts = np.flatnonzero(lifts[:, f])
+        if not len(starts):
+            continue
+        after = np.flatnonzero(h[starts[-1]:, f] <= REF_LANDED)
+        if not len(after):
+            return float("nan")
+        land = float(t[starts[-1] + after[0]])
+        out = land if not np.isfinite(out) else max(out, land)
+    return out
 
 
 # --------------------------------------------------------------------------------------------
@@ -286,13 +283,45 @@ STILL_ACTIONS = ("Wave-your-hand", "Raise-your-hand", "Point-at-the-camera", "Si
                  "Punch", "Bow", "Put-your-hands-on-your-hips-and-twist", "Touch-your-toes")
 HARD_ACTIONS = ("Bend-your-knee-while-raising-your-leg", "Lift-your-leg-to-one-side", "Kick-a-ball",
                 "Do-a-forward-lunge", "Jump", "Do-two-jumping-jacks")
-CATEGORIES = {"walking": WALKING_ACTIONS, "still": STILL_ACTIONS, "hard": HARD_ACTIONS}
+# Kinder-Gator's other 39 actions (kinder-gator-dev-wide), every one a negative: those that move the
+# legs (a knee bend, leg lifts, kicks, a jump, the letters made with the whole body, throws with a
+# step, leaning onto one leg) and those that do not (arms, drawing in the air, miming)
+WIDE_LEG_ACTIONS = (
+    "Bend-your-other-knee-while-raising-your-leg", "Lift-your-leg-to-the-other-side", "Jump-as-high-as-you-can",
+    "Kick-a-ball-as-far-as-you-can", "Kick-a-ball-as-far-as-you-can-with-the-other-leg",
+    "Kick-a-ball-with-the-other-leg", *(f"Make-the-letter-{c}" for c in "ACKMPTXY"),
+    "Throw-a-ball-", "Throw-a-ball-as-far-as-you-can", "Throw-a-ball-as-far-as-you-can-with-the-other-arm",
+    "Throw-a-ball-with-your-other-arm", "Put-your-hands-on-your-hips-and-lean-to-the-side",
+    "Put-your-hands-on-your-hips-and-lean-to-the-other-side")
+WIDE_STILL_ACTIONS = (
+    "Raise-your-other-hand", "Wave-your-other-hand", "Raise-your-arm-to-one-side", "Raise-your-arm-to-the-other-side",
+    *(f"Draw-a-{s}" for s in ("circle", "square", "triangle")), *(f"Draw-the-letter-{c}" for c in "ACKMX"),
+    "Fly-like-a-bird", "Fly-like-an-airplane", "Push-an-imaginary-button-in-front-of-you",
+    "Signal-someone-to-come-here", "Swim", "Swipe-across-an-imaginary-screen-in-front-of-you-from-left-to-right",
+    "Swipe-across-an-imaginary-screen-in-front-of-you-from-right-to-left")
+# MSR Action3D's 20 actions (Li et al. 2010); a16 jogging (in place) is the one positive
+MSR_ACTIONS = ("high arm wave", "horizontal arm wave", "hammer", "hand catch", "forward punch", "high throw",
+               "draw x", "draw tick", "draw circle", "hand clap", "two hand wave", "side boxing", "bend",
+               "forward kick", "side kick", "jogging", "tennis swing", "tennis serve", "golf swing",
+               "pick up and throw")
+MSR_JOGGING = "msr-a16-jogging"
+CATEGORIES = {"walking": WALKING_ACTIONS, "msr-jog": (MSR_JOGGING,), "still": STILL_ACTIONS, "hard": HARD_ACTIONS,
+              "wide-still": WIDE_STILL_ACTIONS, "wide-legs": WIDE_LEG_ACTIONS}
+POSITIVE = ("walking", "msr-jog")           # the categories in which the character should move
+NEGATIVE = ("still", "hard", "wide-still", "wide-legs", "msr-other")     # ... and those in which it must not
 # the issue's targets (docs/evaluation.md)
-TARGET_DETECTION = 0.95
-TARGET_LATENCY_S = 0.8
-TARGET_HARD_FALSE = 0.10
+TARGET_DETECTION = 0.98
+TARGET_LATENCY_S = 0.45
+TARGET_STOP_S = 0.35
+TARGET_HARD_FALSE = 0.03
+TARGET_WIDE_STILL_FALSE = 0.01
+TARGET_WIDE_LEGS_FALSE = 0.05
+TARGET_FALSE_START_S = 0.5
+TARGET_MSR_DETECTION = 0.80
+TARGET_MSR_FALSE = 0.02
 
 _KG_NAME = re.compile(r"^POSE-(?P<participant>p\d+)_(?P<take>\d+)-(?P<action>.+)-(?P<stamp>\d+)\.csv$", re.I)
+_MSR_NAME = re.compile(r"^a(?P<action>\d\d)_s(?P<subject>\d\d)_e(?P<take>\d\d)_skeleton3D\.txt$", re.I)
 
 
 def label_kinder_gator(path: str | Path) -> tuple[str, str] | None:
@@ -301,12 +330,30 @@ def label_kinder_gator(path: str | Path) -> tuple[str, str] | None:
     return (m["participant"], m["action"]) if m else None
 
 
+def label_msr(path: str | Path) -> tuple[str, str] | None:
+    """(participant, action) from an MSR Action3D file name: a16_s02_e01_skeleton3D.txt ->
+    ("msr-s02", "msr-a16-jogging"). MSR's subjects are named apart from Kinder-Gator's participants."""
+    m = _MSR_NAME.match(Path(path).name)
+    if not m or not 1 <= int(m["action"]) <= len(MSR_ACTIONS):
+        return None
+    name = MSR_ACTIONS[int(m["action"]) - 1].replace(" ", "-")
+    return f"msr-s{m['subject']}", f"msr-a{m['action']}-{name}"
+
+
+def label_recording(path: str | Path) -> tuple[str, str] | None:
+    """(participant, action) of a labelled recording of either dataset the evaluation knows."""
+    return label_kinder_gator(path) or label_msr(path)
+
+
 def category(action: str) -> str:
-    """"walking", "still" (no forward motion allowed), "hard" (at most 10%) or "other"."""
+    """"walking" (Kinder-Gator's walking and running in place), "msr-jog" (MSR's jogging in place),
+    "still" / "wide-still" (no forward motion allowed), "hard" / "wide-legs" (the legs move: a few
+    percent at most), "msr-other" (MSR's other actions) or "other" (not in the issue's lists: the
+    imaginary ladder's alternating knee lifts, walking in place to the recogniser)."""
     for name, actions in CATEGORIES.items():
         if action in actions:
             return name
-    return "other"
+    return "msr-other" if action.startswith("msr-") else "other"
 
 
 @dataclass(frozen=True, eq=False)
@@ -346,6 +393,11 @@ class Outcome:
         return float(sum(i.end - i.start for i in self.analysis.intervals))
 
     @property
+    def longest_s(self) -> float:
+        """The longest span of forward motion (s); 0 without any."""
+        return float(max((i.end - i.start for i in self.analysis.intervals), default=0.0))
+
+    @property
     def run_fraction(self) -> float:
         """Fraction of the moving time driven by run_in_place."""
         total = self.moving_s
@@ -358,20 +410,54 @@ def _analyze_job(job: tuple[str, dict]) -> Analysis:
     return analyze_file(path, config_for(table))
 
 
+def run_jobs(fn: Callable[[Any], Any], work: Sequence[Any], jobs: int = 1,
+             progress: Callable[[int, int], None] | None = None) -> list:
+    """[fn(w) for w in work], on `jobs` worker processes when jobs > 1, in input order whatever
+    order they finish in; progress(done, total) after each one."""
+    total = len(work)
+    if jobs <= 1 or total <= 1:
+        out = []
+        for i, w in enumerate(work):
+            out.append(fn(w))
+            if progress is not None:
+                progress(i + 1, total)
+        return out
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    results: list[Any] = [None] * total
+    with ProcessPoolExecutor(max_workers=min(jobs, total)) as pool:
+        futures = {pool.submit(fn, w): i for i, w in enumerate(work)}
+        for done, fut in enumerate(as_completed(futures), start=1):
+            results[futures[fut]] = fut.result()
+            if progress is not None:
+                progress(done, total)
+    return results
+
+
 def evaluate(paths: Iterable[str | Path], mode: str | dict = "adaptive", jobs: int = 1,
-             labeller: Callable[[str | Path], tuple[str, str] | None] = label_kinder_gator) -> list[Outcome]:
-    """Analyze every labelled recording (files the labeller does not recognise are skipped)."""
+             labeller: Callable[[str | Path], tuple[str, str] | None] = label_recording,
+             verifiers: dict[str, str] | None = None,
+             progress: Callable[[int, int], None] | None = None) -> list[Outcome]:
+    """Analyze every labelled recording (files the labeller does not recognise are skipped), in
+    input order. verifiers: {participant: verifier file}: each participant's recordings run with
+    their own (walk.verifier), e.g. one fitted without them (cross-validation)."""
     labelled = [(str(p), lab) for p in paths if (lab := labeller(p)) is not None]
     table = MODES[mode] if isinstance(mode, str) else mode
-    work = [(p, table) for p, _ in labelled]
-    if jobs > 1 and len(work) > 1:
-        from concurrent.futures import ProcessPoolExecutor
 
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            analyses = list(pool.map(_analyze_job, work, chunksize=2))
-    else:
-        analyses = [_analyze_job(w) for w in work]
+    def job(path: str, participant: str) -> tuple[str, dict]:
+        if verifiers is None:
+            return path, table
+        return path, _merge(table, {"walk": {"verifier": str(verifiers[participant])}})
+
+    analyses = run_jobs(_analyze_job, [job(p, lab[0]) for p, lab in labelled], jobs, progress)
     return [Outcome(p, lab[0], lab[1], category(lab[1]), a) for (p, lab), a in zip(labelled, analyses, strict=True)]
+
+
+def _merge(table: dict, extra: dict) -> dict:
+    out = {k: dict(v) for k, v in table.items()}
+    for k, v in extra.items():
+        out.setdefault(k, {}).update(v)
+    return out
 
 
 @dataclass(frozen=True)
@@ -399,11 +485,13 @@ def _nanmedian(x: list[float]) -> float:
     return float(np.median(x)) if x else float("nan")
 
 
+_ORDER = [*WALKING_ACTIONS, MSR_JOGGING, *STILL_ACTIONS, *HARD_ACTIONS, *WIDE_STILL_ACTIONS, *WIDE_LEG_ACTIONS]
+
+
 def action_rows(outcomes: Sequence[Outcome]) -> list[ActionRow]:
     """Per action: recordings, how many navigated, start latency (median, max), stop latency
     (median), mean target speed while moving (over recordings that moved), time share of running."""
-    order = [*WALKING_ACTIONS, *STILL_ACTIONS, *HARD_ACTIONS]
-    actions = sorted({o.action for o in outcomes}, key=lambda a: (order.index(a) if a in order else len(order), a))
+    actions = sorted({o.action for o in outcomes}, key=lambda a: (_ORDER.index(a) if a in _ORDER else len(_ORDER), a))
     rows = []
     for a in actions:
         group = [o for o in outcomes if o.action == a]
@@ -420,35 +508,52 @@ def action_rows(outcomes: Sequence[Outcome]) -> list[ActionRow]:
 
 
 @dataclass(frozen=True)
+class Count:
+    """k of n recordings."""
+
+    k: int
+    n: int
+
+    @property
+    def rate(self) -> float:
+        return self.k / self.n if self.n else float("nan")
+
+    def __str__(self) -> str:
+        return f"{self.k}/{self.n}" + (f" ({100 * self.rate:.1f}%)" if self.n else "")
+
+
+@dataclass(frozen=True)
 class Summary:
-    """The issue's targets, measured."""
+    """The recognition issue's figures, measured over one set of outcomes (SPEC §4's definitions)."""
 
-    walking: int
-    walking_navigated: int
-    latency_median: float
-    still: int
-    still_false: int
-    hard: int
-    hard_false: int
-    other: int
-    other_navigated: int
-    faster: int              # participants whose "as fast as you can" asked for more speed (walk, run)
-    participants: int
+    detected: Count                          # Kinder-Gator walking / running in place that moved
+    per_participant: dict[str, Count]        # ... per participant
+    msr_detected: Count                      # MSR jogging in place that moved
+    still: Count                             # false starts: Kinder-Gator no-motion actions
+    hard: Count                              # ... the hard actions
+    wide_still: Count                        # ... the wide set's no-motion actions
+    wide_legs: Count                         # ... the wide set's actions with the legs
+    msr_other: Count                         # ... MSR's other actions
+    other: Count                             # not in the lists (the ladder): moved
+    longest_false_start: float               # s, the longest span of forward motion in any negative
+    latency_median: float                    # s, start latency after the first lift (Kinder-Gator walking)
+    latency_p90: float
+    stop_median: float                       # s, stop latency after the last landing
+    stops: int                               # recordings whose stop was measurable
+    faster: int                              # participant-gait pairs where "as fast as you can" asked for more
+    pairs: int
+    faster_participants: tuple[str, ...]     # participants for whom it did in every gait
 
     @property
-    def detection(self) -> float:
-        return self.walking_navigated / self.walking if self.walking else float("nan")
-
-    @property
-    def hard_rate(self) -> float:
-        return self.hard_false / self.hard if self.hard else float("nan")
+    def participants(self) -> int:
+        return len(self.per_participant)
 
 
 def fast_vs_normal(outcomes: Sequence[Outcome]) -> dict[str, dict[str, tuple[float, float]]]:
     """Per participant, per gait: (normal, as fast as you can) mean target speed (NaN if absent)."""
     out: dict[str, dict[str, tuple[float, float]]] = {}
     speed = {(o.participant, o.action): o.analysis.mean_target_speed_mps for o in outcomes}
-    for p in sorted({o.participant for o in outcomes}):
+    for p in sorted({o.participant for o in outcomes if o.category == "walking"}):
         out[p] = {}
         for gait, base in (("walk", "Walk-in-place"), ("run", "Run-in-place")):
             out[p][gait] = (speed.get((p, base), float("nan")),
@@ -456,18 +561,30 @@ def fast_vs_normal(outcomes: Sequence[Outcome]) -> dict[str, dict[str, tuple[flo
     return out
 
 
+def _count(outcomes: Sequence[Outcome], cat: str) -> Count:
+    group = [o for o in outcomes if o.category == cat]
+    return Count(sum(o.navigated for o in group), len(group))
+
+
 def summarize(outcomes: Sequence[Outcome]) -> Summary:
-    by = {c: [o for o in outcomes if o.category == c] for c in ("walking", "still", "hard", "other")}
+    walking = [o for o in outcomes if o.category == "walking"]
+    lat = [o.start_latency for o in walking if o.navigated and np.isfinite(o.start_latency)]
+    stops = [o.stop_latency for o in walking if np.isfinite(o.stop_latency)]
     fvn = fast_vs_normal(outcomes)
-    faster = sum(1 for p in fvn.values() for n, f in p.values() if np.isfinite(n) and np.isfinite(f) and f > n)
-    pairs = sum(1 for p in fvn.values() for n, f in p.values() if np.isfinite(n) and np.isfinite(f))
+    measured = {p: [(n, f) for n, f in g.values() if np.isfinite(n) and np.isfinite(f)] for p, g in fvn.items()}
+    negatives = [o for o in outcomes if o.category in NEGATIVE]
+    per = {p: Count(sum(o.navigated for o in walking if o.participant == p),
+                    sum(1 for o in walking if o.participant == p)) for p in sorted({o.participant for o in walking})}
     return Summary(
-        walking=len(by["walking"]), walking_navigated=sum(o.navigated for o in by["walking"]),
-        latency_median=_nanmedian([o.start_latency for o in by["walking"] if o.navigated]),
-        still=len(by["still"]), still_false=sum(o.navigated for o in by["still"]),
-        hard=len(by["hard"]), hard_false=sum(o.navigated for o in by["hard"]),
-        other=len(by["other"]), other_navigated=sum(o.navigated for o in by["other"]),
-        faster=faster, participants=pairs)
+        detected=_count(outcomes, "walking"), per_participant=per, msr_detected=_count(outcomes, "msr-jog"),
+        still=_count(outcomes, "still"), hard=_count(outcomes, "hard"), wide_still=_count(outcomes, "wide-still"),
+        wide_legs=_count(outcomes, "wide-legs"), msr_other=_count(outcomes, "msr-other"),
+        other=_count(outcomes, "other"),
+        longest_false_start=max((o.longest_s for o in negatives), default=0.0),
+        latency_median=_nanmedian(lat), latency_p90=float(np.percentile(lat, 90)) if lat else float("nan"),
+        stop_median=_nanmedian(stops), stops=len(stops),
+        faster=sum(f > n for v in measured.values() for n, f in v), pairs=sum(len(v) for v in measured.values()),
+        faster_participants=tuple(p for p, v in measured.items() if v and all(f > n for n, f in v)))
 
 
 # --------------------------------------------------------------------------------------------
@@ -490,6 +607,10 @@ def table(headers: list[str], rows: list[list[str]], markdown: bool) -> str:
                      + [fmt.format(*r) for r in rows])
 
 
+_KIND = {"walking": "walk", "msr-jog": "jog (MSR)", "still": "no motion", "hard": "hard",
+         "wide-still": "no motion (wide)", "wide-legs": "legs (wide)", "msr-other": "MSR other", "other": "other"}
+
+
 def action_table(outcomes: Sequence[Outcome], markdown: bool = False) -> str:
     """The per-action table (detection rate / false starts, latencies, mean speed)."""
     headers = ["action", "kind", "navigated", "start latency s (median / max)", "stop latency s",
@@ -497,31 +618,55 @@ def action_table(outcomes: Sequence[Outcome], markdown: bool = False) -> str:
     rows = []
     for r in action_rows(outcomes):
         nav = f"{r.navigated}/{r.n}"
-        if r.category == "walking":
+        positive = r.category in POSITIVE
+        if positive:
             nav += f" ({100 * r.rate:.0f}%)"
         elif r.navigated:
             nav += " (" + ", ".join(r.participants) + ")"
-        lat = f"{_f(r.latency_median)} / {_f(r.latency_max)}" if r.category == "walking" else "-"
-        rows.append([r.action, {"walking": "walk", "still": "no motion", "hard": "hard", "other": "other"}[r.category],
-                     nav, lat, _f(r.stop_median) if r.category == "walking" else "-", _f(r.mean_speed),
-                     _f(r.run_fraction, ".0%") if r.category == "walking" else "-"])
+        lat = f"{_f(r.latency_median)} / {_f(r.latency_max)}" if positive else "-"
+        rows.append([r.action, _KIND[r.category], nav, lat, _f(r.stop_median) if positive else "-", _f(r.mean_speed),
+                     _f(r.run_fraction, ".0%") if positive else "-"])
     return table(headers, rows, markdown)
+
+
+def target_rows(s: Summary) -> list[tuple[str, str, str, bool]]:
+    """(measure, measured, target, met) for each of the recognition issue's targets that the outcomes
+    have recordings for."""
+    rows: list[tuple[str, str, str, bool]] = []
+    if s.detected.n:
+        worst = min(s.per_participant.items(), key=lambda kv: kv[1].rate)
+        rows.append(("walking/running in place detected", f"{s.detected}; lowest {worst[0]} {worst[1].k}/{worst[1].n}",
+                     f">= {100 * TARGET_DETECTION:.0f}%, every participant",
+                     all(c.rate >= TARGET_DETECTION for c in s.per_participant.values())))
+    for name, c, limit in (("false starts, no-motion actions", s.still, 0.0),
+                           ("false starts, hard actions", s.hard, TARGET_HARD_FALSE),
+                           ("false starts, wide no-motion actions", s.wide_still, TARGET_WIDE_STILL_FALSE),
+                           ("false starts, wide actions with the legs", s.wide_legs, TARGET_WIDE_LEGS_FALSE),
+                           ("false starts, MSR's other actions", s.msr_other, TARGET_MSR_FALSE)):
+        if c.n:
+            rows.append((name, str(c), "0" if limit == 0 else f"<= {100 * limit:.0f}%", c.rate <= limit + 1e-12))
+    if any(c.n for c in (s.still, s.hard, s.wide_still, s.wide_legs, s.msr_other)):
+        rows.append(("longest false start", f"{s.longest_false_start:.2f} s", f"<= {TARGET_FALSE_START_S} s",
+                     s.longest_false_start <= TARGET_FALSE_START_S))
+    if s.detected.n:
+        rows.append(("start latency after the first foot lift (median)",
+                     f"{_f(s.latency_median)} s (90th pct {_f(s.latency_p90)} s)", f"<= {TARGET_LATENCY_S} s",
+                     s.latency_median <= TARGET_LATENCY_S))
+        rows.append(("stop latency after the last landing (median)", f"{_f(s.stop_median)} s over {s.stops}",
+                     f"<= {TARGET_STOP_S} s", s.stop_median <= TARGET_STOP_S))
+    if s.msr_detected.n:
+        rows.append(("MSR jogging in place detected", str(s.msr_detected), f">= {100 * TARGET_MSR_DETECTION:.0f}%",
+                     s.msr_detected.rate >= TARGET_MSR_DETECTION))
+    if s.pairs:
+        rows.append(("faster stepping asks for more speed", f"{len(s.faster_participants)} of {s.participants} "
+                     f"participants ({s.faster}/{s.pairs} participant-gait pairs)", "every participant",
+                     len(s.faster_participants) == s.participants))
+    return rows
 
 
 def summary_lines(s: Summary) -> list[str]:
     ok = lambda b: "yes" if b else "NO"   # noqa: E731
-    return [
-        f"walking/running in place navigated: {s.walking_navigated}/{s.walking} ({100 * s.detection:.0f}%; "
-        f"target >= {100 * TARGET_DETECTION:.0f}%: {ok(s.detection >= TARGET_DETECTION)})",
-        f"median start latency after the first foot lift: {_f(s.latency_median)} s "
-        f"(target <= {TARGET_LATENCY_S} s: {ok(s.latency_median <= TARGET_LATENCY_S)})",
-        f"no-motion actions with any forward motion: {s.still_false}/{s.still} (target 0: {ok(s.still_false == 0)})",
-        f"hard cases with any forward motion: {s.hard_false}/{s.hard} ({100 * s.hard_rate:.0f}%; "
-        f"target <= {100 * TARGET_HARD_FALSE:.0f}%: {ok(s.hard_rate <= TARGET_HARD_FALSE)})",
-        f"other actions (not in the issue's lists) that navigated: {s.other_navigated}/{s.other}",
-        f"'as fast as you can' asked for more speed than normal stepping: {s.faster}/{s.participants} "
-        "participant-gait pairs",
-    ]
+    return [f"{m}: {v} (target {t}: {ok(met)})" for m, v, t, met in target_rows(s)]
 
 
 def speed_table(outcomes: Sequence[Outcome], markdown: bool = False) -> str:
@@ -532,11 +677,14 @@ def speed_table(outcomes: Sequence[Outcome], markdown: bool = False) -> str:
 
 
 def format_text(results: dict[str, list[Outcome]]) -> str:
-    """The plain-text report of `wipnav eval`: per mode, the action table and the targets."""
+    """The plain-text report of `wipnav eval`: per run (mode, or mode and cross-validation), the
+    action table and the targets."""
     parts = []
-    for mode, outcomes in results.items():
-        parts += [f"== {mode} ({len(outcomes)} recordings)", action_table(outcomes), "",
-                  *summary_lines(summarize(outcomes)), "", speed_table(outcomes), ""]
+    for name, outcomes in results.items():
+        parts += [f"== {name} ({len(outcomes)} recordings)", action_table(outcomes), "",
+                  *summary_lines(summarize(outcomes)), ""]
+        if any(o.category == "walking" for o in outcomes):
+            parts += [speed_table(outcomes), ""]
     return "\n".join(parts)
 
 
@@ -545,6 +693,7 @@ def outcomes_json(outcomes: Sequence[Outcome]) -> list[dict]:
              "start_latency_s": None if not np.isfinite(o.start_latency) else round(o.start_latency, 4),
              "stop_latency_s": None if not np.isfinite(o.stop_latency) else round(o.stop_latency, 4),
              "first_lift_s": None if not np.isfinite(o.analysis.first_lift) else round(o.analysis.first_lift, 4),
+             "last_landing_s": None if not np.isfinite(o.analysis.last_landing) else round(o.analysis.last_landing, 4),
              **o.analysis.to_json()} for o in outcomes]
 
 

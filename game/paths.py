@@ -7,6 +7,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 ASSETS = ROOT / "assets"
+# the shipped walk verifier (game.motion.verifier; refit with `wipnav fit-recogniser`)
+VERIFIER = ASSETS / "recogniser" / "walk-verifier.json"
 
 
 def cache_dir() -> Path:

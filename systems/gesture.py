@@ -36,10 +36,12 @@ from game.config import RunSettings  # noqa: TC001 (constructor annotation)
 from game.motion import contact as ct
 from game.motion import gesture as gs
 from game.motion import splice as sp
+from game.motion import verifier as vf
 
 HISTORY_LIMIT = 512    # events kept in Gestures.history
 NO_FEET = np.zeros(2, dtype=bool)    # (read, never written: no landings or lift-offs this tick)
 NO_TRAVEL = np.zeros(2)
+NO_ANGLES = np.full((2, 3), np.nan)
 
 
 @dataclass
@@ -127,18 +129,23 @@ def footwork(view: GestureView, lift_source: str, fresh: bool) -> gs.Footwork:
 
     A tick without a fresh frame carries no contact events (landings, lift-offs). `lost_for` is the
     longer of the time since the user was last tracked and the time the sensor has been frozen
-    (bit-identical frames): a stalled sensor must not keep the character walking.
+    (bit-identical frames): a stalled sensor must not keep the character walking. The joint angles
+    of the verifier's cues are the sensor skeleton's (verifier.body_angles).
     """
     c = view.contact
     joints = _cue_joints(esper.component_for_entity(view.entity, Character),
                          esper.component_for_entity(view.entity, Skeleton))
     kl, kr, fl, fr, root, top = view.puppet.positions.take(joints, axis=0).tolist()   # (take: ~0.6 us less)
     yaw, flexion, tilt = gs.pose_cues(view.puppet.global_rotations[0].tolist(), (kl, kr), (fl, fr), root, top)
+    frame = view.sensor.frame
+    angles, pitch = vf.body_angles(frame.positions) if frame is not None else (NO_ANGLES, 0.0)
     return gs.footwork_of(
         t=view.t, in_contact=c.in_contact, landed=c.landed if fresh else NO_FEET,
         lifted=c.lifted if fresh else NO_FEET, lift=c.lift if lift_source == "knee" else c.height,
         height=c.height, feet=c.feet, travel=c.travel if fresh else NO_TRAVEL, flexion=np.array(flexion),
-        flight=bool(c.flight), yaw=yaw, tilt=tilt, lost_for=lost_for(view.sensor), trusted=bool(c.trusted))
+        flight=bool(c.flight), yaw=yaw, tilt=tilt, lost_for=lost_for(view.sensor), trusted=bool(c.trusted),
+        knee=c.knee, root=np.array(root), facing=np.array([math.sin(yaw), 0.0, math.cos(yaw)]), angles=angles,
+        pitch=pitch)
 
 
 def lost_for(sensor: SensorInput) -> float:
@@ -178,7 +185,10 @@ class WalkInPlaceSystem(GestureSystem):
             stepping.target_speed = stepping.brake * in_step_speed(view, "walk", stepping.cadence, wanted)
         else:
             stepping.target_speed = 0.0         # not walking: no speed is asked for
-        if w.event == "start":
+        if w.event == "start" and w.last_step is not None and w.last_step.t == view.t:
+            # started on a landing (the verified rule's "land" DP, the "step" rule): it is a step too
+            self.emit(view, "start", foot=gs.FOOT_NAMES[w.last_step.foot], cadence=stepping.cadence)
+        elif w.event == "start":
             self.emit(view, "start", cadence=stepping.cadence)
         elif w.event == "step":
             self.emit(view, "step", foot=gs.FOOT_NAMES[w.last_step.foot], cadence=stepping.cadence)
@@ -186,7 +196,7 @@ class WalkInPlaceSystem(GestureSystem):
             self.emit(view, "stop", reason=w.event[5:])
         if w.phase == "walking":
             self.set_active(view, GestureActivity(True, "walk", stepping.target_speed, stepping.cadence,
-                                                  w.started_t, self.precedence))
+                                                  w.started_t, self.precedence, stepping.brake))
         else:
             self.set_active(view, None)
 
@@ -344,6 +354,7 @@ class RunInPlaceSystem(GestureSystem):
             stepping = esper.component_for_entity(view.entity, Stepping)
             wanted = gs.speed_from_cadence(walk.cadence, stepping.user_height, "run")
             speed = stepping.brake * in_step_speed(view, "run", walk.cadence, wanted)
-            self.set_active(view, GestureActivity(True, "run", speed, walk.cadence, walk.since, self.precedence))
+            self.set_active(view, GestureActivity(True, "run", speed, walk.cadence, walk.since, self.precedence,
+                                                  stepping.brake))
         else:
             self.set_active(view, None)

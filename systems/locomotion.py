@@ -6,8 +6,9 @@ Writes: Locomotion, Pose (root position and rotation in the world).
 Walking (Gait.weight > 0): the heading turns at the rate the selected mapping asks for (the user's
 body angle, Fig. 7: "absolute" offset or "rate" with a dead zone); the blended clip's root motion of
 this tick, expressed in its own heading frame, is rotated onto the character's heading (Fig. 6),
-scaled by the transition weight and moved through the level (Level.move stops or slides the disc
-at obstacles: it never passes through one). The pelvis is placed relative to that heading frame.
+scaled by the transition weight (and the quick stop's brake, Navigation.brake) and moved through
+the level (Level.move stops or slides the disc at obstacles: it never passes through one). The
+pelvis is placed relative to that heading frame.
 Puppetry: the character stays where it is and shows the live pose, the puppet's character space
 carried by frame_yaw. In between, the two placements are blended by the transition weight. While
 navigating, a probe step along the heading tells whether an obstacle blocks the way
@@ -79,7 +80,12 @@ class LocomotionSystem(esper.Processor):
                 loc.heading = lm.idle_heading(loc.frame_yaw, loc.facing, s)
             dx, _, dz = gait.root_delta.tolist()
             dx, dz = lm.clip_delta_to_world_floats(dx, dz, heading0)
-            disp = [w * dx, w * 0.0, w * dz]
+            # the quick stop's brake slows the root with the user seen to stand still (the legs go on
+            # stepping, the stance foot locked): the character halts as the user does
+            if nav.active:
+                loc.brake = nav.brake if loc.state != "puppetry" else 1.0
+            b = w * loc.brake
+            disp = [b * dx, 0.0, b * dz]
         else:
             loc.turn_rate = 0.0
             if nav.active and loc.blocked and s.heading_mode == "rate":

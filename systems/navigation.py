@@ -2,7 +2,8 @@
 
 Reads: Gestures.  Writes: Navigation.
 The active locomotion gesture with the highest precedence wins (running beats walking); the
-user's landings of this tick (walk_in_place "step"/"start" events) are passed on for step sync.
+user's landings of this tick (walk_in_place "step" events, and a "start" on a landing) are passed
+on for step sync.
 """
 
 from __future__ import annotations
@@ -30,12 +31,13 @@ class NavigationSystem(esper.Processor):
             best = choose(gestures.active)
             if best is None:
                 nav.gesture, nav.gait, nav.target_speed, nav.cadence = "", "", 0.0, 0.0
-                nav.since = float("nan")
+                nav.since, nav.brake = float("nan"), 1.0
             else:
                 name, act = best
                 if not nav.gesture:
                     nav.since = act.since
                 nav.gesture, nav.gait, nav.target_speed, nav.cadence = name, act.gait, act.speed, act.cadence
+                nav.brake = act.brake
             for ev in gestures.events:
-                if ev.name == "walk_in_place" and ev.kind == "step" and "foot" in ev.data:
+                if ev.name == "walk_in_place" and ev.kind in ("step", "start") and "foot" in ev.data:
                     nav.landed = 0 if ev.data["foot"] == "left" else 1

@@ -1,34 +1,70 @@
-"""`wipnav eval`: `wipnav analyze` over a folder of labelled recordings, tabulated per action."""
+"""`wipnav eval`: `wipnav analyze` over folders of labelled recordings, tabulated per action, and
+cross-validated by participant."""
 
 from __future__ import annotations
 
 import argparse  # noqa: TC003 (used at run time by the CLI)
 
-HELP = "evaluate walking-in-place recognition on a folder of labelled recordings (Kinder-Gator)"
+HELP = "evaluate walking-in-place recognition on folders of labelled recordings (Kinder-Gator, MSR Action3D)"
 DESCRIPTION = """\
-Every recording under DIR whose file name carries its action (Kinder-Gator:
-POSE-<participant>_<take>-<Action>-<stamp>.csv) is run through the whole pipeline. Per action:
-how many recordings made the character move forward (detection rate for walking/running in
-place, false starts for the rest), the start latency from the first foot lift (a reference
-taken from the raw sensor joints, independent of the recogniser: docs/evaluation.md), the stop
-latency from the last landing, the mean target speed while moving, and the share of running.
-Then the issue's targets, checked. --mode both (default) does it for the adaptive contact mode
-and for the paper's rule (faithful contacts + start on the second landing).
+Every recording under the folders whose file name carries its action (Kinder-Gator:
+POSE-<participant>_<take>-<Action>-<stamp>.csv; MSR Action3D: aAA_sSS_eEE_skeleton3D.txt) is run
+through the whole pipeline. Per action: how many recordings made the character move forward
+(detection for walking/running/jogging in place, false starts for the rest), the start latency
+from the first foot lift and the stop latency from the last landing (SPEC §4's reference events,
+taken from the raw foot joints), the mean target speed while moving, and the share of running.
+Then the recognition issue's targets, checked.
+
+--cv participant also scores each participant's recordings with a verifier fitted without them
+(the whole fitting procedure of `wipnav fit-recogniser` rerun per participant on everybody
+else's recordings) and reports those cross-validated figures next to the shipped verifier's.
+--mode both (default) does it for the adaptive recogniser and for the paper's rule (faithful
+contacts + start on the second landing: nothing in it is fitted, so it is measured once).
 
   wipnav eval ../shared/data/kinect/kinder-gator-dev
-  wipnav eval ../shared/data/kinect/kinder-gator-dev --markdown --write docs/evaluation.md --jobs 2
+  wipnav eval ../shared/data/kinect/{kinder-gator-dev,kinder-gator-dev-wide,msr-action3d-dev} --cv participant
+  wipnav eval DIR... --cv participant --markdown --write docs/evaluation.md
 """
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("dir", metavar="DIR", help="folder of labelled recordings (searched recursively)")
+    parser.add_argument("dirs", nargs="+", metavar="DIR", help="folders of labelled recordings (searched recursively)")
     parser.add_argument("--mode", choices=("adaptive", "faithful", "both"), default="both",
                         help="contact and start rules to evaluate (default both)")
+    parser.add_argument("--cv", choices=("none", "participant"), default="none",
+                        help="participant: also cross-validate the fitted verifier by participant")
     parser.add_argument("--markdown", action="store_true",
-                        help="print the whole docs/evaluation.md (also measures the start-rule variants)")
+                        help="print the whole docs/evaluation.md (also measures the other start rules)")
     parser.add_argument("--write", metavar="PATH", default=None, help="write the report to PATH instead of stdout")
     parser.add_argument("--json", action="store_true", help="print per-recording results as JSON")
-    parser.add_argument("--jobs", type=int, default=1, metavar="N", help="worker processes (default 1)")
+    parser.add_argument("--jobs", type=int, default=0, metavar="N",
+                        help="worker processes (default: every core)")
+
+
+def labelled_recordings(dirs: list[str]) -> list:
+    """The labelled recordings under the folders, sorted; InputError for a folder that is not one
+    or a set with none."""
+    from pathlib import Path
+
+    from game import analysis as an
+    from game.errors import InputError
+
+    paths = []
+    for d in dirs:
+        root = Path(d)
+        if not root.is_dir():
+            raise InputError(d, "not a folder")
+        paths += sorted(p for p in root.rglob("*") if p.is_file() and an.label_recording(p) is not None)
+    if not paths:
+        raise InputError(" ".join(dirs), "no labelled recordings (Kinder-Gator names: POSE-p565_17-Walk-in-place-"
+                                         "....csv, MSR Action3D names: a16_s01_e01_skeleton3D.txt)")
+    return paths
+
+
+def jobs_of(args: argparse.Namespace) -> int:
+    import os
+
+    return max(1, int(args.jobs) or os.cpu_count() or 1)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -36,25 +72,28 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from game import analysis as an
-    from game.errors import InputError
+    from game.commands._progress import progress_bar
 
-    root = Path(args.dir)
-    if not root.is_dir():
-        raise InputError(args.dir, "not a folder")
-    paths = sorted(p for p in root.rglob("*") if p.is_file() and an.label_kinder_gator(p) is not None)
-    if not paths:
-        raise InputError(args.dir, "no labelled recordings (Kinder-Gator names: POSE-p565_17-Walk-in-place-....csv)")
+    paths = labelled_recordings(args.dirs)
     modes = ("adaptive", "faithful") if args.mode == "both" else (args.mode,)
-    jobs = max(1, int(args.jobs))
-    results = {m: an.evaluate(paths, m, jobs=jobs) for m in modes}
+    jobs = jobs_of(args)
+    results: dict[str, list] = {}
+    folds: dict = {}
+    with progress_bar() as bar:
+        for m in modes:
+            results[m] = an.evaluate(paths, m, jobs=jobs, progress=bar(f"{m}: recordings"))
+            if args.cv == "participant" and an.config_for(m).walk.start_rule == "verified":
+                results[f"{m}, cross-validated"], folds = cross_validated(paths, m, jobs, bar)
+        variants = {}
+        if args.markdown and "adaptive" in modes:
+            variants = {name: an.evaluate(paths, table, jobs=jobs, progress=bar(f"{name}: recordings"))
+                        for name, table in an.LATENCY_VARIANTS.items()}
     if args.json:
         text = json.dumps({m: an.outcomes_json(o) for m, o in results.items()})
     elif args.markdown:
         from game.evaluation_report import markdown_report
 
-        variants = {name: an.evaluate(paths, table, jobs=jobs) for name, table in an.LATENCY_VARIANTS.items()
-                    if table}
-        text = markdown_report(args.dir, results, variants)
+        text = markdown_report(args.dirs, results, variants, folds)
     else:
         text = an.format_text(results)
     if args.write:
@@ -62,3 +101,24 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(text)  # noqa: T201
     return 0
+
+
+def cross_validated(paths: list, mode: str, jobs: int, bar) -> tuple[list, dict]:
+    """Each participant's recordings scored by a verifier fitted on everybody else's: the
+    outcomes, and {participant: that verifier}."""
+    import tempfile
+    from pathlib import Path
+
+    from game import analysis as an
+    from game import recogniser as rc
+    from game.motion import verifier as vf
+
+    harvests = rc.harvest(paths, mode, jobs=jobs, progress=bar(f"{mode}: decision points"))
+    folds = rc.cross_validate(harvests)
+    with tempfile.TemporaryDirectory(prefix="wipnav-cv-") as tmp:
+        files = {}
+        for participant, v in folds.items():
+            files[participant] = str(Path(tmp) / f"{participant}.json")
+            vf.write_verifier(v, files[participant])
+        outcomes = an.evaluate(paths, mode, jobs=jobs, verifiers=files, progress=bar(f"{mode}: cross-validated"))
+    return outcomes, folds

@@ -39,10 +39,17 @@ from typing import Any
 import numpy as np
 
 from game.motion import kernels
+from game.motion import verifier as vf
 
 LEFT, RIGHT = 0, 1
 FOOT_NAMES = ("left", "right")
-START_RULES = ("lift", "step", "landing", "first")
+START_RULES = ("verified", "lift", "step", "landing", "first")
+# the lift DPs a verifier may be fitted at (s up, carried): two and three frames at 30 Hz. Not one:
+# a start a frame after the lift-off leaves the splice's step sync a frame more to guess (its first
+# landing came 4.5 frames before the user's, and a 15 Hz sensor has shown the lift once)
+CONFIRM_GRID = (2.0 / 30.0, 3.0 / 30.0)
+DEFAULT_VERIFIER = "default"      # the shipped verifier (game.paths.VERIFIER)
+NO_VERIFIER = "off"               # decision points measured, never acted on (for fitting)
 
 
 @dataclass(frozen=True)
@@ -50,7 +57,11 @@ class WalkSettings:
     """Tunables of walking-in-place recognition (docs/gestures.md gives the measurements).
 
     T:              the paper's window between alternate landings (s)
-    start_rule:     "lift" (default), "step", "landing" (the paper) or "first" (module docstring)
+    start_rule:     "verified" (default: the fitted verifier at decision points, game.motion.verifier),
+                    "lift", "step" (the hand rules before it), "landing" (the paper) or "first"
+                    (module docstring)
+    verifier:       "verified" rule: "default" (the shipped verifier), a path to a verifier file, or
+                    "off" (decision points measured for fitting, never started on)
     min_swing, max_swing: a step's foot-off time must lie in this range (s); on the Kinder-Gator
                     walks 95% of the swings take at most 0.57 s
     min_support:    fraction of a swing during which the other foot must carry the body (both
@@ -80,6 +91,14 @@ class WalkSettings:
                     on the Kinder-Gator walks 1.6 restarted the walk 5 times, 2.5 three times, with
                     no new false start); standing still and a held foot stop it sooner
     stand_factor, stand_min: stop when both feet stay down longer than factor x period (>= min) (s)
+    stand_fence:    instead, once three double supports of this walk are known: stop when both feet
+                    stay down beyond the upper fence of the user's own double supports (Tukey's:
+                    q3 + 1.5 IQR of the last `history` + 2, the IQR at least the two frames a
+                    measured duration may be off by), within [stand_floor, stand_min], braking from
+                    their third quartile; a user who steps briskly is seen to stop sooner than one
+                    whose feet linger
+    stand_floor:    the shortest standing deadline (s): a double support shorter than this is within a
+                    frame or two of the contact detector's own timing
     brake_after:    both feet down this long (s) starts braking: the target speed falls linearly to
                     zero at the "standing" stop, so the character does not drift on at full speed
                     (while walking in place both feet are down together for 0.07 s at the median and
@@ -89,7 +108,8 @@ class WalkSettings:
     """
 
     T: float = 2.0
-    start_rule: str = "lift"
+    start_rule: str = "verified"
+    verifier: str = DEFAULT_VERIFIER
     min_swing: float = 0.12
     max_swing: float = 0.75
     min_support: float = 0.3
@@ -108,6 +128,8 @@ class WalkSettings:
     overdue_max: float = 2.0
     stand_factor: float = 0.9
     stand_min: float = 0.45
+    stand_fence: bool = True
+    stand_floor: float = 0.1
     brake_after: float = 0.25
     lost_stop: float = 0.25
     history: int = 6
@@ -133,6 +155,12 @@ class Footwork:
     tilt:       trunk tilt from the vertical (rad)
     lost_for:   seconds since the user was last seen (or the sensor last moved)
     trusted:    False for a frame ContactSystem held (the legs' labels swapped)
+    knee:       (2,) knee travel k (Contact.knee) (m)
+    root:       (3,) the puppet's root (character space) (m)
+    facing:     (3,) the pelvis' horizontal facing
+    angles:     (2, 3) hip flexion, hip abduction, knee flexion per leg, sensor skeleton (rad)
+                (verifier.body_angles)
+    pitch:      the trunk's pitch on the sensor skeleton (rad)
     """
 
     t: float
@@ -149,6 +177,11 @@ class Footwork:
     tilt: float = 0.0
     lost_for: float = 0.0
     trusted: bool = True
+    knee: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    root: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    facing: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
+    angles: np.ndarray = field(default_factory=lambda: np.zeros((2, 3)))
+    pitch: float = 0.0
 
 
 def footwork_of(**fields: object) -> Footwork:
@@ -215,11 +248,18 @@ class WalkState:
     lifts: tuple = ()                   # ((t, foot), ...) lift-offs, newest last (cadence before landings)
     chain: tuple = ()                   # ((t_land, foot, weight), ...) alternating valid steps of the last T s
     both_down_since: float = np.nan
+    supports: tuple = ()                # recent double-support times (s): both feet down, then a lift
     started_t: float = np.nan
     last_step: Step | None = None
     t: float = np.nan
     yaw_avg: float = np.nan
     event: str = ""                     # "start", "stop:<reason>", "step" this frame, or ""
+    # the "verified" rule (game.motion.verifier):
+    cues: vf.SwingCues = field(default_factory=vf.SwingCues)
+    swing_vec: tuple = (None, None)     # per foot: (landing t, lift-off t, SWING_NAMES vector) of its last swing
+    turns: tuple = ()                   # ((t, foot), ...) every landing of the last T s (the DPs' chain)
+    fired: np.ndarray = field(default_factory=lambda: np.zeros((2, len(CONFIRM_GRID)), dtype=bool))
+    dps: tuple = ()                     # this frame's decision points: ((kind, confirm, vector, p), ...)
 
 
 # --------------------------------------------------------------------------------------------
@@ -430,20 +470,49 @@ def current_period(state: WalkState, band: float = PERIOD_BAND) -> float:
     return p if math.isfinite(p) else step_period(state.lifts, band)
 
 
-def standing_deadline(period: float, settings: WalkSettings) -> float:
-    """How long both feet may stay down before walking stops ("standing"), for a step period (s)."""
+TUKEY_K = 1.5          # Tukey's outlier fence, q3 + k IQR: a standard rule, not fitted
+# the spread a double support's measured length has at least: its two ends each fall on a sensor
+# frame (a frame either way at 30 Hz, the one frame of a 15 Hz sensor)
+SUPPORT_RESOLUTION = 2.0 / 30.0
+
+
+def support_quartiles(supports: tuple) -> tuple[float, float]:
+    """(q3, upper fence q3 + 1.5 max(IQR, SUPPORT_RESOLUTION)) of a user's double-support times (s);
+    NaNs for fewer than 3."""
+    if len(supports) < 3:
+        return float("nan"), float("nan")
+    q1, q3 = np.percentile(np.asarray(supports, dtype=float), [25, 75])
+    return float(q3), float(q3 + TUKEY_K * max(q3 - q1, SUPPORT_RESOLUTION))
+
+
+def standing_deadline(period: float, settings: WalkSettings, supports: tuple = ()) -> float:
+    """How long both feet may stay down before walking stops ("standing") (s): beyond the fence of
+    the user's own double supports (stand_fence, once three are known), else for a step period."""
+    return _standing(period, settings, supports)[1]
+
+
+def _standing(period: float, settings: WalkSettings, supports: tuple) -> tuple[float, float]:
+    """(when braking starts, the standing deadline) (s) of both feet down."""
+    if settings.stand_fence:
+        q3, fence = support_quartiles(supports[-(settings.history + 2):])
+        if math.isfinite(fence):
+            end = min(max(fence, settings.stand_floor), settings.stand_min)
+            # braking from a measurement's spread past the user's third quartile: their own
+            # longer double supports (a frame or so over it) do not slow the character
+            return min(max(q3 + SUPPORT_RESOLUTION, settings.stand_floor * 0.5), end), end
     period = 0.6 if not math.isfinite(period) else period
-    return max(settings.stand_min, settings.stand_factor * period)
+    end = max(settings.stand_min, settings.stand_factor * period)
+    return min(settings.brake_after, end), end
 
 
 def brake_factor(state: WalkState, t: float, settings: WalkSettings) -> float:
     """The quick stop's ramp on the target speed: 1 while stepping; once both feet have been down
-    for brake_after seconds, falls linearly to 0 at the standing deadline (stop_reason)."""
+    for brake_after seconds (with stand_fence: longer than the user's own third quartile), falls
+    linearly to 0 at the standing deadline (stop_reason)."""
     if state.phase != "walking" or not math.isfinite(state.both_down_since):
         return 1.0
     held = t - state.both_down_since
-    end = standing_deadline(current_period(state, 1.0), settings)
-    start = min(settings.brake_after, end)
+    start, end = _standing(current_period(state, 1.0), settings, state.supports)
     if held <= start:
         return 1.0
     return min(max((end - held) / max(end - start, 1e-6), 0.0), 1.0)
@@ -470,7 +539,8 @@ def stop_reason(state: WalkState, in_contact: np.ndarray, t: float, lost_for: fl
             return "held"
     if t - last > min(max(s.overdue_factor * period, s.overdue_min), s.overdue_max):
         return "overdue"
-    if math.isfinite(state.both_down_since) and t - state.both_down_since > standing_deadline(period, s):
+    if math.isfinite(state.both_down_since) and \
+            t - state.both_down_since > standing_deadline(period, s, state.supports):
         return "standing"
     return ""
 
@@ -532,6 +602,8 @@ def _on_landing(w: WalkState, foot: int, step: Step, obs: Footwork, s: WalkSetti
     if (s.start_rule in ("step", "lift") and len(chain) >= 2 and _evidence(chain) >= s.evidence
             and step.support >= s.start_support):
         return _start(w)                              # the paper's timing: the second alternating step lands
+    if s.start_rule == "verified":
+        return w                                      # (it starts at its decision points: `_decide`)
     return _next_frame(w, phase="armed", armed_foot=foot, armed_t=w.t)
 
 
@@ -546,6 +618,101 @@ def _on_lift(w: WalkState, s: WalkSettings, upright: bool, lost: bool) -> WalkSt
             return _start(w)
     if (s.start_rule == "first" and w.phase != "walking" and not lost and upright
             and any(lift_confirmed(w.swings, f, w.t, s) for f in (LEFT, RIGHT))):
+        return _start(w)
+    return w
+
+
+def verifier_of(settings: WalkSettings) -> vf.Verifier | None:
+    """The verifier a "verified" rule uses (None: "off", decision points only)."""
+    if settings.verifier == NO_VERIFIER:
+        return None
+    if settings.verifier == DEFAULT_VERIFIER:
+        from game.paths import VERIFIER
+
+        return vf.load_verifier(VERIFIER)
+    return vf.load_verifier(settings.verifier)
+
+
+def chain_length(turns: tuple, foot: int, t: float) -> int:
+    """How many landings alternate, foot by foot, back from a landing of `foot` at time t (itself
+    not counted), each less than a second after the one before: the stepping that led up to it."""
+    n, want, last = 0, 1 - foot, t
+    for t0, f0 in reversed(turns):
+        if t0 >= t:
+            continue
+        if f0 != want or last - t0 >= 1.0:
+            break
+        n, want, last = n + 1, 1 - want, t0
+    return n
+
+
+def _decision_points(prev: WalkState, w: WalkState, obs: Footwork, s: WalkSettings) -> WalkState:
+    """This frame's decision points of the verified rule (module docstring of game.motion.verifier).
+
+    The swings' cues take this frame in; a landing closes its swing (kept as the foot's last, for
+    the other foot's DPs) and is a "land" DP when the other foot's last swing landed after this
+    foot's previous landing, less than T ago; a foot up and carried for a confirm time (each of
+    CONFIRM_GRID, or the verifier's own) is a "lift" DP on the same terms. A frame the tracker
+    held adds nothing; a landing whose swing lasted less than the confirm time (a one-frame
+    flicker of the contacts) is no "land" DP. Whether walking starts is `_decide`'s."""
+    t = w.t
+    in_contact = np.asarray(obs.in_contact, dtype=bool)
+    landed, lifted = np.asarray(obs.landed, dtype=bool), np.asarray(obs.lifted, dtype=bool)
+    raw = vf.frame_cues(obs.lift, obs.height, obs.feet, obs.root, obs.facing, obs.knee, obs.flexion, obs.tilt,
+                        obs.yaw, obs.angles, obs.pitch)
+    if obs.lost_for > 0.0:                  # the user gone: what came before leads up to nothing
+        return _next_frame(w, dps=(), swing_vec=(None, None), turns=())
+    if not obs.trusted:
+        return _next_frame(w, dps=())
+    carried = in_contact[::-1] & (not obs.flight)
+    cues = vf.cues_update(prev.cues, raw, obs.facing, lifted, ~in_contact, carried, landed)
+    fired = np.where(lifted[:, None], False, prev.fired)
+    swing_vec, turns, dps = list(prev.swing_vec), prev.turns, []
+    verifier = verifier_of(s)
+    grid = CONFIRM_GRID if verifier is None else (verifier.confirm,)
+    for f in (LEFT, RIGHT):
+        if not (landed[f] and math.isfinite(prev.lift_t[f])):
+            continue
+        b = vf.swing_vector(cues, f, t - float(prev.lift_t[f]), raw)
+        a = swing_vec[1 - f]
+        # (a landing whose swing was never up for the confirm time is a flicker, not the second step)
+        alternates = a is not None and (a[0] > prev.land_t[f] or not math.isfinite(prev.land_t[f]))
+        if alternates and t - a[0] < s.T and b[0] >= min(grid) - 1e-9:
+            x = vf.dp_vector("land", float(prev.lift_t[f]) - a[0], chain_length(turns, 1 - f, a[0]), a[2], b)
+            dps.append(("land", 0.0, x))
+        swing_vec[f] = (t, float(prev.lift_t[f]), b)
+        turns = recent_events(turns, (t, f), 8, s.T)
+    for g in (LEFT, RIGHT):
+        since = float(w.swings.carried_since[g])
+        a = swing_vec[1 - g]
+        if in_contact[g] or not math.isfinite(since) or a is None or not math.isfinite(w.lift_t[g]):
+            continue
+        if not (a[0] > w.land_t[g] or not math.isfinite(w.land_t[g])) or t - a[0] >= s.T:
+            continue
+        for c in grid:
+            col = CONFIRM_GRID.index(c) if c in CONFIRM_GRID else 0
+            if fired[g, col] or t - since < c - 1e-9:
+                continue
+            fired[g, col] = True
+            b = vf.swing_vector(cues, g, t - float(w.lift_t[g]), raw)
+            dps.append(("lift", c, vf.dp_vector("lift", float(w.lift_t[g]) - a[0],
+                                                chain_length(turns, 1 - g, a[0]), a[2], b)))
+    if verifier is not None:
+        dps = [(kind, c, x, float(verifier.probability(x))) for kind, c, x in dps]
+    else:
+        dps = [(kind, c, x, float("nan")) for kind, c, x in dps]
+    return _next_frame(w, cues=cues, fired=fired, swing_vec=tuple(swing_vec), turns=turns, dps=tuple(dps))
+
+
+def _decide(w: WalkState, s: WalkSettings, obs: Footwork) -> WalkState:
+    """The verified rule's start: a decision point whose probability reaches its kind's threshold,
+    while not walking and with the user tracked."""
+    if w.phase == "walking" or w.event == "start" or not w.dps or obs.lost_for > 0.0:
+        return w
+    verifier = verifier_of(s)
+    if verifier is None:
+        return w
+    if any(p >= verifier.threshold[kind] for kind, _, _, p in w.dps):
         return _start(w)
     return w
 
@@ -575,6 +742,9 @@ def walk_update(state: WalkState, settings: WalkSettings, obs: Footwork) -> Walk
         for ev in new_lifts:
             lifts = recent_events(lifts, ev, s.history, s.T)
         events.update(lift_t=np.where(lifted, t, state.lift_t), lifts=lifts)
+        held = t - state.both_down_since
+        if math.isfinite(held) and held < s.T:          # a double support ends: the user's rhythm
+            events["supports"] = (*state.supports, held)[-(s.history + 2):]
     if land_l or land_r:
         events["land_t"] = np.where(landed, t, state.land_t)
     w = _next_frame(state, t=t, yaw_avg=yaw_avg, event="", swings=swing_update(state.swings, obs, abs(dev)),
@@ -585,7 +755,9 @@ def walk_update(state: WalkState, settings: WalkSettings, obs: Footwork) -> Walk
     for f, land in ((LEFT, land_l), (RIGHT, land_r)):
         if land and math.isfinite(state.lift_t[f]):
             w = _on_landing(w, f, finish_step(w.swings, f, t, float(state.lift_t[f])), obs, s)
-    if w.event != "start":
+    if s.start_rule == "verified":
+        w = _decide(_decision_points(state, w, obs, s), s, obs)
+    elif w.event != "start":
         w = _on_lift(w, s, upright, obs.lost_for > 0.0)
     if w.phase == "walking" and w.event != "start":
         reason = stop_reason(w, in_contact, t, obs.lost_for, s)

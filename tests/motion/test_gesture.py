@@ -42,8 +42,14 @@ def footwork(left, right, seconds, *, lift=0.10, height=0.03, flex=0.10, flight=
     return out
 
 
+HAND_RULES = {"start_rule": "lift", "stand_fence": False}
+
+
 def run(frames, **settings):
-    s = gs.WalkSettings(**settings)
+    """The recogniser over frames; the hand rules ("lift", the standing deadline from the step
+    period) unless the settings say otherwise: these are their known-answer tests (the verified
+    rule's and the support fence's are in test_verifier.py)."""
+    s = gs.WalkSettings(**{**HAND_RULES, **settings})
     st = gs.WalkState()
     events, states = [], []
     for obs in frames:
@@ -141,7 +147,7 @@ def test_standing_stops_walking_after_the_standing_deadline():
 
 
 def test_brake_ramps_the_target_down_before_the_standing_stop():
-    s = gs.WalkSettings()
+    s = gs.WalkSettings(**HAND_RULES)
     _, states = run(footwork(*WALK, 6.0))
     t = np.arange(len(states)) * DT
     brake = np.array([gs.brake_factor(st, ti, s) for st, ti in zip(states, t, strict=True)])

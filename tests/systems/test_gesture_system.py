@@ -49,9 +49,14 @@ def _drive(ent, clock, left, right, seconds, lift=0.10):
 WALK = [(1.0, 1.4), (2.2, 2.6), (3.4, 3.8)], [(1.6, 2.0), (2.8, 3.2)]
 
 
+# the system's plumbing on constructed contacts, under the hand rules (the verified rule needs a
+# sensor skeleton: test_the_verified_rule_starts_the_performer_and_not_its_standing)
+HAND_RULES = gs.WalkSettings(start_rule="lift", stand_fence=False)
+
+
 def test_walk_in_place_system_starts_steps_and_measures(world):
     clock = Clock()
-    esper.add_processor(WalkInPlaceSystem(clock, gs.WalkSettings()))
+    esper.add_processor(WalkInPlaceSystem(clock, HAND_RULES))
     ent = _character()
     events = _drive(ent, clock, *WALK, 3.5)
     kinds = [(t, k) for t, n, k in events if n == "walk_in_place"]
@@ -72,7 +77,7 @@ def test_walk_in_place_system_starts_steps_and_measures(world):
 
 def test_walk_in_place_system_stops_when_the_user_is_lost(world):
     clock = Clock()
-    esper.add_processor(WalkInPlaceSystem(clock, gs.WalkSettings()))
+    esper.add_processor(WalkInPlaceSystem(clock, HAND_RULES))
     ent = _character()
     _drive(ent, clock, *WALK, 2.5)
     assert "walk_in_place" in esper.component_for_entity(ent, Gestures).active

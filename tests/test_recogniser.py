@@ -1,0 +1,195 @@
+"""Fitting the walk verifier (game.recogniser) and its participant-level cross-validation.
+
+The unit tests fit constructed decision points with known answers. The real-data tests harvest
+the three dev folders once (about 25 s on two cores), check that the shipped verifier is exactly
+what `wipnav fit-recogniser` fits from them, and assert the cross-validated figures per folder:
+each participant scored by a verifier fitted on everybody else (docs/evaluation.md has them all).
+Where the issue's target is met the test asserts the target; where it is not, the figure measured
+(docs/recogniser.md says which), so that a change that loses ground fails.
+"""
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from game import analysis as an
+from game import recogniser as rc
+from game.motion import gesture as gs
+from game.motion import verifier as vf
+from game.paths import VERIFIER
+from tests.conftest import shared
+
+F = len(vf.FEATURE_NAMES)
+NAMES = list(vf.FEATURE_NAMES)
+
+
+def _harvest(participant, category, t, kind, confirm, X, first_lift=1.0, last_landing=9.0):
+    action = {"walking": "Walk-in-place", "still": "Bow"}[category]
+    return rc.Harvest(f"{participant}-{action}.csv", participant, action, category, first_lift, last_landing, 10.0,
+                      np.asarray(t, dtype=float), np.asarray(kind), np.asarray(confirm, dtype=float),
+                      np.asarray(X, dtype=float).reshape(len(t), F))
+
+
+def _dp(knee, tilt=0.1, dur=0.3):
+    x = np.zeros(F)
+    x[NAMES.index("is_lift")] = 1.0
+    x[NAMES.index("a_dur")] = dur
+    x[NAMES.index("b_dur")] = 2 / 30
+    x[NAMES.index("a_knee_flex")] = knee
+    x[NAMES.index("a_tilt")] = tilt
+    return x
+
+
+def _toy(seed=0):
+    """Two participants: walking DPs with the knee bent (0.5-1.0 rad), bows with it straight; lift
+    DPs at every confirm time of the grid."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for p in ("p1", "p2", "p3"):
+        for cat, lo, hi in (("walking", 0.5, 1.0), ("still", 0.0, 0.2)):
+            rows = [(t, c, _dp(rng.uniform(lo, hi))) for t in np.arange(2.0, 6.0, 0.5) for c in gs.CONFIRM_GRID]
+            out.append(_harvest(p, cat, [r[0] for r in rows], ["lift"] * len(rows), [r[1] for r in rows],
+                                [r[2] for r in rows]))
+    return out
+
+
+def test_labels_follow_the_category_and_the_reference_span():
+    h = _harvest("p1", "walking", [0.1, 1.0, 5.0, 9.05, 9.5], ["lift"] * 5, [0.1] * 5, np.zeros((5, F)))
+    assert list(h.labels()) == [-1, 1, 1, 1, -1]          # 0.8 s before the first lift, 0.1 s after the last landing
+    bow = dataclasses.replace(h, category="still")
+    assert list(bow.labels()) == [0] * 5
+
+
+def test_a_fitted_verifier_separates_the_toy_and_starts_no_negative():
+    hs = _toy()
+    v = rc.fit_verifier(hs, command="test")
+    pool = rc._pool(hs)
+    p = v.probability(pool.X)
+    neg = pool.y == 0
+    assert p[neg].max() < min(v.threshold.values())         # step 5: above every negative
+    assert min(v.threshold.values()) >= rc.MIN_THRESHOLD
+    starts = rc.first_starts(v, pool)
+    assert {hs[i].category for i in starts} == {"walking"}
+    assert v.confirm in gs.CONFIRM_GRID
+    assert v.fitted["participants"] == ["p1", "p2", "p3"]
+    assert v.fitted["command"] == "test"
+    # the envelope: the 99.5th percentile of the positives' trunk tilt (all 0.1 here)
+    assert v.envelope["a_tilt"][1] == pytest.approx(0.1)
+    assert v.probability(_dp(0.8, tilt=0.5)) == 0.0            # a bowed trunk is out of it
+    assert v.min_swing == pytest.approx(0.3)
+    assert v.probability(_dp(0.8, dur=0.1)) == 0.0             # shorter than the shortest step
+
+
+def test_cross_validation_never_sees_the_held_out_participant():
+    folds = rc.cross_validate(_toy())
+    assert sorted(folds) == ["p1", "p2", "p3"]
+    for held, v in folds.items():
+        assert held not in v.fitted["participants"]
+        assert len(v.fitted["participants"]) == 2
+
+
+def test_fitting_needs_both_walking_and_other_actions():
+    walking_only = [h for h in _toy() if h.category == "walking"]
+    with pytest.raises(ValueError, match="both walking and other actions"):
+        rc.fit_verifier(walking_only)
+
+
+def test_fit_recogniser_rejects_a_folder_without_labelled_recordings(tmp_path, capsys):
+    from game.cli import main
+
+    assert main(["fit-recogniser", str(tmp_path), "--out", str(tmp_path / "v.json")]) == 2
+    assert "no labelled recordings" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------------------ real data
+
+DEV = ("kinder-gator-dev", "kinder-gator-dev-wide", "msr-action3d-dev")
+
+
+@pytest.fixture(scope="module")
+def dev_harvests():
+    from game.commands.eval import labelled_recordings
+
+    paths = labelled_recordings([str(shared("kinect", d)) for d in DEV])
+    return paths, rc.harvest(paths, jobs=2)
+
+
+@pytest.fixture(scope="module")
+def cross_validated(dev_harvests, tmp_path_factory):
+    paths, hs = dev_harvests
+    folds = rc.cross_validate(hs)
+    tmp = tmp_path_factory.mktemp("folds")
+    files = {}
+    for p, v in folds.items():
+        files[p] = str(tmp / f"{p}.json")
+        vf.write_verifier(v, files[p])
+    return an.evaluate(paths, "adaptive", jobs=2, verifiers=files)
+
+
+@pytest.mark.realdata
+@pytest.mark.slow
+def test_the_shipped_verifier_is_what_fit_recogniser_fits_from_the_dev_folders(dev_harvests):
+    """Nothing in the shipped file is set by hand: refitting from the dev folders gives it back."""
+    _, hs = dev_harvests
+    refit = rc.fit_verifier(hs)
+    shipped = vf.load_verifier(VERIFIER)
+    assert refit.confirm == shipped.confirm
+    assert refit.threshold == pytest.approx(shipped.threshold, abs=1e-9)
+    assert refit.min_swing == pytest.approx(shipped.min_swing, abs=1e-12)
+    np.testing.assert_allclose(refit.coef, shipped.coef, atol=1e-6)
+    np.testing.assert_allclose(refit.mean, shipped.mean, atol=1e-9)
+    assert refit.envelope.keys() == shipped.envelope.keys()
+    for k, (lo, hi) in refit.envelope.items():
+        assert lo is None
+        assert shipped.envelope[k][0] is None
+        assert hi == pytest.approx(shipped.envelope[k][1], abs=1e-9), k
+    assert shipped.fitted["command"].startswith("wipnav fit-recogniser")
+    assert shipped.fitted["recordings"] == len(hs)
+    json.dumps(shipped.to_json())
+
+
+def _of(outcomes, folder):
+    return [o for o in outcomes if f"/{folder}/" in o.file.replace("\\", "/")]
+
+
+@pytest.mark.realdata
+@pytest.mark.slow
+def test_cross_validated_kinder_gator_dev(cross_validated):
+    """Kinder-Gator's 8 dev participants, each scored without having been fitted on. Measured:
+    walking 29/32 detected (p577 2/4: soles up 0.5-1.2 cm; the issue asks >= 98% of everybody's),
+    1/64 no-motion false start (target 0), 1/48 hard (target <= 3%), start latency 0.60 s median
+    (target 0.45 s), stop 0.48 s (target 0.35 s)."""
+    s = an.summarize(_of(cross_validated, "kinder-gator-dev"))
+    assert s.detected.n == 32
+    assert s.detected.k >= 29
+    assert s.still.k <= 1
+    assert s.hard.rate <= an.TARGET_HARD_FALSE
+    assert s.latency_median <= 0.65
+    assert s.stop_median <= 0.52
+    assert s.faster >= s.pairs * 0.7
+
+
+@pytest.mark.realdata
+@pytest.mark.slow
+def test_cross_validated_kinder_gator_wide(cross_validated):
+    """The 39 other actions of four participants, every one a negative: 0/76 no-motion (target
+    <= 1%) and 2/80 with the legs (target <= 5%)."""
+    s = an.summarize(_of(cross_validated, "kinder-gator-dev-wide"))
+    assert s.wide_still.n == 76
+    assert s.wide_legs.n == 80
+    assert s.wide_still.rate <= an.TARGET_WIDE_STILL_FALSE
+    assert s.wide_legs.rate <= an.TARGET_WIDE_LEGS_FALSE
+
+
+@pytest.mark.realdata
+@pytest.mark.slow
+def test_cross_validated_msr_action3d(cross_validated):
+    """MSR Action3D at 15 fps, short clips that start mid-motion: jogging 5/8 (target 80%: its
+    subject 3's feet cross in the tracker's skeleton most of the time), other actions 1/164
+    (target <= 2%)."""
+    s = an.summarize(_of(cross_validated, "msr-action3d-dev"))
+    assert s.msr_detected.n == 8
+    assert s.msr_detected.k >= 5
+    assert s.msr_other.rate <= an.TARGET_MSR_FALSE
