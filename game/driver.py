@@ -43,6 +43,8 @@ from components.skeleton import Skeleton
 from game.config import SimConfig
 
 if TYPE_CHECKING:
+    from collections.abc import Callable
+
     from game.character import CharacterSpec
     from game.level import Level
     from game.render.snapshot import RenderSnapshot
@@ -81,11 +83,15 @@ class SimDriver:
     config:    SimConfig (defaults if None)
     autopilot: start with the autopilot on (the performer walks, the pilot steers)
     character: the CharacterSpec to walk (None: the default character)
+    setup:     called with every new Simulation before it ticks (e.g. game.commands.run.vmc_setup:
+               stream the character over VMC)
     options:   keyword options of the source (e.g. the performer's timeline, noise)
     """
 
     def __init__(self, level: Level, source: str = "performer", *, config: SimConfig | None = None,
-                 autopilot: bool = False, character: CharacterSpec | None = None, **options: Any) -> None:
+                 autopilot: bool = False, character: CharacterSpec | None = None,
+                 setup: Callable[[Simulation], None] | None = None, **options: Any) -> None:
+        self.setup = setup
         self.source_spec = source
         self.character = character
         self.options = options
@@ -104,6 +110,8 @@ class SimDriver:
         self.close()
         self.source = open_source(self.source_spec, **self.options)
         self.sim = Simulation(self.source, character=self.character, level=self.level, config=self.config)
+        if self.setup is not None:
+            self.setup(self.sim)
         self.trail = [self.sim.locomotion.position.copy()]
         self.last_event = ""
         self.pilot = None

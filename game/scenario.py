@@ -383,8 +383,11 @@ class _Parser:
         options = {k: v for k, v in table.items() if k != "spec"}
         spec = self.string(table, "spec", "source.spec", "performer")
         kind, _, arg = spec.partition(":")
-        if kind not in ("performer", "replay"):
-            raise self.fail("source.spec", f"a scenario plays a performer[:SEED] or a replay:FILE, not {spec!r}")
+        if kind not in ("performer", "replay", "vmc"):
+            raise self.fail("source.spec", f"a scenario plays a performer[:SEED], a replay:FILE or a live "
+                                           f"vmc:[HOST:]PORT, not {spec!r}")
+        if kind == "vmc" and "timeline" in options:
+            raise self.fail("source.timeline", "a VMC stream plays what its sender sends: no timeline")
         if kind == "replay":
             if not arg:
                 raise self.fail("source.spec", "replay needs a file: replay:FILE")
@@ -394,7 +397,7 @@ class _Parser:
             if "timeline" in options:
                 raise self.fail("source.timeline", "a recording plays as it was recorded: no timeline")
             spec = f"replay:{file}"
-        else:
+        elif kind == "performer":
             try:
                 parse_timeline(options.get("timeline"))
             except ScenarioError as e:
@@ -695,24 +698,32 @@ class ScenarioResult:
 
 def run_scenario(scenario: Scenario, *, gestures: Iterable[Any] = (),
                  progress: Callable[[float, float], None] | None = None,
-                 on_tick: Callable[[Simulation], bool | None] | None = None) -> ScenarioResult:
+                 on_tick: Callable[[Simulation], bool | None] | None = None,
+                 setup: Callable[[Simulation], None] | None = None) -> ScenarioResult:
     """Tick a scenario headless to its end; record every tick and compute the metrics.
 
-    progress(t, duration) is called after every tick; on_tick(sim) returning True ends the run.
-    The run ends at `duration`, when a recording ends, or (end_at_goal) once the character has
-    reached the goal and been at rest for REST_TIME.
+    progress(t, duration) is called after every tick; on_tick(sim) returning True ends the run;
+    setup(sim) once before the first tick (to add systems that need the simulation, such as
+    systems.vmc.VmcOutSystem). The run ends at `duration`, when a recording ends, or
+    (end_at_goal) once the character has reached the goal and been at rest for REST_TIME. A live
+    source (one with `live` true: a VMC stream) is ticked on the wall clock, tick k at k * dt.
     """
     from game.trace import TraceRecorder, compute_metrics
 
     source = scenario.open_source()
     pilot = make_pilot(scenario, source)
+    live = bool(getattr(source, "live", False))
     start = time.perf_counter()
     with scenario.simulation(gestures=gestures, source=source) as sim:
+        if setup is not None:
+            setup(sim)
         recorder = TraceRecorder(sim)
         reached = False
         rest = 0.0
         n = int(round(scenario.duration / scenario.dt))
-        for _ in range(n):
+        for k in range(n):
+            if live:
+                time.sleep(max(0.0, start + k * scenario.dt - time.perf_counter()))
             sim.tick(scenario.dt)
             loc = sim.locomotion
             if pilot is not None:

@@ -1,6 +1,7 @@
 """The esper world of one simulation: the system order (declared once, here) and its entities.
 
     begin -> sensor -> retarget -> contact -> gesture(s) -> navigation -> splice -> locomotion -> footlock
+    -> output
 
 | stage      | system                       | reads                                  | writes                    |
 |------------|------------------------------|----------------------------------------|---------------------------|
@@ -16,6 +17,7 @@
 | locomotion | LocomotionSystem             | Pose, Puppet, Navigation, Gait         | Locomotion, Pose (root)   |
 | footlock   | FootLockSystem               | Pose, Skeleton, Character, Gait        | GlobalPose (only writer), |
 |            |                              |                                        | FootLock                  |
+| output     | VmcOutSystem (with --vmc)    | GlobalPose, Locomotion, SensorInput    | - (a datagram: VMC out)   |
 
 Everything within one tick sees this tick's sensor frame: there is no one-frame lag between
 systems, except *: SpliceSystem blends curved clips for the turn rate LocomotionSystem asked for
@@ -50,7 +52,7 @@ if TYPE_CHECKING:
     from game.character import CharacterSpec
 
 SYSTEM_ORDER: tuple[str, ...] = ("begin", "sensor", "retarget", "contact", "gesture", "navigation",
-                                 "splice", "locomotion", "footlock")
+                                 "splice", "locomotion", "footlock", "output")
 
 _names = itertools.count()
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 from typing import TYPE_CHECKING
 
-from game.commands.run import CHARACTER_HELP
+from game.commands.run import CHARACTER_HELP, VMC_HELP
 
 if TYPE_CHECKING:
     import argparse
@@ -17,6 +17,7 @@ DESCRIPTION = """Play a level: the character walks where you walk in place.
   wipnav play --level curve --autopilot        the performer walks and steers itself round the bend
   wipnav play --source replay:session.wnr      a recording drives the character
   wipnav play --source openni                  a live depth sensor (OpenNI2 + NiTE2)
+  wipnav play --source vmc:39540 --vmc 39539   a VMC tracker in, the character out to a VMC app
   wipnav play --frames 150 --screenshot x.png  150 frames, save the last one, exit
   wipnav play --headless --frames 150 --screenshot x.png    the same through EGL, no display
 
@@ -32,7 +33,8 @@ runs/demo); --frames renders through EGL instead."""
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--level", metavar="NAME|PATH", help="a shipped level's name or a level file (default demo)")
     parser.add_argument("--source", default="performer", metavar="SPEC",
-                        help="performer[:SEED] (default), replay:FILE or openni[:URI]")
+                        help="performer[:SEED] (default), replay:FILE, openni[:URI] or vmc:[HOST:]PORT (a VMC "
+                             "tracker sending to this port)")
     parser.add_argument("--frames", type=int, metavar="N", help="run N frames, then exit")
     parser.add_argument("--screenshot", metavar="PNG", help="with --frames: save the last frame")
     parser.add_argument("--video", metavar="FILE", help="with --frames: save every frame as .gif or .mp4")
@@ -44,6 +46,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--autopilot", action="store_true",
                         help="the performer walks in place and steers toward the level's waypoints (key A)")
     parser.add_argument("--character", metavar="SPEC", help="the character to walk: " + CHARACTER_HELP)
+    parser.add_argument("--vmc", metavar="[HOST:]PORT", help=VMC_HELP)
     parser.add_argument("--out", metavar="DIR",
                         help="with no display: the headless demo run's folder (default runs/demo)")
 
@@ -54,11 +57,7 @@ def has_screen() -> bool:
 
 
 def run(args: argparse.Namespace) -> int:
-    import dataclasses
-    from pathlib import Path
-
-    from game.commands.run import character_arg, compile_notice, parse_size
-    from game.config import SimConfig
+    from game.commands.run import parse_size, vmc_sender, vmc_setup
     from game.errors import InputError
 
     size = parse_size(args.size, "--size")
@@ -70,9 +69,22 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("--headless", "renders a fixed number of frames: give --frames N (and --screenshot PNG)")
     if args.frames is None and not has_screen() and not args.headless:
         return _headless_demo(args)
+    sender = vmc_sender(args.vmc) if args.vmc else None
+    try:
+        return _play(args, size, vmc_setup(sender) if sender else None)
+    finally:
+        if sender is not None:
+            sender.close()
+
+
+def _play(args: argparse.Namespace, size: tuple[int, int], setup) -> int:
+    import dataclasses
+    from pathlib import Path
 
     from game.app import AppOptions
     from game.app import run as run_app
+    from game.commands.run import character_arg, compile_notice
+    from game.config import SimConfig
     from game.driver import SimDriver
     from game.level import load_level
 
@@ -83,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
     if compile_notice("play"):
         _warm_up(character)                  # before the window opens, not frozen inside it
     driver = SimDriver(level, args.source, config=config, autopilot=args.autopilot,    # opens the source
-                       character=character)
+                       character=character, setup=setup)
     headless = True if args.headless else (None if args.frames is not None else False)
     if args.frames is not None and not args.headless and not os.environ.get("DISPLAY"):
         print("wipnav play: no display: rendering the frames through EGL")  # noqa: T201
@@ -141,7 +153,14 @@ def _headless_demo(args: argparse.Namespace) -> int:
     print(f"wipnav play: no display (DISPLAY and WAYLAND_DISPLAY are unset), so the {scenario.level.name} level "  # noqa: T201
           f"runs headless (the '{scenario.name}' scenario); its metrics, trace and plots go to {out}/", flush=True)
     compile_notice("play")
-    result = run_with_progress(scenario)
+    from game.commands.run import vmc_sender, vmc_setup
+
+    sender = vmc_sender(args.vmc) if args.vmc else None
+    try:
+        result = run_with_progress(scenario, setup=vmc_setup(sender) if sender else None)
+    finally:
+        if sender is not None:
+            sender.close()
     paths = save_result(result, out)
     print(summary(result, paths))  # noqa: T201
     return 0 if result.ok else 1

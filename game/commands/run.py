@@ -16,6 +16,7 @@ metrics.json, trace.npz, contact_timeline.png, blend_weights.png, path.png, spee
   wipnav run my_scenario.toml
   wipnav run straight --character 'bandai:../shared/data/mocap/bandai/dataset-2/dataset-2_walk_*.bvh'
                                             another character and clip set (into runs/straight-bandai)
+  wipnav run straight --vmc 39539           also stream the character to a VMC app on this machine
 
 Shipped scenarios: straight, curve, slalom, stop_and_go, wave_while_walking, walk_into_wall, demo.
 Exit status: 0 when the scenario's [expect]ations are met, 1 when one is not, 2 on bad input."""
@@ -30,7 +31,32 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, metavar="S", help="run at most this long (default: the scenario's)")
     parser.add_argument("--character", metavar="SPEC", help="walk this character instead of the scenario's: "
                         + CHARACTER_HELP)
+    parser.add_argument("--vmc", metavar="[HOST:]PORT", help=VMC_HELP)
     parser.add_argument("--quiet", action="store_true", help="no progress bar and no summary")
+
+
+VMC_HELP = ("also stream the character to a VMC Marionette (VSeeFace, EVMC4U, VMC4UE, VMC4B, ...), one OSC bundle "
+            "per tick (host 127.0.0.1 when omitted; VMC's usual port is 39539; docs/vmc.md)")
+
+
+def vmc_sender(address: str, what: str = "--vmc", blocking: bool = False):
+    """A game.vmc.sender.VmcSender to [HOST:]PORT that reports a failure once on stderr."""
+    import sys
+
+    from game.vmc.address import parse_address
+    from game.vmc.sender import VmcSender
+
+    host, port = parse_address(address, what)
+    return VmcSender(host, port, blocking=blocking, report=lambda m: print(f"wipnav {m}", file=sys.stderr))  # noqa: T201
+
+
+def vmc_setup(sender):
+    """run_scenario's / SimDriver's setup: the simulation streams its character through `sender`."""
+    def setup(sim) -> None:
+        from systems.vmc import VmcOutSystem
+
+        sim.add_system(VmcOutSystem(sender, sim.clock))
+    return setup
 
 
 CHARACTER_HELP = ("default; default:CLIPS (the default humanoid with other clips of its skeleton); or bandai:CLIPS "
@@ -84,14 +110,14 @@ def parse_size(text: str, what: str) -> tuple[int, int]:
     return w, h
 
 
-def run_with_progress(scenario, quiet: bool = False):
+def run_with_progress(scenario, quiet: bool = False, setup=None):
     """run_scenario with a rich progress bar when stderr is a terminal."""
     import sys
 
     from game.scenario import run_scenario
 
     if quiet or not sys.stderr.isatty():
-        return run_scenario(scenario)
+        return run_scenario(scenario, setup=setup)
     from rich.console import Console
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -99,7 +125,7 @@ def run_with_progress(scenario, quiet: bool = False):
                TimeElapsedColumn())
     with Progress(*columns, console=Console(stderr=True), transient=True) as bar:
         task = bar.add_task("run", total=scenario.duration, t=0.0)
-        return run_scenario(scenario, progress=lambda t, _d: bar.update(task, completed=t, t=t))
+        return run_scenario(scenario, progress=lambda t, _d: bar.update(task, completed=t, t=t), setup=setup)
 
 
 def summary(result, paths) -> str:
@@ -130,8 +156,13 @@ def run(args: argparse.Namespace) -> int:
 
         check_video_path(args.video)                  # before the run, not after it
     out = Path(args.out) if args.out else Path("runs") / scenario.name
+    sender = vmc_sender(args.vmc) if args.vmc else None
     compile_notice("run")
-    result = run_with_progress(scenario, args.quiet)
+    try:
+        result = run_with_progress(scenario, args.quiet, vmc_setup(sender) if sender else None)
+    finally:
+        if sender is not None:
+            sender.close()
     paths = save_result(result, out)
     if args.bvh:
         from game.export import save_trace_bvh
@@ -143,4 +174,7 @@ def run(args: argparse.Namespace) -> int:
         paths.append(save_video(result.trace, scenario.level, args.video, size=size, text=f"scenario {scenario.name}"))
     if not args.quiet:
         print(summary(result, paths))  # noqa: T201
+        if sender is not None:
+            print(f"  vmc: {sender.sent} bundles sent to {sender.where}"  # noqa: T201
+                  + (f", {sender.failed} could not be ({sender.error})" if sender.failed else ""))
     return 0 if result.ok else 1

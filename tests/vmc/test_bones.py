@@ -64,9 +64,13 @@ def test_the_bandai_characters_joints_as_humanoid_bones():
     spec = character_from_spec(f"bandai:{clip}")
     rig = vb.character_rig(spec.skeleton, spec.joint_map)
     by_joint = {spec.skeleton.names[j]: b for b, j in zip(rig.bones, rig.joint, strict=True)}
-    assert by_joint["joint_Root"] == "Hips" and by_joint["Spine"] == "Spine" and by_joint["Chest"] == "Chest"
-    assert by_joint["Shoulder_L"] == "LeftShoulder" and by_joint["Hand_R"] == "RightHand"
-    assert by_joint["Toes_L"] == "LeftToes" and by_joint["Head"] == "Head"
+    assert by_joint["joint_Root"] == "Hips"
+    assert by_joint["Spine"] == "Spine"
+    assert by_joint["Chest"] == "Chest"
+    assert by_joint["Shoulder_L"] == "LeftShoulder"
+    assert by_joint["Hand_R"] == "RightHand"
+    assert by_joint["Toes_L"] == "LeftToes"
+    assert by_joint["Head"] == "Head"
     assert rig.unmapped == ("Hips",)           # the folded static root: zero offset, identity rotation
     assert all(j >= 0 for j in rig.joint)      # every bone is a joint of its own
 
@@ -81,10 +85,12 @@ def test_in_the_t_pose_every_bone_rotation_is_identity_and_the_arms_point_sidewa
     # Unity: the left arm along -X, the right along +X, the legs straight down
     pos_u, _ = vb.to_unity(pos, rot)
     lower = pos_u[rig.bones.index("LeftLowerArm")]
-    assert lower[0] < -0.2 and abs(lower[1]) < 1e-9
+    assert lower[0] < -0.2
+    assert abs(lower[1]) < 1e-9
     assert pos_u[rig.bones.index("RightLowerArm")][0] > 0.2
     foot = pos_u[rig.bones.index("LeftFoot")]
-    assert foot[1] < -0.3 and abs(foot[0]) < 1e-9
+    assert foot[1] < -0.3
+    assert abs(foot[0]) < 1e-9
 
 
 def test_the_rest_pose_arms_hang_down_from_the_t_pose(humanoid):

@@ -38,7 +38,8 @@ def test_a_frame_is_one_bundle_ok_time_root_then_bones_typed_as_the_spec_says():
     assert [m.address for m in msgs[:3]] == ["/VMC/Ext/OK", "/VMC/Ext/T", "/VMC/Ext/Root/Pos"]
     assert msgs[0].params == [1, 3, 0, 1]                       # loaded, calibrated, normal mode, tracked
     assert msgs[1].params == [1.5]
-    assert msgs[2].params[0] == "root" and len(msgs[2].params) == 8
+    assert msgs[2].params[0] == "root"
+    assert len(msgs[2].params) == 8
     bones = msgs[3:]
     assert [m.address for m in bones] == ["/VMC/Ext/Bone/Pos"] * len(BONES)
     assert [m.params[0] for m in bones] == BONES
@@ -50,10 +51,12 @@ def test_one_bundle_per_frame_gives_one_frame_at_its_sender_time():
     d = osc.VmcDecoder()
     out = [f for k in range(3) for f in d.feed(frame(10.0 + k / 30), now=100.0 + k)]
     assert [f.t for f in out] == pytest.approx([10.0, 10.0 + 1 / 30, 10.0 + 2 / 30])
-    assert out[0].names == tuple(BONES) and out[0].tracked
+    assert out[0].names == tuple(BONES)
+    assert out[0].tracked
     # Unity -> wipnav on the way in: a bone 0.1 m up stays up; x is mirrored
     assert out[0].positions[1, 1] == pytest.approx(0.1)
-    assert d.frames == 3 and d.malformed == d.partial == 0
+    assert d.frames == 3
+    assert d.malformed == d.partial == 0
 
 
 def test_bones_then_ok_and_t_as_separate_messages_like_the_reference_performer():
@@ -78,7 +81,9 @@ def test_bones_split_over_two_datagrams_make_one_frame():
     b = bundle_of(*(osc.message(osc.BONE, n, *p, *q) for n, p, q in bones_rows()[half:]))
     assert d.feed(a, now=0.0) == []
     out = d.feed(b, now=0.001)
-    assert len(out) == 1 and out[0].t == pytest.approx(2.001) and len(out[0].names) == len(BONES)
+    assert len(out) == 1
+    assert out[0].t == pytest.approx(2.001)
+    assert len(out[0].names) == len(BONES)
 
 
 def test_a_partial_bundle_is_counted_and_skipped_and_the_next_frame_decodes():
@@ -87,16 +92,20 @@ def test_a_partial_bundle_is_counted_and_skipped_and_the_next_frame_decodes():
     assert d.feed(frame(1.0, missing), now=0.0) == []            # waits: more bones may follow
     out = d.feed(frame(1.033), now=0.033)                        # ... but a new frame began
     assert d.partial == 1
-    assert len(out) == 1 and out[0].t == pytest.approx(1.033)
+    assert len(out) == 1
+    assert out[0].t == pytest.approx(1.033)
     assert "LeftFoot" in out[0].names
 
 
 def test_ok_saying_tracking_is_lost_makes_an_untracked_frame():
     d = osc.VmcDecoder()
     out = d.feed(osc.frame_bundle(3.0, False, None, []), now=0.0)
-    assert len(out) == 1 and not out[0].tracked and out[0].t == 3.0
+    assert len(out) == 1
+    assert not out[0].tracked
+    assert out[0].t == 3.0
     out = d.feed(osc.message(osc.OK, 0).dgram, now=0.1)          # v1: loaded = 0
-    assert len(out) == 1 and not out[0].tracked
+    assert len(out) == 1
+    assert not out[0].tracked
     assert d.untracked == 2
 
 
@@ -130,9 +139,11 @@ def test_a_malformed_datagram_is_counted_and_skipped_whole(why, dgram):
     good = frame(2.0)
     # a bad datagram between the halves of nothing: it must not leave half a frame behind
     assert d.feed(dgram, now=0.0) == [], why
-    assert d.malformed == 1 and d.last_error
+    assert d.malformed == 1
+    assert d.last_error
     out = d.feed(good, now=0.1)
-    assert len(out) == 1 and out[0].t == 2.0
+    assert len(out) == 1
+    assert out[0].t == 2.0
     assert d.frames == 1
 
 
@@ -153,7 +164,8 @@ def test_mutated_bundles_never_raise_and_never_give_a_non_finite_frame(data):
     d = osc.VmcDecoder()
     for f in d.feed(bytes(raw), now=0.0) + d.feed(good, now=0.1):
         if f.tracked:
-            assert np.all(np.isfinite(f.positions)) and np.all(np.isfinite(f.rotations))
+            assert np.all(np.isfinite(f.positions))
+            assert np.all(np.isfinite(f.rotations))
             np.testing.assert_allclose(np.linalg.norm(f.rotations, axis=1), 1.0, atol=1e-9)
         assert np.isfinite(f.t)
     assert d.datagrams == 2
