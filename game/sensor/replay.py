@@ -11,6 +11,17 @@ if TYPE_CHECKING:
     from game.sensor.frame import FrameSequence, SensorFrame
 
 
+def due_times(timestamps: np.ndarray) -> np.ndarray:
+    """When each frame of a recording is due, from its first frame (ReplaySource's clock): the
+    timestamps less the first finite one, made non-decreasing (a repeated, backward or
+    non-finite timestamp is due with the frame before it), all >= 0."""
+    t = np.asarray(timestamps, dtype=float)
+    finite = np.isfinite(t)
+    t0 = t[finite][0] if finite.any() else 0.0
+    rel = np.where(finite, t - t0, -np.inf)
+    return np.maximum.accumulate(np.concatenate([[0.0], rel]))[1:]
+
+
 class ReplaySource:
     """A SensorSource over a recording.
 
@@ -29,11 +40,7 @@ class ReplaySource:
         self.loop = bool(loop)
         self.has_orientations = seq.orientations is not None
         self.nominal_fps = float(seq.meta.get("nominal_fps") or 30.0)
-        t = np.asarray(seq.timestamps, dtype=float)
-        finite = np.isfinite(t)
-        t0 = t[finite][0] if finite.any() else 0.0
-        rel = np.where(finite, t - t0, -np.inf)
-        self._due = np.maximum.accumulate(np.concatenate([[0.0], rel]))[1:]   # non-decreasing, >= 0
+        self._due = due_times(seq.timestamps)
         self._due_list = self._due.tolist()     # for bisect per poll (np.searchsorted's index, 10x cheaper)
         period = 1.0 / self.nominal_fps
         self._length = (float(self._due[-1]) if len(self._due) else 0.0) + period

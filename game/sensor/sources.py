@@ -6,6 +6,8 @@ Specs:
     replay:FILE          a recording (any known format, detected from content; format= forces one)
     openni               the first OpenNI2 device, skeletons from NiTE2
     openni:URI           a given OpenNI2 device URI, or an .oni file recorded by OpenNI
+    vmc:[HOST:]PORT      a VMC Performer (a tracker) sending to this port (game.vmc.source; host
+                         127.0.0.1 when omitted)
     FILE                 a plain path to an existing recording: the same as replay:FILE
 
 Options are keyword arguments of the source's constructor (VirtualPerformer, ReplaySource plus
@@ -26,7 +28,7 @@ if TYPE_CHECKING:
 
 __all__ = ["FORMATS", "detect_format", "measured_fps", "open_source", "read_recording", "SPEC_HELP"]
 
-SPEC_HELP = "performer[:SEED], replay:FILE, openni[:URI] or a recording file"
+SPEC_HELP = "performer[:SEED], replay:FILE, openni[:URI], vmc:[HOST:]PORT or a recording file"
 
 
 def _check_options(spec: str, cls: type, options: dict[str, Any], extra: tuple[str, ...] = ()) -> None:
@@ -57,6 +59,17 @@ def open_source(spec: str, **options: Any) -> SensorSource:
         if arg:
             options["uri"] = arg
         return OpenNISource(**options)
+    if kind == "vmc":
+        from game.vmc.address import parse_address
+        from game.vmc.source import VmcSource
+
+        if {"port", "host"} & set(options):
+            raise InputError(spec, "the host and port come from the spec: vmc:[HOST:]PORT")
+        _check_options(spec, VmcSource, options)
+        if not arg:
+            raise InputError(spec, "vmc needs a port: vmc:[HOST:]PORT (VMC's usual port is 39539)")
+        host, port = parse_address(arg, spec, allow_zero=True)
+        return VmcSource(port, host, **options)
     if kind == "replay":
         if not arg:
             raise InputError(spec, "replay needs a file: replay:FILE")
