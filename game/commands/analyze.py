@@ -15,6 +15,8 @@ are seconds from the recording's first frame.
   wipnav analyze ../shared/data/kinect/kinder-gator-dev/Adults/POSE-p565_17-Walk-in-place-1469182674379.csv
   wipnav analyze --json A.csv B.csv          # a JSON array, one object per file with its "file"
   wipnav analyze --mode faithful A.csv       # the paper's contact rule and start rule
+  wipnav analyze vmc:39539 --seconds 30      # a VMC tracker's stream (docs/vmc.md): recorded until
+                                             # 30 s of it have come or it is silent for 2 s
 
 JSON (one file: one object; several: an array, each object with "file" first):
   {"frames": int, "duration_s": float, "landings": [{"foot": "left"|"right", "t": float}, ...],
@@ -26,7 +28,10 @@ JSON (one file: one object; several: an array, each object with "file" first):
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from game.sensor.formats import FORMATS
 
-    parser.add_argument("recordings", nargs="+", metavar="RECORDING", help="recording files")
+    parser.add_argument("recordings", nargs="+", metavar="RECORDING",
+                        help="recording files, or vmc:[HOST:]PORT: a VMC Performer's stream to this port")
+    parser.add_argument("--seconds", type=float, metavar="S",
+                        help="vmc: stop after S seconds of the stream (else when it is silent for 2 s)")
     parser.add_argument("--format", choices=FORMATS, default=None, help="force the recording format")
     parser.add_argument("--json", action="store_true", help="print JSON (see above)")
     parser.add_argument("--mode", choices=("adaptive", "faithful"), default="adaptive",
@@ -48,10 +53,17 @@ def run(args: argparse.Namespace) -> int:
     import json
 
     from game.analysis import analyze_sequence, config_for
+    from game.errors import InputError
     from game.sensor.formats import read_recording
 
+    if args.seconds is not None and not args.seconds > 0:
+        raise InputError("--seconds", f"must be a positive number of seconds, not {args.seconds}")
+    streams = [p for p in args.recordings if p.startswith("vmc:")]
+    if args.seconds is not None and not streams:
+        raise InputError("--seconds", "is for vmc:[HOST:]PORT streams (a recording is analysed whole)")
     # read every file first: an unreadable one is reported (one line, exit 2) before any work
-    seqs = [(path, read_recording(path, format=args.format)) for path in args.recordings]
+    files = {p: read_recording(p, format=args.format) for p in args.recordings if p not in streams}
+    seqs = [(p, files[p] if p in files else record_stream(p, args.seconds)) for p in args.recordings]
     config = config_for(args.mode)
     results = [analyze_sequence(seq, str(path), config) for path, seq in seqs]
     if args.json:
@@ -63,3 +75,30 @@ def run(args: argparse.Namespace) -> int:
     else:
         print("\n".join(format_analysis(a) for a in results))  # noqa: T201
     return 0
+
+
+VMC_SILENCE_S = 2.0      # a VMC stream that sends nothing this long has ended
+VMC_FIRST_WAIT_S = 30.0  # how long to wait for a VMC stream to start
+
+
+def record_stream(spec: str, seconds: float | None):
+    """A VMC stream as a FrameSequence: every frame until `seconds` of it (sender time) or
+    VMC_SILENCE_S without a datagram; InputError if nothing came in VMC_FIRST_WAIT_S."""
+    import sys
+
+    from game.errors import InputError
+    from game.sensor.sources import open_source
+
+    source = open_source(spec)
+    print(f"wipnav analyze: listening on {source.name} (until {f'{seconds:g} s of the stream or ' if seconds else ''}"  # noqa: T201
+          f"{VMC_SILENCE_S:g} s without a datagram)", file=sys.stderr, flush=True)
+    try:
+        seq = source.collect(seconds, silence=VMC_SILENCE_S, first_wait=VMC_FIRST_WAIT_S)
+    finally:
+        source.close()
+    if not len(seq) or not seq.tracked.any():
+        d = source.decoder
+        got = (f"{d.datagrams} datagrams, {d.malformed} malformed, {d.partial} partial" if d.datagrams
+               else f"nothing in {VMC_FIRST_WAIT_S:g} s")
+        raise InputError(spec, f"no tracked VMC frame received ({got})")
+    return seq
