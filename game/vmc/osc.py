@@ -1,5 +1,5 @@
-"""VMC messages on the wire: bundles built and datagrams parsed with python-osc, and the decoder
-that groups a Performer's datagrams into frames.
+"""VMC messages on the wire: bundles built (FrameEncoder) and datagrams parsed with python-osc, and
+the decoder that groups a Performer's datagrams into frames.
 
 What wipnav sends per frame (one bundle, in this order), as the Marionette spec reads it:
 
@@ -27,13 +27,16 @@ tracking status = 0 makes an untracked frame.
 from __future__ import annotations
 
 import math
+import struct
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from pythonosc.osc_bundle import OscBundle
-from pythonosc.osc_bundle_builder import IMMEDIATELY, OscBundleBuilder
+from pythonosc.osc_bundle_builder import IMMEDIATELY
 from pythonosc.osc_message import OscMessage
 from pythonosc.osc_message_builder import OscMessageBuilder
+from pythonosc.parsing import osc_types
 
 from game.vmc.bones import BODY_BONES, BODY_INDEX, REQUIRED, from_unity
 
@@ -43,33 +46,69 @@ LOADED, CALIBRATED, NORMAL_MODE = 1, 3, 0
 
 
 # --------------------------------------------------------------------------------------------
-# Building (python-osc)
+# Building
 
 def message(address: str, *args: str | int | float) -> OscMessage:
-    """One OSC message with typed arguments: str -> s, int -> i, float -> f (VMC's 32-bit float)."""
+    """One OSC message with typed arguments (python-osc): str -> s, int -> i, float -> f (VMC's
+    32-bit float)."""
     b = OscMessageBuilder(address=address)
     for a in args:
         b.add_arg(a, "s" if isinstance(a, str) else "i" if isinstance(a, int) else "f")
     return b.build()
 
 
-def frame_bundle(t: float, tracked: bool, root: tuple[list[float], list[float]] | None,
-                 bones: list[tuple[str, list[float], list[float]]]) -> bytes:
-    """One frame as one bundle (module docstring): root (p, q) and bones (name, p, q) already in
-    Unity's axes, q as (x, y, z, w) (bones.to_unity). Without bones it says only OK and T."""
-    bb = OscBundleBuilder(IMMEDIATELY)
-    bb.add_content(message(OK, LOADED, CALIBRATED, NORMAL_MODE, int(bool(tracked))))
-    bb.add_content(message(TIME, float(t)))
-    if root is not None:
-        bb.add_content(message(ROOT, "root", *root[0], *root[1]))
-    for name, p, q in bones:
-        bb.add_content(message(BONE, name, *p, *q))
-    return bb.build().dgram
+class FrameEncoder:
+    """The bundles of one set of bones (module docstring's messages, in its order).
+
+    python-osc builds each message's constant part once (address, type tags, the bone's name: all
+    of it but the seven floats), and each frame's floats are packed into them as OSC writes them
+    (big-endian 32-bit). Hand-written because python-osc's builders parse back every message and
+    bundle they build (OscMessage(dgram), OscBundle(dgram)): a frame of 16 bones took 275 us with
+    them, 6 us this way (the default character; `wipnav bench` times the whole of --vmc); the bytes are
+    the builders' exactly (tests/vmc/test_osc.py compares them).
+    """
+
+    def __init__(self, names: tuple[str, ...]) -> None:
+        zeros = [0.0] * 7
+        self.names = names
+        self._bones = [message(BONE, n, *zeros).dgram[:-28] for n in names]
+        self._root = message(ROOT, "root", *zeros).dgram[:-28]
+        self._time = message(TIME, 0.0).dgram[:-4]
+        self._ok = {tracked: _sized(message(OK, LOADED, CALIBRATED, NORMAL_MODE, int(tracked)).dgram)
+                    for tracked in (False, True)}
+        self._head = b"#bundle\x00" + osc_types.write_date(IMMEDIATELY)
+
+    def encode(self, t: float, tracked: bool, root: tuple[np.ndarray, np.ndarray] | None = None,
+               positions: np.ndarray | None = None, rotations: np.ndarray | None = None) -> bytes:
+        """One frame: root (p (3,), q (4,) x y z w) and the bones' (B, 3) positions and (B, 4)
+        rotations, already in Unity's axes (bones.to_unity). Without a root: OK and T only."""
+        parts = [self._head, self._ok[bool(tracked)], _sized(self._time + struct.pack(">f", float(t)))]
+        if root is not None:
+            values = np.empty((1 + len(self.names), 7), dtype=">f4")
+            values[0, :3], values[0, 3:] = root
+            if self.names:
+                values[1:, :3], values[1:, 3:] = positions, rotations
+            packed = values.tobytes()
+            parts.append(_sized(self._root + packed[:28]))
+            parts += [_sized(prefix + packed[28 * (b + 1):28 * (b + 2)]) for b, prefix in enumerate(self._bones)]
+        return b"".join(parts)
 
 
-def bone_rows(names: tuple[str, ...], positions: np.ndarray, rotations: np.ndarray) -> list:
-    """(name, p, q) rows for frame_bundle from (B, 3) positions and (B, 4) xyzw rotations."""
-    return list(zip(names, positions.tolist(), rotations.tolist(), strict=True))
+def _sized(dgram: bytes) -> bytes:
+    """A bundle element: its size (OSC int32), then the message."""
+    return struct.pack(">i", len(dgram)) + dgram
+
+
+@lru_cache(maxsize=16)
+def encoder(names: tuple[str, ...]) -> FrameEncoder:
+    """The FrameEncoder of a set of bones (made once per set)."""
+    return FrameEncoder(names)
+
+
+def frame_bundle(t: float, tracked: bool, names: tuple[str, ...] = (), positions: np.ndarray | None = None,
+                 rotations: np.ndarray | None = None, root: tuple[np.ndarray, np.ndarray] | None = None) -> bytes:
+    """One frame as one bundle (FrameEncoder.encode of the bones `names`)."""
+    return encoder(tuple(names)).encode(t, tracked, root, positions, rotations)
 
 
 # --------------------------------------------------------------------------------------------

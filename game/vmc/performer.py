@@ -42,7 +42,7 @@ if TYPE_CHECKING:
     from game.sensor.frame import FrameSequence
     from game.vmc.sender import VmcSender
 
-ROOT = ([0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0])          # the root at the room's origin, unturned
+ROOT = (np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0]))    # the root at the room's origin, unturned
 # the sensor joint each bone sits at (Hips: the middle of the hips; Head: halfway to the head)
 SEEN = {"Spine": "torso", "Neck": "neck"}
 for _s, _side in (("left", "Left"), ("right", "Right")):
@@ -111,9 +111,9 @@ class RecordingPerformer:
         """Frame i as one VMC bundle."""
         t = float(self.times[i])
         if not self.usable[i]:
-            return osc.frame_bundle(t, False, None, [])
+            return osc.frame_bundle(t, False)
         p, q = to_unity(self.positions[i], self.local[i])
-        return osc.frame_bundle(t, True, ROOT, osc.bone_rows(PERFORMER_BONES, p, q))
+        return osc.frame_bundle(t, True, PERFORMER_BONES, p, q, ROOT)
 
     def bundles(self) -> list[bytes]:
         return [self.bundle(i) for i in range(len(self))]

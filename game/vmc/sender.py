@@ -96,4 +96,4 @@ def character_bundle(rig: CharacterRig, gpose: GlobalPose, loc: Locomotion, t: f
     root_p, root_q, pos, rot = pose_to_bones(rig, gpose.rotations, gpose.positions, loc.position, loc.heading)
     rp, rq = to_unity(root_p, root_q)
     bp, bq = to_unity(pos, rot)
-    return osc.frame_bundle(t, tracked, (rp.tolist(), rq.tolist()), osc.bone_rows(rig.bones, bp, bq))
+    return osc.frame_bundle(t, tracked, rig.bones, bp, bq, (rp, rq))

@@ -22,7 +22,9 @@ def bones_rows(names=BONES, y=0.0):
 
 
 def frame(t, names=BONES, y=0.0):
-    return osc.frame_bundle(t, True, ([0.0, 0.0, 0.0], IDENTITY), bones_rows(names, y))
+    rows = bones_rows(names, y)
+    return osc.frame_bundle(t, True, tuple(names), np.array([p for _, p, _ in rows]), np.array([q for *_, q in rows]),
+                            (np.zeros(3), np.array(IDENTITY)))
 
 
 def bundle_of(*messages):
@@ -45,6 +47,23 @@ def test_a_frame_is_one_bundle_ok_time_root_then_bones_typed_as_the_spec_says():
     assert [m.params[0] for m in bones] == BONES
     # type tags: a string then seven 32-bit floats
     assert bones[0].dgram.split(b",")[1].startswith(b"sfffffff")
+
+
+def test_the_encoders_bytes_are_python_oscs_builders_bytes(rng):
+    """FrameEncoder packs the floats itself (python-osc's builders are slow): the same datagram."""
+    names = tuple(BONES)
+    p, q = rng.normal(size=(len(names), 3)), rng.normal(size=(len(names), 4))
+    root = (rng.normal(size=3), rng.normal(size=4))
+    bb = OscBundleBuilder(IMMEDIATELY)
+    for m in (osc.message(osc.OK, 1, 3, 0, 1), osc.message(osc.TIME, 12.25),
+              osc.message(osc.ROOT, "root", *root[0], *root[1]),
+              *(osc.message(osc.BONE, n, *p[k], *q[k]) for k, n in enumerate(names))):
+        bb.add_content(m)
+    assert osc.frame_bundle(12.25, True, names, p, q, root) == bb.build().dgram
+    lost = OscBundleBuilder(IMMEDIATELY)
+    lost.add_content(osc.message(osc.OK, 1, 3, 0, 0))
+    lost.add_content(osc.message(osc.TIME, 3.0))
+    assert osc.frame_bundle(3.0, False) == lost.build().dgram
 
 
 def test_one_bundle_per_frame_gives_one_frame_at_its_sender_time():
@@ -99,7 +118,7 @@ def test_a_partial_bundle_is_counted_and_skipped_and_the_next_frame_decodes():
 
 def test_ok_saying_tracking_is_lost_makes_an_untracked_frame():
     d = osc.VmcDecoder()
-    out = d.feed(osc.frame_bundle(3.0, False, None, []), now=0.0)
+    out = d.feed(osc.frame_bundle(3.0, False), now=0.0)
     assert len(out) == 1
     assert not out[0].tracked
     assert out[0].t == 3.0
