@@ -142,8 +142,9 @@ def make_simulation(sources: Sequence[Any], level: str | None = None):
 
 def run_pipeline(n: int, ticks: int, *, repeats: int = 3, level: str | None = None, live: bool = False,
                  seed: int = 0, frames: list[FrameSequence] | None = None,
-                 warmup_s: float = WARMUP_S) -> PipelineResult:
-    """Time `ticks` ticks of n characters (module docstring), median of `repeats` fresh worlds."""
+                 warmup_s: float = WARMUP_S, setup: Callable[[Any], None] | None = None) -> PipelineResult:
+    """Time `ticks` ticks of n characters (module docstring), median of `repeats` fresh worlds;
+    setup(sim) adds to each world before it ticks (time_vmc_streaming's VmcOutSystem)."""
     from game.sensor.replay import ReplaySource
 
     seconds = warmup_s + ticks / FPS + 1.0
@@ -155,6 +156,8 @@ def run_pipeline(n: int, ticks: int, *, repeats: int = 3, level: str | None = No
         sources = ([performer(seed + i, seconds) for i in range(n)] if live
                    else [ReplaySource(f, name=f"bench:{seed + i}") for i, f in enumerate(frames or [])])
         sim = make_simulation(sources, level)
+        if setup is not None:
+            setup(sim)
         try:
             sim.run(warmup_s)
             times = _timed_processors(sim)
@@ -180,6 +183,31 @@ def run_pipeline(n: int, ticks: int, *, repeats: int = 3, level: str | None = No
 
 
 # -- the separate timings ----------------------------------------------------------------------------
+
+def time_vmc_streaming(ticks: int = 300, repeats: int = 3) -> dict[str, Any]:
+    """The cost of `--vmc`: the pipeline of one character with systems.vmc.VmcOutSystem sending
+    every tick's bundle to a loopback port that reads nothing (once its buffer is full the kernel
+    drops the datagrams; the send costs the same). The system's own time per tick (mean of a run,
+    median of runs; and the median of single ticks), against the 30 Hz tick and the pipeline's."""
+    import socket
+
+    from game.vmc.sender import VmcSender
+    from systems.vmc import VmcOutSystem
+
+    sink = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sink.bind(("127.0.0.1", 0))
+    try:
+        with VmcSender("127.0.0.1", sink.getsockname()[1]) as sender:
+            r = run_pipeline(1, ticks, repeats=repeats,
+                             setup=lambda sim: sim.add_system(VmcOutSystem(sender, sim.clock)))
+    finally:
+        sink.close()
+    us, median = r.systems["VmcOutSystem"], r.systems_median["VmcOutSystem"]
+    return {"us_per_tick": us, "median_us_per_tick": median, "tick_us": 1e6 / FPS,
+            "percent_of_tick": 100.0 * us / (1e6 / FPS),
+            "percent_of_pipeline": 100.0 * us / max(r.us_per_avatar_tick - us, 1e-9),
+            "pipeline_us_per_tick": r.us_per_avatar_tick - us, "sent": sender.sent, "failed": sender.failed}
+
 
 def median_time(fn: Callable[[], Any], repeats: int) -> float:
     """Median wall time of fn() over repeats calls (s)."""

@@ -17,16 +17,17 @@ before timing and replayed (the performer stands in for the sensor; it is not pa
 pipeline). Prints per N the microseconds per character per tick and the real-time factor at 30 Hz
 (character-ticks per second over N x 30), the median of --repeat fresh worlds; then the figure with
 the performers generating their frames live, the cost per system, and separately: loading a long
-BVH file (a real clip repeated to 7,000 frames), preprocessing the clip set (no cache), and
+BVH file (a real clip repeated to 7,000 frames), preprocessing the clip set (no cache),
 start-up to the first tick (fresh interpreters) with warm caches, an empty wipnav cache (clips,
-level footprints), and a cold kernel cache (numba compiling).
+level footprints), and a cold kernel cache (numba compiling), and the cost of streaming the
+character over VMC (--vmc: one OSC bundle per tick to a loopback port).
 
   wipnav bench                          # 1 and 100 characters, 300 ticks
   wipnav bench --avatars 1 10 100 --ticks 150 --repeat 5
   wipnav bench --avatars 1 --json --no-extras
 
 Targets (docs/performance.md): one character <= 300 us per tick (>= 100x real time); 100
-characters >= 1x real time; start-up <= 1.5 s with a warm cache."""
+characters >= 1x real time; start-up <= 1.5 s with a warm cache; VMC streaming <= 5% of the tick."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -38,7 +39,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-live", dest="live", action="store_false",
                         help="skip the figure with the performers generating frames live")
     parser.add_argument("--no-extras", dest="extras", action="store_false",
-                        help="skip the BVH, clip preprocessing and start-up timings")
+                        help="skip the BVH, clip preprocessing, start-up and VMC streaming timings")
     parser.add_argument("--bvh", default=None,
                         help="the long BVH file to time (default: a real clip repeated to 7,000 frames)")
     parser.add_argument("--json", action="store_true", help="print JSON")
@@ -65,6 +66,7 @@ def run(args: argparse.Namespace) -> int:
         extras["startup_cached_s"] = bench.time_startup(cached=True)
         extras["startup_uncached_s"] = bench.time_startup(cached=False)
         extras["startup_kernels_cold_s"] = bench.time_startup(cached=True, repeats=1, kernels_cold=True)
+        extras["vmc_streaming"] = bench.time_vmc_streaming(args.ticks, args.repeat)
     if args.json:
         out: dict[str, Any] = {"results": [r.row() for r in results]}
         out["live"] = [r.row() for r in live]
@@ -106,5 +108,10 @@ def run(args: argparse.Namespace) -> int:
                      f"{extras['startup_uncached_s']:.2f} s cold cache (clips, level), "
                      f"{extras['startup_kernels_cold_s']:.1f} s cold kernel cache (first run after install: "
                      "numba compiles the kernels)")
+        v = extras["vmc_streaming"]
+        lines.append(f"VMC out (--vmc, one character): {v['us_per_tick']:.1f} us per tick (single ticks: median "
+                     f"{v['median_us_per_tick']:.1f}), {v['percent_of_tick']:.2f}% of the {v['tick_us'] / 1e3:.1f} ms "
+                     f"tick at 30 Hz, {v['percent_of_pipeline']:.0f}% of the pipeline's "
+                     f"{v['pipeline_us_per_tick']:.0f} us")
     print("\n".join(lines))  # noqa: T201
     return 0

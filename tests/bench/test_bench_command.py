@@ -76,3 +76,12 @@ def test_the_long_bvh_is_a_real_clip_repeated_to_7000_frames(tmp_path):
     assert long.skeleton.names == clip.skeleton.names
     n = clip.num_frames
     np.testing.assert_array_equal(long.rotations[n:2 * n], clip.rotations)   # the motion, repeated
+
+
+def test_vmc_streaming_is_timed_as_its_own_system_against_the_tick():
+    v = bench.time_vmc_streaming(ticks=10, repeats=1)
+    assert v["sent"] > 10                          # warm-up and timed ticks: one bundle each
+    assert v["failed"] == 0
+    assert 0 < v["us_per_tick"] < v["tick_us"]
+    assert v["percent_of_tick"] == pytest.approx(100 * v["us_per_tick"] / (1e6 / 30))
+    assert v["percent_of_pipeline"] == pytest.approx(100 * v["us_per_tick"] / v["pipeline_us_per_tick"])
