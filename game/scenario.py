@@ -699,20 +699,21 @@ class ScenarioResult:
 def run_scenario(scenario: Scenario, *, gestures: Iterable[Any] = (),
                  progress: Callable[[float, float], None] | None = None,
                  on_tick: Callable[[Simulation], bool | None] | None = None,
-                 setup: Callable[[Simulation], None] | None = None) -> ScenarioResult:
+                 setup: Callable[[Simulation], None] | None = None, realtime: bool = False) -> ScenarioResult:
     """Tick a scenario headless to its end; record every tick and compute the metrics.
 
     progress(t, duration) is called after every tick; on_tick(sim) returning True ends the run;
     setup(sim) once before the first tick (to add systems that need the simulation, such as
     systems.vmc.VmcOutSystem). The run ends at `duration`, when a recording ends, or
-    (end_at_goal) once the character has reached the goal and been at rest for REST_TIME. A live
-    source (one with `live` true: a VMC stream) is ticked on the wall clock, tick k at k * dt.
+    (end_at_goal) once the character has reached the goal and been at rest for REST_TIME. With
+    `realtime`, or a live source (one with `live` true: a VMC stream), tick k waits for k * dt of
+    the wall clock.
     """
     from game.trace import TraceRecorder, compute_metrics
 
     source = scenario.open_source()
     pilot = make_pilot(scenario, source)
-    live = bool(getattr(source, "live", False))
+    live = realtime or bool(getattr(source, "live", False))
     start = time.perf_counter()
     with scenario.simulation(gestures=gestures, source=source) as sim:
         if setup is not None:

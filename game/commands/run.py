@@ -16,7 +16,7 @@ metrics.json, trace.npz, contact_timeline.png, blend_weights.png, path.png, spee
   wipnav run my_scenario.toml
   wipnav run straight --character 'bandai:../shared/data/mocap/bandai/dataset-2/dataset-2_walk_*.bvh'
                                             another character and clip set (into runs/straight-bandai)
-  wipnav run straight --vmc 39539           also stream the character to a VMC app on this machine
+  wipnav run straight --vmc 39539 --realtime    also stream the character to a VMC app on this machine
 
 Shipped scenarios: straight, curve, slalom, stop_and_go, wave_while_walking, walk_into_wall, demo.
 Exit status: 0 when the scenario's [expect]ations are met, 1 when one is not, 2 on bad input."""
@@ -32,6 +32,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--character", metavar="SPEC", help="walk this character instead of the scenario's: "
                         + CHARACTER_HELP)
     parser.add_argument("--vmc", metavar="[HOST:]PORT", help=VMC_HELP)
+    parser.add_argument("--realtime", action="store_true",
+                        help="tick on the wall clock (to watch a --vmc stream in an avatar app), not as fast as "
+                             "it goes")
     parser.add_argument("--quiet", action="store_true", help="no progress bar and no summary")
 
 
@@ -110,14 +113,14 @@ def parse_size(text: str, what: str) -> tuple[int, int]:
     return w, h
 
 
-def run_with_progress(scenario, quiet: bool = False, setup=None):
+def run_with_progress(scenario, quiet: bool = False, setup=None, realtime: bool = False):
     """run_scenario with a rich progress bar when stderr is a terminal."""
     import sys
 
     from game.scenario import run_scenario
 
     if quiet or not sys.stderr.isatty():
-        return run_scenario(scenario, setup=setup)
+        return run_scenario(scenario, setup=setup, realtime=realtime)
     from rich.console import Console
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -125,7 +128,8 @@ def run_with_progress(scenario, quiet: bool = False, setup=None):
                TimeElapsedColumn())
     with Progress(*columns, console=Console(stderr=True), transient=True) as bar:
         task = bar.add_task("run", total=scenario.duration, t=0.0)
-        return run_scenario(scenario, progress=lambda t, _d: bar.update(task, completed=t, t=t), setup=setup)
+        return run_scenario(scenario, progress=lambda t, _d: bar.update(task, completed=t, t=t), setup=setup,
+                            realtime=realtime)
 
 
 def summary(result, paths) -> str:
@@ -159,7 +163,7 @@ def run(args: argparse.Namespace) -> int:
     sender = vmc_sender(args.vmc) if args.vmc else None
     compile_notice("run")
     try:
-        result = run_with_progress(scenario, args.quiet, vmc_setup(sender) if sender else None)
+        result = run_with_progress(scenario, args.quiet, vmc_setup(sender) if sender else None, args.realtime)
     finally:
         if sender is not None:
             sender.close()

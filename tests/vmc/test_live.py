@@ -52,3 +52,12 @@ def test_a_vmc_scenario_source_takes_the_sources_options_and_no_timeline():
     s = scenario_from_dict(vmc_scenario(1.0, height=1.6, orientations=True))
     assert s.source == "vmc:127.0.0.1:0"
     assert s.options == {"height": 1.6, "orientations": True}
+
+
+def test_run_realtime_ticks_on_the_wall_clock():
+    from game.scenario import load_scenario
+
+    start = time.perf_counter()
+    result = run_scenario(load_scenario("straight").replace(duration=0.4), realtime=True)
+    assert len(result.trace.t) == 12
+    assert time.perf_counter() - start >= 0.36
