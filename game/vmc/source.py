@@ -159,13 +159,14 @@ class VmcSource:
 
     @property
     def finished(self) -> bool:
-        return self._stop.is_set()
+        """True once closed: a live stream has no end of its own (silence is not one)."""
+        return self.status == "closed"
 
     def close(self) -> None:
         self._stop.set()
+        self._sock.close()                 # the reader's recv fails or times out, and it sees the stop
         if self._thread is not None:
             self._thread.join(timeout=2.0)
-        self._sock.close()
         self.status = "closed"
 
     # -- recording the stream --------------------------------------------------------------------
@@ -176,7 +177,7 @@ class VmcSource:
         wait at most `first_wait` s. An empty FrameSequence when nothing came."""
         frames: list[SensorFrame] = []
         start = self.clock()
-        while not self._stop.is_set():
+        while not self.finished:
             if self._thread is None:
                 self._drain()
             with self._lock:

@@ -22,6 +22,7 @@ from game.vmc.osc import VmcDecoder
 from game.vmc.sender import VmcSender
 from systems.vmc import VmcOutSystem
 from tests.conftest import shared
+from tests.vmc.loopback import free_port
 
 WALK = [{"t": 0.0, "action": "stand"}, {"t": 0.5, "action": "walk"}, {"t": 2.5, "action": "turn", "yaw_deg": 30}]
 
@@ -169,17 +170,9 @@ def test_run_straight_vmc_into_a_marionette_receives_every_tick_in_order_and_the
     assert worst <= 1e-3                                               # the 1 mm
 
 
-def unused_port() -> int:
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
-
-
 def test_a_sender_that_cannot_send_says_so_once_and_the_simulation_runs_on():
     said: list[str] = []
-    sender = VmcSender("127.0.0.1", unused_port(), report=said.append)      # nobody listens there
+    sender = VmcSender("127.0.0.1", free_port(), report=said.append)      # nobody listens there
     with Simulation(open_source("performer:1", timeline=WALK)) as sim:
         sim.add_system(VmcOutSystem(sender, sim.clock))
         assert sim.run(2.0) == 60

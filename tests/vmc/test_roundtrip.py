@@ -4,7 +4,6 @@ gives the intervals of analysing the recording directly; and the commands' bad i
 from __future__ import annotations
 
 import json
-import socket
 import threading
 
 import numpy as np
@@ -18,17 +17,10 @@ from game.vmc.performer import RecordingPerformer, send_recording
 from game.vmc.sender import VmcSender
 from game.vmc.source import VmcSource
 from tests.conftest import shared
+from tests.vmc.loopback import free_port
 
 FRAME = 1.0 / 30.0                       # the analysis tick
 KG = ("kinect", "kinder-gator-dev")
-
-
-def free_port() -> int:
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
 
 
 def same_intervals(a, b, frames: float = 2) -> bool:
