@@ -9,8 +9,10 @@ Modules:
     bones      bone names and the Unity hierarchy; the one place axes change (wipnav <-> Unity);
                a character's bone rig (its joints as HumanBodyBones, relative to the T-pose) and
                the humanoid that turns received bones into the 15 sensor joints
-    osc        VMC messages and bundles built and parsed with python-osc; VmcDecoder groups
-               datagrams into frames and counts what it has to skip
+    osc        VMC messages and bundles (python-osc's message templates, python-osc's parser);
+               VmcDecoder groups datagrams into frames and counts what it has to skip
+    humanoid   the humanoid between bones and the 15 sensor joints: FK of received bones; the
+               user's humanoid a recording is played with
     address    [HOST:]PORT arguments
     sender     VmcSender (a UDP socket that says once when it cannot send) and the character's
                bundle of one tick
