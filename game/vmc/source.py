@@ -19,6 +19,7 @@ returns None (SensorSystem's lost_for grows: gestures stop, docs/reliability.md)
 from __future__ import annotations
 
 import collections
+import math
 import socket
 import threading
 import time
@@ -151,7 +152,7 @@ class VmcSource:
             self._silent = False
             self.status = "receiving"
             return newest
-        if not self._silent and now - last > self.silence_s:      # (NaN before the first: never)
+        if not self._silent and now - last > self.silence_s:      # (last is NaN before the first: never)
             self._silent = True
             self.status = f"silent for more than {self.silence_s:g} s"
             return empty_frame(stamp + (now - last))
@@ -185,14 +186,14 @@ class VmcSource:
                 self._frames.clear()
                 last = self._last_arrival
             now = self.clock()
+            started = not math.isnan(last)
             if seconds is not None and frames and frames[-1].timestamp - frames[0].timestamp >= seconds:
                 frames = [f for f in frames if f.timestamp - frames[0].timestamp <= seconds]
                 break
             if count is not None and len(frames) >= count:
                 frames = frames[:count]
                 break
-            quiet = now - last if last == last else now - start      # (last is NaN before the first)
-            if quiet > (silence if last == last else first_wait):
+            if (now - last > silence) if started else (now - start > first_wait):
                 break
             time.sleep(step)
         d = self.decoder
