@@ -695,8 +695,11 @@ class ScenarioResult:
 
 def run_scenario(scenario: Scenario, *, gestures: Iterable[Any] = (),
                  progress: Callable[[float, float], None] | None = None,
-                 on_tick: Callable[[Simulation], bool | None] | None = None) -> ScenarioResult:
+                 on_tick: Callable[[Simulation], bool | None] | None = None, skin: bool = False) -> ScenarioResult:
     """Tick a scenario headless to its end; record every tick and compute the metrics.
+
+    skin: also measure the skinned body against the recorded poses, after the run (metrics'
+    `skin`: game.body.quality.skin_metrics; `wipnav run` does); the ticks never skin.
 
     progress(t, duration) is called after every tick; on_tick(sim) returning True ends the run.
     The run ends at `duration`, when a recording ends, or (end_at_goal) once the character has
@@ -733,6 +736,10 @@ def run_scenario(scenario: Scenario, *, gestures: Iterable[Any] = (),
     wall = time.perf_counter() - start
     trace = recorder.finish()
     metrics = compute_metrics(trace, scenario.level, truth, wall_s=wall, radius=scenario.config.locomotion.radius)
+    if skin:
+        from game.body.quality import skin_metrics
+
+        metrics["skin"] = {k: (round(v, 4) if isinstance(v, float) else v) for k, v in skin_metrics(trace).items()}
     return ScenarioResult(scenario, trace, metrics, check_expectations(metrics, scenario.expect), truth)
 
 

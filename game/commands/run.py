@@ -9,7 +9,8 @@ if TYPE_CHECKING:
 
 HELP = "run a scenario headless and write its metrics, trace and plots (optionally BVH and video)"
 DESCRIPTION = """Tick a scenario (docs/scenarios.md) headless and write, in --out DIR (default runs/NAME):
-metrics.json, trace.npz, contact_timeline.png, blend_weights.png, path.png, speed.png.
+metrics.json (with the skinned body's measures, taken after the run from the recorded poses),
+trace.npz, contact_timeline.png, blend_weights.png, path.png, speed.png.
 
   wipnav run straight                       a shipped scenario by name
   wipnav run curve --out /tmp/curve --bvh /tmp/curve.bvh --video /tmp/curve.gif
@@ -27,12 +28,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--bvh", metavar="FILE", help="also write the synthesized motion as BVH")
     parser.add_argument("--video", metavar="FILE", help="also render the run offscreen into a .gif or .mp4")
     parser.add_argument("--video-size", default="640x360", metavar="WxH", help="video size (default 640x360)")
+    parser.add_argument("--body", choices=BODY_CHOICES, default="skinned", help="with --video: " + BODY_HELP)
     parser.add_argument("--duration", type=float, metavar="S", help="run at most this long (default: the scenario's)")
     parser.add_argument("--character", metavar="SPEC", help="walk this character instead of the scenario's: "
                         + CHARACTER_HELP)
     parser.add_argument("--quiet", action="store_true", help="no progress bar and no summary")
 
 
+BODY_CHOICES = ("skinned", "full", "capsules")
+BODY_HELP = ("the character's body: skinned (default: the MakeHuman body, decimated), full (every vertex of it) "
+             "or capsules (the debug figure)")
 CHARACTER_HELP = ("default; default:CLIPS (the default humanoid with other clips of its skeleton); or bandai:CLIPS "
                   "(the Bandai Namco dataset-2 skeleton with its BVH takes). CLIPS: a file, a folder or a glob; with "
                   "runs among them the character runs in place too")
@@ -85,13 +90,13 @@ def parse_size(text: str, what: str) -> tuple[int, int]:
 
 
 def run_with_progress(scenario, quiet: bool = False):
-    """run_scenario with a rich progress bar when stderr is a terminal."""
+    """run_scenario (with the skinned body's measures) with a rich progress bar when stderr is a terminal."""
     import sys
 
     from game.scenario import run_scenario
 
     if quiet or not sys.stderr.isatty():
-        return run_scenario(scenario)
+        return run_scenario(scenario, skin=True)
     from rich.console import Console
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -99,7 +104,7 @@ def run_with_progress(scenario, quiet: bool = False):
                TimeElapsedColumn())
     with Progress(*columns, console=Console(stderr=True), transient=True) as bar:
         task = bar.add_task("run", total=scenario.duration, t=0.0)
-        return run_scenario(scenario, progress=lambda t, _d: bar.update(task, completed=t, t=t))
+        return run_scenario(scenario, progress=lambda t, _d: bar.update(task, completed=t, t=t), skin=True)
 
 
 def summary(result, paths) -> str:
@@ -140,7 +145,8 @@ def run(args: argparse.Namespace) -> int:
     if args.video:
         from game.export import save_video
 
-        paths.append(save_video(result.trace, scenario.level, args.video, size=size, text=f"scenario {scenario.name}"))
+        paths.append(save_video(result.trace, scenario.level, args.video, size=size, text=f"scenario {scenario.name}",
+                                body=args.body))
     if not args.quiet:
         print(summary(result, paths))  # noqa: T201
     return 0 if result.ok else 1

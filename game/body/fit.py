@@ -1,0 +1,380 @@
+"""Fitting the body's rig to a character's skeleton, so the skinned joints land on its joints.
+
+`fit_body(asset, character)` returns a `FittedBody`: the rest mesh reshaped to the skeleton's
+bone lengths (baked once per character, then skinned every frame as usual) and, for every rig
+bone, which skeleton joint turns it. Why the mesh is fitted to the skeleton rather than the
+other way round: the character's skeleton is what the clips, the splice, the IK and every
+metric of the project are defined on; the mesh is only drawn.
+
+The mapping comes from the character's JointMap (game.motion.retarget): each solved segment
+names a skeleton joint and its kind, and each kind has one rig bone (`ROLE_BONES`). Rules for
+the rest of the rig (its bones with no skeleton joint of their own), each following the nearest
+mapped bone above it rigidly:
+- spine_01, spine_02 (and Root) follow the pelvis: the skeleton bends its back at one joint (the
+  chest), so the mesh bends there too; the weights blend it over the waist.
+- the clavicles follow the chest (spine_03): the skeleton's shoulders hang from its chest.
+- head follows neck_01; hands and fingers follow the forearm (no wrist joint: the DeepMimic
+  humanoid's wrist is fixed), the fingers keep MakeHuman's relaxed rest curl; the toes (ball)
+  follow the foot.
+
+Fitting, bone by bone (rest pose, metres):
+- the whole mesh is first scaled by `scale` = the skeleton's leg length (hip to sole) over the
+  mesh's, so girths keep a person's proportions;
+- limb bones (thighs, calves, upper arms, forearms) keep the mesh's A-pose directions and take
+  the skeleton's lengths: the mesh is stretched along each bone only;
+- joints that hang from the pelvis and the chest (hips; chest; shoulders) are put at the
+  skeleton's rest offsets from them (the pelvis and chest of both stand upright facing +Z), the
+  clavicles turned and stretched to reach the skeleton's shoulders;
+- the foot is squashed vertically about the ankle so its sole lies the character's sole height
+  below the ankle (5.5 cm for the default; MakeHuman's ankle stands 7 cm up);
+- the neck keeps the mesh's own length above the chest (scaled). The skeleton's neck joint sits
+  2 cm *below* its shoulders (a human's shoulder joints are ~9 cm below the base of the neck,
+  C7): a mesh fitted onto it has no neck and its shoulders by its ears (the capsule figure's
+  shrug). So the mesh's neck pivots at its own base, turned by the skeleton's neck joint, and
+  its head stands `neck_offset` above the skeleton's head point; every other joint lands.
+
+Each frame (game.body.skinning.bone_matrices) a mapped bone is turned by its joint's global
+rotation times `align`, the rotation taking the bone's rest direction in the mesh onto the
+skeleton's rest direction of that joint's segment (for the limbs; identity for the pelvis,
+chest, neck and feet, whose rest frames agree: upright, facing +Z, soles flat), so its
+direction meets the pose's bone direction and its twist is the pose's joint frame; it is placed
+where its parent bone carries its head (forward kinematics on the fitted rig).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from game.body.asset import BodyAsset
+from game.body.build import vertex_normals
+from game.motion import quat
+
+# segment kind (game.motion.retarget.Segment.kind) + sensor joint -> the rig bone it turns
+TORSO_BONES = {"pelvis": "pelvis", "chest": "spine_03", "head": "neck_01"}
+LIMB_BONES = {("upper", "hip"): "thigh", ("lower", "knee"): "calf", ("foot", "knee"): "foot",
+              ("upper", "shoulder"): "upperarm", ("lower", "elbow"): "lowerarm"}
+LIMBS = ("thigh", "calf", "upperarm", "lowerarm")   # aligned by direction (the rest, by frame)
+# the rig bones whose heads are the joints the metric checks (skeleton joint = that bone's head),
+# and, beside each, the rig bone on the other side of that joint (its ring of vertices)
+RING_PAIRS = {"thigh": "pelvis", "calf": "thigh", "foot": "calf", "upperarm": "clavicle",
+              "lowerarm": "upperarm", "hand": "lowerarm", "spine_03": "spine_02"}
+# clothing, for a figure that reads as a person at a distance (vertex colours, `clothing`)
+COLOURS = {"shirt": (0.20, 0.42, 0.70), "trousers": (0.22, 0.23, 0.28), "shoes": (0.12, 0.11, 0.10),
+           "skin": (0.87, 0.68, 0.55), "hair": (0.23, 0.16, 0.11)}
+SOLE_BAND = 0.028      # m: a shoe's sole, drawn in the contact colour (vertices this close to the floor at rest)
+SHOE_TOP = 0.085       # m: the shoes reach this high at rest (MakeHuman's ankle stands 7 cm up)
+WAIST = 0.09           # m above the pelvis bone's head: where the trousers end and the shirt begins
+
+
+def _bone_kind(name: str) -> str:
+    """'thigh_l' -> 'thigh', 'index_02_r' -> 'index', 'spine_03' -> 'spine_03'."""
+    if name.startswith("spine_") or name.startswith("neck_"):
+        return name
+    return name.split("_")[0]
+
+
+def _side(name: str) -> int:
+    return {"l": 0, "r": 1}.get(name.rsplit("_", 1)[-1], -1)
+
+
+@dataclass(frozen=True, eq=False)
+class FittedBody:
+    """A body fitted to one skeleton (module docstring). V vertices, B rig bones.
+
+    positions, normals (V, 3) float32: the fitted rest mesh;  faces (T, 3);  joints, weights (V, 4)
+    colours (V, 3) float32 clothing;  sole (V,) int8: 0 left sole, 1 right sole, -1 neither
+    bone_names (B,);  driver (B,): the mapped rig bone whose transform each bone shares (itself
+    if mapped);  order: the mapped bones, parents first;  joint (B,): the skeleton joint turning
+    each mapped bone (-1 otherwise);  parent (B,): each mapped bone's mapped parent (-1: the root)
+    head, tail (B, 3): the fitted rest ends of each mapped bone (tail: where its segment ends);
+    align (B, 4): its rest alignment
+    rings: {bone: (skeleton point, (R,) vertices, (R,) weights, other bone, (3,) rest offset)}:
+    each checked joint's ring (`_rings`) and how far its centre sits from the joint at rest;
+    sections: {bone: ((S,) vertices, upper bone, lower bone)}: the knees' and elbows' limbs
+    scale: the leg-length scale;  neck_offset: m the mesh's neck base stands above the skeleton's
+    n_joints: the skeleton's joint count;  feet: the rig's (left, right) foot bones
+    """
+
+    positions: np.ndarray
+    normals: np.ndarray
+    faces: np.ndarray
+    joints: np.ndarray
+    weights: np.ndarray
+    colours: np.ndarray
+    sole: np.ndarray
+    bone_names: tuple[str, ...]
+    driver: np.ndarray
+    order: np.ndarray
+    joint: np.ndarray
+    parent: np.ndarray
+    head: np.ndarray
+    tail: np.ndarray
+    align: np.ndarray
+    rings: dict
+    sections: dict
+    scale: float
+    neck_offset: float
+    n_joints: int
+    feet: tuple[int, int]
+
+
+def _map_bones(asset: BodyAsset, skeleton, jmap) -> dict[int, tuple[int, str]]:
+    """{rig bone: (skeleton joint, rest_to)} for every segment of the joint map."""
+    out: dict[int, tuple[int, str]] = {}
+    for seg in jmap.segments:
+        if seg.kind in TORSO_BONES:
+            bone = TORSO_BONES[seg.kind]
+        else:
+            side, _, part = seg.sensor[0].partition("_")
+            bone = f"{LIMB_BONES[(seg.kind, part)]}_{side[0]}"
+        out[asset.bone(bone)] = (skeleton.index(seg.joint), seg.rest_to)
+    return out
+
+
+def _rest_point(skeleton, rest: np.ndarray, name: str) -> np.ndarray | None:
+    """Rest position of a joint or of "end:<joint>" (that joint's first end site)."""
+    if name.startswith("end:"):
+        j = skeleton.index(name[4:])
+        ends = np.flatnonzero(skeleton.end_parents == j)
+        return rest[j] + skeleton.end_offsets[ends[0]] if len(ends) else None
+    return rest[skeleton.index(name)]
+
+
+def segment_affine(a: np.ndarray, b: np.ndarray, a2: np.ndarray, b2: np.ndarray, girth: float) -> np.ndarray:
+    """(3, 4) affine taking the segment a -> b onto a2 -> b2: turned by the shortest rotation,
+    stretched along it to the new length, scaled by `girth` across it."""
+    u, u2 = b - a, b2 - a2
+    length, length2 = np.linalg.norm(u), np.linalg.norm(u2)
+    u = u / length
+    stretch = girth * np.eye(3) + (length2 / length - girth) * np.outer(u, u)
+    m = quat.to_matrix(quat.between(u, u2 / length2)) @ stretch
+    return np.concatenate([m, (a2 - m @ a)[:, None]], axis=1)
+
+
+def _uniform(a: np.ndarray, a2: np.ndarray, m: np.ndarray) -> np.ndarray:
+    return np.concatenate([m, (a2 - m @ a)[:, None]], axis=1)
+
+
+@dataclass(frozen=True, eq=False)
+class BodyRig:
+    """What fitting needs of a character (a game.character.CharacterSpec has the same fields)."""
+
+    skeleton: object
+    joint_map: object
+    sole_height: np.ndarray
+
+
+def joint_map_for(skeleton):
+    """The shipped joint map whose joints the skeleton has (the default humanoid's, the Bandai
+    skeleton's), or None."""
+    from game.motion import retarget as rt
+
+    for jmap in (rt.deepmimic_map(), rt.bandai_map()):
+        wanted = {s.joint for s in jmap.segments} | {s.rest_to for s in jmap.segments if not s.rest_to.startswith("end:")}
+        if wanted <= set(skeleton.names):
+            return jmap
+    return None
+
+
+def fit_body(asset: BodyAsset, character) -> FittedBody:
+    """The body fitted to a character: a CharacterSpec (game.character) or a BodyRig (its
+    skeleton, joint map, sole height)."""
+    sk, jmap = character.skeleton, character.joint_map
+    names = asset.bone_names
+    kind = [_bone_kind(n) for n in names]
+    parents = asset.bone_parents
+    heads, tails = asset.bone_heads.astype(float), asset.bone_tails.astype(float)
+    rest = sk.rest_positions()
+    mapped = _map_bones(asset, sk, jmap)
+    b = {n: i for i, n in enumerate(names)}
+    pelvis = b["pelvis"]
+    sole = np.broadcast_to(np.asarray(character.sole_height, dtype=float), (2,))
+
+    # the leg-length scale: the skeleton's hip -> knee -> ankle -> sole over the mesh's
+    def leg(side: str) -> tuple[float, float]:
+        th, ca, fo = (b[f"{k}_{side}"] for k in ("thigh", "calf", "foot"))
+        mesh = np.linalg.norm(heads[ca] - heads[th]) + np.linalg.norm(heads[fo] - heads[ca]) + heads[fo, 1]
+        j = [mapped[i][0] for i in (th, ca, fo)]
+        skel = np.linalg.norm(rest[j[1]] - rest[j[0]]) + np.linalg.norm(rest[j[2]] - rest[j[1]])
+        return skel + sole[0 if side == "l" else 1], mesh
+
+    legs = [leg(s) for s in ("l", "r")]
+    scale = float(np.mean([s / m for s, m in legs]))
+
+    # drivers: each bone shares the transform of the nearest mapped bone above it (the pelvis's
+    # for bones above the pelvis: Root)
+    driver = np.full(len(names), -1)
+    for i in range(len(names)):
+        if i in mapped:
+            driver[i] = i
+        elif parents[i] >= 0 and driver[parents[i]] >= 0:
+            driver[i] = driver[parents[i]]
+    driver[driver < 0] = pelvis
+    order = np.array(sorted(mapped), dtype=int)              # rig order: parents before children
+    mparent = np.full(len(names), -1)
+    for i in order:
+        if i != pelvis:
+            mparent[i] = driver[parents[i]]
+
+    # fitted rest heads and alignments of the mapped bones
+    head = np.zeros((len(names), 3))
+    align = np.tile(quat.identity(()), (len(names), 1))
+    head[pelvis] = heads[pelvis]
+    child_of = {int(mparent[i]): [] for i in order}
+    for i in order:
+        child_of.setdefault(int(mparent[i]), []).append(int(i))
+    for i in order:
+        j, rest_to = mapped[i]
+        if kind[i] in LIMBS:
+            # the segment's rest direction in the skeleton and in the mesh (to the mapped child's
+            # head, or for the forearm to the hand's)
+            target = _rest_point(sk, rest, rest_to)
+            kids = child_of.get(int(i), [])
+            tip = heads[kids[0]] if kids else heads[b[f"hand_{names[i][-1]}"]]
+            align[i] = quat.between(tip - heads[i], target - rest[j])
+        if i == pelvis:
+            continue
+        p = int(mparent[i])
+        if kind[i] == "neck_01":
+            head[i] = head[p] + scale * (heads[i] - heads[p])
+        else:
+            offset = rest[j] - rest[mapped[p][0]]
+            head[i] = head[p] + quat.inv_rotate(align[p], offset)
+    neck = b["neck_01"]
+    neck_offset = float(np.linalg.norm(head[neck] - head[int(mparent[neck])]
+                                       - quat.inv_rotate(align[int(mparent[neck])],
+                                                         rest[mapped[neck][0]] - rest[mapped[int(mparent[neck])][0]])))
+
+    # the fitting affine of every rig bone: original rest -> fitted rest
+    eye = np.eye(3)
+    affine = np.zeros((len(names), 3, 4))
+    tip_fitted = {}
+    tail = head.copy()
+    for i in order:
+        kids = child_of.get(int(i), [])
+        if kids:
+            tail[i] = head[kids[0]]
+        if kind[i] in LIMBS:
+            kids = child_of.get(int(i), [])
+            tip_b = kids[0] if kids else b[f"hand_{names[i][-1]}"]
+            j, rest_to = mapped[i]
+            length = np.linalg.norm(_rest_point(sk, rest, rest_to) - rest[j])
+            tip = head[i] + length * (heads[tip_b] - heads[i]) / np.linalg.norm(heads[tip_b] - heads[i])
+            tip_fitted[tip_b] = tail[i] = tip
+            affine[i] = segment_affine(heads[i], heads[tip_b], head[i], tip, scale)
+        elif kind[i] == "foot":
+            side = 0 if names[i].endswith("_l") else 1
+            squash = np.diag([scale, sole[side] / heads[i, 1], scale])
+            affine[i] = _uniform(heads[i], head[i], squash)
+        else:
+            affine[i] = _uniform(heads[i], head[i], scale * eye)
+    chest = b["spine_03"]
+    for i in range(len(names)):
+        if i in mapped:
+            continue
+        k = kind[i]
+        if k == "clavicle":
+            arm = b[f"upperarm_{names[i][-1]}"]
+            a2 = affine[chest] @ np.append(heads[i], 1.0)
+            affine[i] = segment_affine(heads[i], heads[arm], a2, head[arm], scale)
+        elif k in ("spine_01", "spine_02"):
+            # between the pelvis and the chest: the pelvis's scale, moved up by the share of the
+            # chest's fitted displacement its height carries
+            lift = head[chest] - affine[pelvis] @ np.append(heads[chest], 1.0)
+            share = (heads[i, 1] - heads[pelvis, 1]) / (heads[chest, 1] - heads[pelvis, 1])
+            affine[i] = affine[pelvis].copy()
+            affine[i][:, 3] += share * lift
+        elif k == "hand":
+            affine[i] = _uniform(heads[i], tip_fitted[i], scale * eye)
+        else:
+            affine[i] = affine[driver[i]] if k not in ("thumb", "index", "middle", "ring", "pinky") else None
+    for i in range(len(names)):                             # fingers ride on their hand
+        if kind[i] in ("thumb", "index", "middle", "ring", "pinky"):
+            affine[i] = affine[b[f"hand_{names[i][-1]}"]]
+
+    dense = asset.dense_weights()
+    x = np.c_[asset.positions.astype(float), np.ones(len(asset))]
+    fitted = np.einsum("vb,bij,vj->vi", dense, affine, x)
+    normals = vertex_normals(fitted, asset.faces)
+
+    colours = clothing(asset, dense, kind)
+    feet_w = np.stack([dense[:, [b["foot_l"], b["ball_l"]]].sum(1), dense[:, [b["foot_r"], b["ball_r"]]].sum(1)])
+    sole_mask = np.full(len(asset), -1, dtype=np.int8)
+    band = asset.positions[:, 1] < SOLE_BAND              # the asset's rest pose stands on y = 0
+    for side in (0, 1):
+        sole_mask[band & (feet_w[side] > 0.5)] = side
+    rings, sections = _rings(asset, sk, mapped, dense, b, kind)
+    for name, (point, ring, w, other) in list(rings.items()):
+        i = b[name]
+        joint_at = head[i] if i in mapped else tip_fitted[i]
+        centre = (fitted[ring] * w[:, None]).sum(axis=0) / w.sum()
+        rings[name] = (point, ring, w, other, centre - joint_at)
+    return FittedBody(fitted.astype(np.float32), normals.astype(np.float32), asset.faces, asset.joints,
+                      asset.weights, colours.astype(np.float32), sole_mask, names, driver, order,
+                      np.array([mapped[i][0] if i in mapped else -1 for i in range(len(names))]), mparent,
+                      head, tail, align, rings, sections, scale, neck_offset, len(sk), (b["foot_l"], b["foot_r"]))
+
+
+def clothing(asset: BodyAsset, dense: np.ndarray, kind: list[str]) -> np.ndarray:
+    """(V, 3) colours: shoes, trousers to a straight waist, a short-sleeved shirt, hair on the
+    crown and the back of the head, skin elsewhere; from the rest pose (standing on y = 0) and
+    the weights (what is an arm, a hand, the head)."""
+    p = asset.positions.astype(float)
+    def share(*kinds: str) -> np.ndarray:
+        return dense[:, [i for i, k in enumerate(kind) if k in kinds]].sum(axis=1)
+
+    arm = share("upperarm", "lowerarm", "hand", "thumb", "index", "middle", "ring", "pinky")
+    bare_arm = share("lowerarm", "hand", "thumb", "index", "middle", "ring", "pinky")
+    head = share("head", "neck_01")
+    feet = share("foot", "ball")
+    pelvis = asset.bone("pelvis")
+    waist = asset.bone_heads[pelvis, 1] + WAIST
+    head_bone = asset.bone("head")
+    top = p[head > 0.5, 1].max()
+    centre_z = asset.bone_heads[head_bone, 2]
+    out = np.tile(COLOURS["shirt"], (len(p), 1))
+    out[(p[:, 1] < waist) & (arm < 0.5)] = COLOURS["trousers"]
+    out[(p[:, 1] < SHOE_TOP) & (feet > 0.3)] = COLOURS["shoes"]
+    out[(bare_arm > 0.5) | (head > 0.5)] = COLOURS["skin"]
+    crown = (head > 0.5) & ((p[:, 1] > top - 0.075) | ((p[:, 1] > top - 0.19) & (p[:, 2] < centre_z - 0.02)))
+    out[crown] = COLOURS["hair"]
+    return out
+
+
+def _rings(asset: BodyAsset, sk, mapped: dict, dense: np.ndarray, b: dict, kind: list) -> tuple[dict, dict]:
+    """Each checked joint's ring, and the knee and elbow sections.
+
+    A ring: the vertices both bones of the joint hold (the smaller of the two weights >= 0.2,
+    together >= 0.8), each weighted by that smaller weight: {child bone: (skeleton point,
+    vertices, weights, the other bone)}; the point numbers joints then end sites (the wrists are
+    the forearms' end sites). The neck has none: its offset is by design (module docstring).
+    A section: the limb's vertices (the two bones' weights >= 0.9 together) for slicing at the
+    knee or elbow: {child bone: (vertices, upper bone, lower bone)}.
+    """
+    rings = {}
+    for i, name in enumerate(asset.bone_names):
+        k = kind[i]
+        if k not in RING_PAIRS:
+            continue
+        other = b[RING_PAIRS[k] + (name[-2:] if RING_PAIRS[k] not in ("pelvis", "spine_02") else "")]
+        if k == "hand":
+            end = mapped[b[f"lowerarm{name[-2:]}"]][1]            # the forearm's end: the wrist end site
+            ends = np.flatnonzero(sk.end_parents == sk.index(end[4:])) if end.startswith("end:") else []
+            if not len(ends):
+                continue
+            point = len(sk) + int(ends[0])
+        elif i in mapped:
+            point = mapped[i][0]
+        else:
+            continue
+        share = np.minimum(dense[:, i], dense[:, other])
+        ring = np.flatnonzero((share >= 0.2) & (dense[:, i] + dense[:, other] >= 0.8))
+        rings[name] = (point, ring, share[ring], other)
+    sections = {}
+    for lower, upper in (("calf", "thigh"), ("lowerarm", "upperarm")):
+        for side in ("_l", "_r"):
+            lo, up = b[lower + side], b[upper + side]
+            sections[lower + side] = (np.flatnonzero(dense[:, lo] + dense[:, up] >= 0.9), up, lo)
+    return rings, sections
