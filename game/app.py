@@ -66,6 +66,7 @@ class AppOptions:
     max_dt: float = 0.2                   # s, longer frames are clamped (a stall does not jump the world)
     max_steps: int = 12                   # fixed steps per tick at most (no spiral of death)
     inset: bool = True
+    body: str = "skinned"                 # the character: "skinned", "full" (every vertex) or "capsules"
     title: str = "wipnav"
     levels: list[str] = field(default_factory=list)   # for N / 1-9 (default: the shipped levels)
 
@@ -196,7 +197,7 @@ def run(driver: Driver, options: AppOptions | None = None, **kwargs) -> np.ndarr
 
     try:
         window.switch_to()
-        renderer = Renderer(driver.level, inset=options.inset)
+        renderer = Renderer(driver.level, inset=options.inset, body=options.body)
         app = App(driver, window, renderer, options)
         if options.frames is not None:
             return _run_frames(app, options)
@@ -253,6 +254,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--headless", action="store_true", default=None, help="render through EGL, no display")
     parser.add_argument("--size", default="1280x720", help="window size WxH (default 1280x720)")
     parser.add_argument("--no-inset", action="store_true", help="hide the raw sensor inset")
+    parser.add_argument("--body", choices=("skinned", "full", "capsules"), default="skinned",
+                        help="the character's body (the demo walker has no joint rotations: capsules)")
     parser.add_argument("--motion", default="clip",
                         help="the demo body: 'clip' (the shipped walk BVH), 'procedural', or a BVH file")
     args = parser.parse_args(argv)
@@ -266,7 +269,8 @@ def main(argv: list[str] | None = None) -> int:
 
         driver = DemoDriver(load_level(args.level), motion=args.motion)
         run(driver, AppOptions(width=w, height=h, headless=args.headless, frames=args.frames,
-                               screenshot=args.screenshot, video=args.video, inset=not args.no_inset))
+                               screenshot=args.screenshot, video=args.video, inset=not args.no_inset,
+                               body=args.body))
     except WipnavError as e:
         print(f"wipnav: {e}", file=sys.stderr)  # noqa: T201
         return 2

@@ -40,6 +40,8 @@ from components.navigation import Navigation
 from components.pose import GlobalPose
 from components.sensor import SensorInput
 from components.skeleton import Skeleton
+from components.splice import Gait
+from game.character import default_character
 from game.config import SimConfig
 
 if TYPE_CHECKING:
@@ -104,6 +106,7 @@ class SimDriver:
         self.close()
         self.source = open_source(self.source_spec, **self.options)
         self.sim = Simulation(self.source, character=self.character, level=self.level, config=self.config)
+        self.rig = self.character or default_character()      # what the skinned body is fitted to
         self.trail = [self.sim.locomotion.position.copy()]
         self.last_event = ""
         self.pilot = None
@@ -140,7 +143,8 @@ class SimDriver:
         nav, stepping = g(Navigation), g(Stepping)
         hud = HudInfo(cadence=hud_cadence(nav, stepping), time=self.sim.t, text=self.hud_text())
         return from_components(g(Skeleton), g(GlobalPose), g(Character), g(Contact), g(Locomotion),
-                               trail=np.array(self.trail), sensor=g(SensorInput).raw, hud=hud)
+                               trail=np.array(self.trail), sensor=g(SensorInput).raw, hud=hud, gait=g(Gait),
+                               rig=self.rig)
 
     # -- keyboard ------------------------------------------------------------------------------
     @property

@@ -65,8 +65,10 @@ def trail_indices(points: np.ndarray, step: float = TRAIL_STEP) -> np.ndarray:
     return np.array(keep, dtype=int)
 
 
-def snapshot_at(trace: Trace, i: int, trail_frames: np.ndarray | None = None, text: str = "") -> RenderSnapshot:
-    """The RenderSnapshot of frame i of a trace (what the window showed then)."""
+def snapshot_at(trace: Trace, i: int, trail_frames: np.ndarray | None = None, text: str = "",
+                planted: np.ndarray | None = None, rig=None) -> RenderSnapshot:
+    """The RenderSnapshot of frame i of a trace (what the window showed then); `planted` (F, 2):
+    game.body.quality.planted_feet(trace), `rig`: what the skinned body is fitted to."""
     from game.render.snapshot import HudInfo, RenderSnapshot, SensorView
 
     hud = HudInfo(state=str(trace.state[i]), target_speed=float(trace.target_speed[i]),
@@ -79,7 +81,7 @@ def snapshot_at(trace: Trace, i: int, trail_frames: np.ndarray | None = None, te
         sensor = SensorView(np.nan_to_num(trace.sensor[i], nan=0.0), trace.confidence[i])
     return RenderSnapshot(trace.positions[i], trace.parents, trace.foot_joints, trace.in_contact[i],
                           trace.root_position[i], float(trace.heading[i]), trace.end_sites[i], trace.end_parents,
-                          trail, hud, sensor)
+                          trail, hud, sensor, trace.rotations[i], None if planted is None else planted[i], rig)
 
 
 class TraceDriver:
@@ -92,6 +94,11 @@ class TraceDriver:
         self.text = text
         self.trail_frames = trail_indices(trace.root_position)
         self.time = 0.0
+        from game.body import rig_for_skeleton
+        from game.body.quality import planted_feet
+
+        self.planted = planted_feet(trace)
+        self.rig = rig_for_skeleton(trace.skeleton, trace.sole_height)
 
     @property
     def frame(self) -> int:
@@ -101,7 +108,7 @@ class TraceDriver:
         self.time += dt
 
     def snapshot(self) -> RenderSnapshot:
-        return snapshot_at(self.trace, self.frame, self.trail_frames, self.text)
+        return snapshot_at(self.trace, self.frame, self.trail_frames, self.text, self.planted, self.rig)
 
     def on_key(self, symbol: int, modifiers: int) -> bool:  # noqa: ARG002
         return False
@@ -131,9 +138,10 @@ def check_video_path(path: str | Path) -> Path:
 
 
 def save_video(trace: Trace, level: Level, path: str | Path, *, size: tuple[int, int] = (640, 360),
-               fps: float | None = None, text: str = "", headless: bool | None = True) -> Path:
+               fps: float | None = None, text: str = "", headless: bool | None = True, body: str = "skinned") -> Path:
     """Render the trace offscreen (EGL) into a GIF (PIL; 15 fps by default) or an MP4 (imageio-ffmpeg,
-    the `video` extra; the tick rate by default). One frame per 1/fps s of the run."""
+    the `video` extra; the tick rate by default). One frame per 1/fps s of the run. `body`: the
+    character as "skinned" (default), "full" or "capsules" (game.render.scene.BODIES)."""
     from game.app import AppOptions, run
 
     path = check_video_path(path)
@@ -146,5 +154,5 @@ def save_video(trace: Trace, level: Level, path: str | Path, *, size: tuple[int,
     frames = int(np.floor((trace.t[-1] - trace.t[0]) / step)) + 1
     driver = TraceDriver(trace, level, text)
     run(driver, AppOptions(width=size[0], height=size[1], headless=headless, frames=frames, video=path,
-                           video_fps=fps, step=step, title="wipnav export"))
+                           video_fps=fps, step=step, title="wipnav export", body=body))
     return path

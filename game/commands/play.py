@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 from typing import TYPE_CHECKING
 
-from game.commands.run import CHARACTER_HELP
+from game.commands.run import BODY_CHOICES, BODY_HELP, CHARACTER_HELP
 
 if TYPE_CHECKING:
     import argparse
@@ -19,6 +19,7 @@ DESCRIPTION = """Play a level: the character walks where you walk in place.
   wipnav play --source openni                  a live depth sensor (OpenNI2 + NiTE2)
   wipnav play --frames 150 --screenshot x.png  150 frames, save the last one, exit
   wipnav play --headless --frames 150 --screenshot x.png    the same through EGL, no display
+  wipnav play --body capsules                  the debug figure (capsules) instead of the skinned body
 
 Keys (performer): W walk in place / stop, F run in place, S stop, LEFT/RIGHT turn the torso,
 C torso to the front, UP/DOWN cadence, V / shift+V wave right / left, A autopilot.
@@ -44,6 +45,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--autopilot", action="store_true",
                         help="the performer walks in place and steers toward the level's waypoints (key A)")
     parser.add_argument("--character", metavar="SPEC", help="the character to walk: " + CHARACTER_HELP)
+    parser.add_argument("--body", choices=BODY_CHOICES, default="skinned", help=BODY_HELP)
     parser.add_argument("--out", metavar="DIR",
                         help="with no display: the headless demo run's folder (default runs/demo)")
 
@@ -91,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
         run_app(driver, AppOptions(width=size[0], height=size[1], headless=headless, frames=args.frames,
                                    screenshot=Path(args.screenshot) if args.screenshot else None,
                                    video=Path(args.video) if args.video else None, step=config.dt,
-                                   title=f"wipnav - {level.name}"))
+                                   title=f"wipnav - {level.name}", body=args.body))
     finally:
         driver.close()
     for what in (args.screenshot, args.video):

@@ -230,6 +230,54 @@ class CharacterMesh:
                                       self.base_colors)
 
 
+# -- shadows ---------------------------------------------------------------------------------------
+
+SHADOW_Y = 0.006           # m: over the ground, under the trail (0.01 m)
+BLOBS = 3                  # the body, the left foot, the right foot
+
+
+def shadow_quads(snap: RenderSnapshot) -> tuple[np.ndarray, np.ndarray]:
+    """(4 * BLOBS, 3) corners and (4 * BLOBS, 3) blob coordinates of the shadows under a
+    character: an ellipse under its pelvis (its length along the heading), and one under each
+    foot reaching forward along the foot, fainter the higher the foot (gone at 0.35 m)."""
+    fwd = np.array([math.sin(snap.heading), 0.0, math.cos(snap.heading)])
+    side = cross(UP, fwd)
+    pos = snap.positions
+    height = max(float(np.ptp(snap.points[:, 1])), 0.3) / 1.7
+    centres, halves, strengths, axes = [], [], [], []
+    pelvis = pos[0].copy()
+    centres.append(pelvis)
+    halves.append((0.36 * height, 0.30 * height))
+    strengths.append(0.42)
+    axes.append((fwd, side))
+    for f in snap.feet:
+        ankle = pos[f]
+        toes = snap.end_sites[snap.end_parents == f]
+        ahead = (toes[0] - ankle) * [1.0, 0.0, 1.0] if len(toes) else 0.1 * fwd
+        length = np.linalg.norm(ahead)
+        along = ahead / length if length > 1e-6 else fwd
+        centres.append(ankle + 0.5 * ahead)
+        halves.append((0.16 * height, 0.09 * height))
+        lift = max(float(ankle[1]) - 0.05, 0.0)
+        strengths.append(0.55 * max(1.0 - lift / 0.35, 0.0))
+        axes.append((along, cross(UP, along)))
+    corners = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+    v = np.zeros((4 * BLOBS, 3))
+    uv = np.zeros((4 * BLOBS, 3))
+    for k, (c, (a, b), s, (ax, sx)) in enumerate(zip(centres, halves, strengths, axes, strict=True)):
+        ground = np.array([c[0], SHADOW_Y, c[2]])
+        v[4 * k: 4 * k + 4] = ground + corners[:, :1] * b * sx + corners[:, 1:] * a * ax
+        uv[4 * k: 4 * k + 4, :2] = corners
+        uv[4 * k: 4 * k + 4, 2] = s
+    return v, uv
+
+
+def shadow_indices() -> np.ndarray:
+    base = 4 * np.arange(BLOBS)[:, None]
+    return np.concatenate([base + [0, 2, 1], base + [0, 3, 2]]).astype(np.int64)   # facing up
+
+
+
 # -- the level ---------------------------------------------------------------------------------------
 
 def ground_mesh(size, center, cell: float, pattern: str, colors, max_cells: int = 20000

@@ -20,9 +20,12 @@ from pyglet.math import Mat4
 
 from game.render import geometry as geo
 from game.render.camera import DEFAULT, CameraParams, camera_eye, camera_reset, camera_update, look_at, perspective
-from game.render.shaders import lit_program
+from game.render.shaders import lit_program, shadow_program, skin_program
+from game.render.skin_scene import ShadowGroup, ShadowView, SkinnedView
 
 if TYPE_CHECKING:
+    from collections.abc import Sequence
+
     from game.level import Level
     from game.render.snapshot import RenderSnapshot
 
@@ -31,6 +34,7 @@ INSET_BACKGROUND = (0.12, 0.13, 0.15)
 GOAL = (0.95, 0.78, 0.10)
 WAYPOINT = (0.25, 0.45, 0.95)
 TRAIL = (1.00, 0.95, 0.35)
+BODIES = ("skinned", "full", "capsules")     # the MakeHuman body (decimated / every vertex), the debug figure
 CONFIDENCE_COLORS = ((0.85, 0.15, 0.15), (1.0, 0.70, 0.20), (0.92, 0.94, 0.98))   # none, inferred, tracked
 
 
@@ -76,8 +80,15 @@ class Renderer:
     """Draws a `Level` and `RenderSnapshot`s into the current context."""
 
     def __init__(self, level: Level, *, camera: CameraParams = DEFAULT, inset: bool = True,
-                 trail_capacity: int = 2000) -> None:
+                 trail_capacity: int = 2000, body: str = "skinned") -> None:
+        if body not in BODIES:
+            raise ValueError(f"body must be one of {', '.join(BODIES)}, not {body!r}")
+        self.body = body
         self.program = lit_program()
+        self.skin_program = skin_program()
+        self.shadow_program = shadow_program()
+        self.shadow_group = ShadowGroup(self.shadow_program)
+        self.views: list[_CharacterView] = []
         self.camera_params = camera
         self.batch = pyglet.graphics.Batch()
         self.inset_batch = pyglet.graphics.Batch()
@@ -86,8 +97,6 @@ class Renderer:
         self.inset_group = SceneGroup(self.program)
         self.show_inset = inset
         self.level_lists: list = []
-        self.character = None
-        self.character_list = None
         self.sensor_mesh = None
         self.sensor_list = None
         self.sensor_framing = (np.array([0.0, 0.0, 2.5]), 46.0)
@@ -142,32 +151,33 @@ class Renderer:
             position=("f", _f32(v)), normal=("f", _f32(n)), colour=("f", _f32(colours))))
 
     # -- per frame -----------------------------------------------------------------------------
-    def update(self, snap: RenderSnapshot, dt: float) -> None:
-        """Follow the character with the camera and refill the dynamic vertex lists."""
+    def update(self, snap: RenderSnapshot, dt: float, others: Sequence[RenderSnapshot] = ()) -> None:
+        """Follow the character with the camera and refill the dynamic vertex lists; `others`:
+        more characters to draw (the camera follows `snap`'s)."""
         if self.camera is None:
             self.camera = camera_reset(snap.position, snap.heading, self.camera_params)
         else:
             self.camera = camera_update(self.camera, snap.position, snap.heading, dt, self.camera_params)
-        self._update_character(snap)
+        snaps = [snap, *others]
+        for view in self.views[len(snaps):]:
+            view.delete()
+        del self.views[len(snaps):]
+        for i, s in enumerate(snaps):
+            if i == len(self.views):
+                self.views.append(_CharacterView(self))
+            self.views[i].update(s)
         self._update_trail(snap.trail)
         self._update_sensor(snap)
         self._update_hud(snap)
 
-    def _update_character(self, snap: RenderSnapshot) -> None:
-        if self.character is None or not self.character.matches(snap):
-            if self.character_list is not None:
-                self.character_list.delete()
-            self.character = geo.CharacterMesh(snap)
-            m = self.character
-            self.character_list = self.program.vertex_list_indexed(
-                m.count, gl.GL_TRIANGLES, m.indices.ravel().tolist(), batch=self.batch, group=self.group,
-                position=("f", [0.0] * (3 * m.count)), normal=("f", [0.0] * (3 * m.count)),
-                colour=("f", [1.0] * (4 * m.count)))
-        m = self.character
-        m.update(snap)
-        _write(self.character_list, "position", m.positions)
-        _write(self.character_list, "normal", m.normals)
-        _write(self.character_list, "colour", m.colors)
+    def skinned_body(self, snap: RenderSnapshot):
+        """The fitted body to draw a snapshot with, or None for capsules (the capsule view, or a
+        snapshot without rotations or a character the body fits)."""
+        if self.body == "capsules" or snap.rig is None or len(snap.rotations) != len(snap.positions):
+            return None
+        from game.body import fitted_body
+
+        return fitted_body(snap.rig, "full" if self.body == "full" else "default")
 
     def _update_trail(self, trail: np.ndarray) -> None:
         key = (len(trail), tuple(trail[-1]) if len(trail) else None)
@@ -280,11 +290,16 @@ class Renderer:
         self.hud_batch.draw()
 
     def _uniforms(self, view_proj: np.ndarray, light_dir: np.ndarray) -> None:
-        self.program.use()
-        self.program["view_proj"] = Mat4(*view_proj.T.ravel().tolist())   # column-major, as GL wants
-        self.program["light_dir"] = tuple(light_dir.tolist())
-        self.program["ambient"] = 0.45
-        self.program.stop()
+        vp = Mat4(*view_proj.T.ravel().tolist())                          # column-major, as GL wants
+        for program in (self.program, self.skin_program):
+            program.use()
+            program["view_proj"] = vp
+            program["light_dir"] = tuple(light_dir.tolist())
+            program["ambient"] = 0.45
+            program.stop()
+        self.shadow_program.use()
+        self.shadow_program["view_proj"] = vp
+        self.shadow_program.stop()
 
     def _inset_view_proj(self, w: int, h: int) -> np.ndarray:
         """What the sensor sees: from its origin toward the user, framed to the whole skeleton."""
@@ -319,9 +334,61 @@ class Renderer:
         self.inset_label.visible = self.show_inset and self.sensor_mesh is not None
 
     def delete(self) -> None:
-        for vl in [*self.level_lists, self.character_list, self.sensor_list, self.trail_list]:
+        for view in self.views:
+            view.delete()
+        self.views = []
+        for vl in [*self.level_lists, self.sensor_list, self.trail_list]:
             if vl is not None:
                 vl.delete()
         self.level_lists = []
-        self.character_list = self.sensor_list = None
+        self.sensor_list = None
+
+
+class _CharacterView:
+    """One character in the renderer: its body (capsules or skinned, rebuilt when the skeleton or
+    the kind changes) and its shadows."""
+
+    def __init__(self, renderer: Renderer) -> None:
+        self.r = renderer
+        self.key = None
+        self.capsules: geo.CharacterMesh | None = None
+        self.vlist = None
+        self.skinned: SkinnedView | None = None
+        self.shadow = ShadowView(renderer.shadow_program, renderer.batch, renderer.shadow_group)
+
+    def update(self, snap: RenderSnapshot) -> None:
+        body = self.r.skinned_body(snap)
+        key = ("skinned", id(body)) if body is not None else ("capsules", len(snap.parents), snap.parents.tobytes(),
+                                                                len(snap.end_sites))
+        if key != self.key:
+            self._clear()
+            self.key = key
+            if body is not None:
+                self.skinned = SkinnedView(self.r.skin_program, self.r.batch, body)
+            else:
+                self.capsules = m = geo.CharacterMesh(snap)
+                self.vlist = self.r.program.vertex_list_indexed(
+                    m.count, gl.GL_TRIANGLES, m.indices.ravel().tolist(), batch=self.r.batch, group=self.r.group,
+                    position=("f", [0.0] * (3 * m.count)), normal=("f", [0.0] * (3 * m.count)),
+                    colour=("f", [1.0] * (4 * m.count)))
+        if self.skinned is not None:
+            self.skinned.update(snap)
+        else:
+            m = self.capsules
+            m.update(snap)
+            _write(self.vlist, "position", m.positions)
+            _write(self.vlist, "normal", m.normals)
+            _write(self.vlist, "colour", m.colors)
+        self.shadow.update(snap)
+
+    def _clear(self) -> None:
+        if self.skinned is not None:
+            self.skinned.delete()
+        if self.vlist is not None:
+            self.vlist.delete()
+        self.skinned = self.capsules = self.vlist = None
+
+    def delete(self) -> None:
+        self._clear()
+        self.shadow.delete()
 

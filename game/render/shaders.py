@@ -1,4 +1,5 @@
-"""GLSL for the 3D scene: one lit program (position, normal, colour; a directional light).
+"""GLSL for the 3D scene: the lit program (position, normal, colour; a directional light), the
+skinned body's (the same lighting, its vertices skinned by bone matrices) and the blob shadows'.
 
 Fragments are written with alpha 1, so screenshots read back opaque. Programs are built by
 `lit_program()` when a renderer is created (with a GL context current), never at import.
@@ -38,6 +39,89 @@ void main() {
     frag = vec4(rgb, 1.0);   // opaque: screenshots read back alpha 1
 }
 """
+
+
+MAX_BONES = 64             # the skinned body's bone matrices (3 vec4 rows each) in one uniform array
+
+# linear blend skinning (game.body.skinning.skin is its CPU twin and test oracle)
+SKIN_FUNCTIONS = """
+in vec3 position;            // the fitted rest pose (game.body.fit)
+in vec3 normal;
+in vec4 joints;              // up to 4 bone indices (as floats) ...
+in vec4 weights;             // ... and their weights (summing to 1)
+uniform vec4 bones[3 * MAX_BONES];   // row i of bone b's 3x4 matrix at bones[3 * b + i]
+
+void skin(out vec3 p, out vec3 n) {
+    // the weighted sum of the bones' matrices, applied to the rest position and normal
+    vec4 r0 = vec4(0.0), r1 = vec4(0.0), r2 = vec4(0.0);
+    for (int k = 0; k < 4; ++k) {
+        int b = 3 * int(joints[k] + 0.5);
+        r0 += weights[k] * bones[b];
+        r1 += weights[k] * bones[b + 1];
+        r2 += weights[k] * bones[b + 2];
+    }
+    vec4 h = vec4(position, 1.0);
+    p = vec3(dot(r0, h), dot(r1, h), dot(r2, h));
+    n = vec3(dot(r0.xyz, normal), dot(r1.xyz, normal), dot(r2.xyz, normal));
+}
+""".replace("MAX_BONES", str(MAX_BONES))
+
+SKIN_VERTEX = """#version 330 core
+""" + SKIN_FUNCTIONS + """
+in vec4 colour;              // rgb; a: 0 skin or cloth, 1 the left sole, 2 the right sole
+uniform mat4 view_proj;
+uniform vec3 sole_colour[2];         // left, right: contact green or swing white
+
+out vec3 v_normal;
+out vec4 v_colour;
+
+void main() {
+    vec3 p;
+    skin(p, v_normal);
+    gl_Position = view_proj * vec4(p, 1.0);
+    int side = int(colour.a + 0.5) - 1;
+    v_colour = vec4(side >= 0 ? sole_colour[side] : colour.rgb, 1.0);
+}
+"""
+
+SHADOW_VERTEX = """#version 330 core
+in vec3 position;
+in vec3 blob;                // x, y: where in the blob (-1..1 across its ellipse); z: its darkness
+
+uniform mat4 view_proj;
+out vec3 v_blob;
+
+void main() {
+    gl_Position = view_proj * vec4(position, 1.0);
+    v_blob = blob;
+}
+"""
+
+SHADOW_FRAGMENT = """#version 330 core
+in vec3 v_blob;
+out vec4 frag;
+
+void main() {
+    // a soft contact shadow: dark in the middle, fading smoothly to nothing at the rim
+    float r2 = dot(v_blob.xy, v_blob.xy);
+    float a = v_blob.z * pow(max(1.0 - r2, 0.0), 1.6);
+    frag = vec4(0.05, 0.06, 0.08, a);
+}
+"""
+
+
+def skin_program():
+    """The skinned body's ShaderProgram: LBS in the vertex shader, the scene's lighting."""
+    from pyglet.graphics.shader import Shader, ShaderProgram
+
+    return ShaderProgram(Shader(SKIN_VERTEX, "vertex"), Shader(LIT_FRAGMENT, "fragment"))
+
+
+def shadow_program():
+    """The blob shadows' ShaderProgram (alpha-blended)."""
+    from pyglet.graphics.shader import Shader, ShaderProgram
+
+    return ShaderProgram(Shader(SHADOW_VERTEX, "vertex"), Shader(SHADOW_FRAGMENT, "fragment"))
 
 
 def lit_program():

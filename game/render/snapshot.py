@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -18,6 +18,7 @@ from game.sensor.frame import BONE_INDEX, NUM_JOINTS
 
 if TYPE_CHECKING:
     from components import Character, Contact, GlobalPose, Locomotion
+    from components.splice import Gait
     from game.motion.skeleton import Skeleton
     from game.sensor.frame import SensorFrame
 
@@ -81,6 +82,12 @@ class RenderSnapshot:
     trail:       (T, 3) the path walked so far (ground points, oldest first)
     hud:         the HUD fields
     sensor:      the raw sensor skeleton for the inset, or None (no inset)
+    rotations:   (J, 4) world rotations of the joints (w, x, y, z), or (0, 4): the skinned body
+                 needs them (without them it draws as capsules)
+    planted:     (2,) bool, the feet the pose has planted (the skinned body puts their soles on
+                 the floor); None: `in_contact`
+    rig:         what the skinned body is fitted to: the character (a CharacterSpec, or a
+                 game.body.fit.BodyRig), static; None: capsules only
     """
 
     positions: np.ndarray
@@ -94,6 +101,9 @@ class RenderSnapshot:
     trail: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     hud: HudInfo = field(default_factory=HudInfo)
     sensor: SensorView | None = None
+    rotations: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
+    planted: np.ndarray | None = None
+    rig: Any = None
 
     def __post_init__(self) -> None:
         self.positions = np.asarray(self.positions, dtype=float).reshape(-1, 3)
@@ -116,6 +126,11 @@ class RenderSnapshot:
         if np.any((self.end_parents < 0) | (self.end_parents >= max(j, 1))):
             raise ValueError("end_parents must be joint indices")
         self.trail = np.asarray(self.trail, dtype=float).reshape(-1, 3)
+        self.rotations = np.asarray(self.rotations, dtype=float).reshape(-1, 4)
+        if len(self.rotations) not in (0, j):
+            raise ValueError(f"rotations must be ({j}, 4) or empty, got {self.rotations.shape}")
+        self.planted = (self.in_contact.copy() if self.planted is None
+                        else np.asarray(self.planted, dtype=bool).reshape(2))
 
     @property
     def bones(self) -> np.ndarray:
@@ -152,12 +167,15 @@ def foot_mask(parents: np.ndarray, end_parents: np.ndarray, feet: np.ndarray) ->
 
 def from_components(skeleton: Skeleton, pose: GlobalPose, character: Character, contact: Contact,
                     locomotion: Locomotion, *, trail: np.ndarray | None = None,
-                    sensor: SensorFrame | None = None, hud: HudInfo | None = None) -> RenderSnapshot:
+                    sensor: SensorFrame | None = None, hud: HudInfo | None = None, gait: Gait | None = None,
+                    rig: Any = None) -> RenderSnapshot:
     """A snapshot of one simulated character from its components (the simulation's `snapshot()`).
 
     End sites come from the skeleton's end offsets rotated by their joints' global rotations.
     The HUD's state, speeds and thresholds are filled from Locomotion and Contact; the remaining
-    HUD fields (cadence, time, text, ...) come from `hud` if given.
+    HUD fields (cadence, time, text, ...) come from `hud` if given. The planted feet are the
+    mocap's while it drives the legs (Gait: weight > 0.5, as foot locking holds them), else the
+    contacts; `rig` (the CharacterSpec) lets the renderer fit the skinned body.
     """
     from game.motion import quat
 
@@ -174,6 +192,9 @@ def from_components(skeleton: Skeleton, pose: GlobalPose, character: Character, 
     info.p_max = np.broadcast_to(np.asarray(contact.p_max, dtype=float), (2,)).copy()   # shared or per foot
     info.v_max = np.broadcast_to(np.asarray(contact.v_max, dtype=float), (2,)).copy()
     view = None if sensor is None else SensorView(sensor.positions, sensor.confidence)
+    planted = (np.asarray(gait.contacts, dtype=bool) if gait is not None and gait.weight > 0.5
+               else np.asarray(contact.in_contact, dtype=bool))
     return RenderSnapshot(positions, skeleton.parents, character.feet, contact.in_contact, locomotion.position,
                           locomotion.heading, ends, skeleton.end_parents,
-                          np.zeros((0, 3)) if trail is None else trail, info, view)
+                          np.zeros((0, 3)) if trail is None else trail, info, view, np.asarray(pose.rotations),
+                          planted, rig)

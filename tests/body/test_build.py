@@ -44,7 +44,8 @@ def test_shipped_body_is_metres_standing_on_the_floor_facing_plus_z(shipped):
 def test_shipped_body_is_within_budget_closed_and_outward(shipped):
     import trimesh
 
-    assert len(shipped.faces) <= 10000 and shipped.meta["triangles"] == len(shipped.faces)
+    assert len(shipped.faces) <= 10000
+    assert shipped.meta["triangles"] == len(shipped.faces)
     mesh = trimesh.Trimesh(shipped.positions, shipped.faces, process=False)
     assert mesh.is_watertight
     assert 0.045 < mesh.volume < 0.08                                  # m^3: outward faces, a body's volume
@@ -89,7 +90,8 @@ def test_top_influences_keep_the_four_largest_and_renormalise():
     j, w = top_influences(dense)
     assert j[0].tolist() == [4, 2, 1, 0]
     np.testing.assert_allclose(w[0], np.array([0.35, 0.3, 0.2, 0.1]) / 0.95, rtol=1e-6)
-    assert j[1].tolist() == [2, 0, 0, 0] and w[1].tolist() == [1.0, 0.0, 0.0, 0.0]
+    assert j[1].tolist() == [2, 0, 0, 0]
+    assert w[1].tolist() == [1.0, 0.0, 0.0, 0.0]
     with pytest.raises(ValueError, match="no skinning weight"):
         top_influences(np.zeros((1, 5)))
 
@@ -113,7 +115,8 @@ def test_a_malformed_body_file_is_one_error_naming_it(tmp_path, shipped):
     path = save_body(shipped, tmp_path / "again.npz")
     again = load_body(path)
     np.testing.assert_array_equal(again.positions, shipped.positions)
-    assert again.bone_names == shipped.bone_names and again.meta == shipped.meta
+    assert again.bone_names == shipped.bone_names
+    assert again.meta == shipped.meta
 
 
 def test_missing_source_is_one_error_naming_the_file(tmp_path):

@@ -151,7 +151,7 @@ def test_a_planted_tilted_foot_is_put_on_the_floor_and_a_swinging_one_left_alone
     for planted in ([True, True], [False, False]):
         m = bone_matrices(body, rot, pos, np.array(planted))
         v = skin(body.positions.astype(float), body.joints, body.weights, m)
-        for side, foot in enumerate(body.feet):
+        for side, _foot in enumerate(body.feet):
             low = v[body.sole == side, 1].min()
             if planted[side]:
                 assert lo - 1e-3 <= low <= hi + 1e-3

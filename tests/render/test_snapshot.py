@@ -77,3 +77,16 @@ def test_snapshot_from_components(chain):
     assert snap.sensor is not None
     np.testing.assert_allclose(snap.sensor.confidence, 0.5)
     assert snap.trail.shape == (5, 3)
+    # the skinned body's inputs: the world rotations; the planted feet are the contacts in puppetry
+    np.testing.assert_allclose(snap.rotations, rot)
+    np.testing.assert_array_equal(snap.planted, [False, True])
+    assert snap.rig is None
+    # ... and the mocap's while it drives the legs
+    from components.splice import Gait
+
+    mocap = from_components(sk, GlobalPose(rot, pos), character, contact, loco,
+                            gait=Gait(weight=0.8, contacts=np.array([True, False])), rig="r")
+    np.testing.assert_array_equal(mocap.planted, [True, False])
+    assert mocap.rig == "r"
+    with pytest.raises(ValueError, match="rotations must be"):
+        RenderSnapshot(pos, sk.parents, [2, 3], [True, True], np.zeros(3), rotations=np.zeros((2, 4)))

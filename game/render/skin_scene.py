@@ -1,0 +1,127 @@
+"""The skinned body and the soft shadows in the renderer (needs a GL context; see scene.py).
+
+`SkinnedView` draws one character's fitted body (game.body.fit): its rest mesh, normals,
+clothing colours, sole marks, bone indices and weights are uploaded once; each frame only the
+bone matrices change (game.body.skinning.bone_matrices from the snapshot's pose: 3 x 4 floats per
+bone, one uniform array) and the vertex shader skins (game.render.shaders.SKIN_VERTEX).
+`ShadowView` draws blob shadows under a character: one under the body, one under each foot
+growing fainter as the foot rises.
+"""
+
+from __future__ import annotations
+
+import ctypes
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pyglet
+from pyglet import gl
+
+from game.body.skinning import bone_matrices
+from game.render import geometry as geo
+
+if TYPE_CHECKING:
+    from game.render.snapshot import RenderSnapshot
+
+
+class SkinGroup(pyglet.graphics.Group):
+    """One character's skinned draw: the skin program in use with this character's bone matrices
+    and sole colours, depth testing on."""
+
+    def __init__(self, program, order: int = 2) -> None:
+        super().__init__(order=order)
+        self.program = program
+        self.bones = np.zeros((1, 3, 4), dtype=np.float32)
+        self.soles = np.ones((2, 3), dtype=np.float32)
+        self._bones_at = gl.glGetUniformLocation(program.id, b"bones")
+        self._soles_at = gl.glGetUniformLocation(program.id, b"sole_colour")
+
+    def set_state(self) -> None:
+        self.program.use()
+        gl.glEnable(gl.GL_DEPTH_TEST)
+        flat = np.ascontiguousarray(self.bones, dtype=np.float32)
+        gl.glUniform4fv(self._bones_at, 3 * len(flat), flat.ctypes.data_as(ctypes.POINTER(gl.GLfloat)))
+        gl.glUniform3fv(self._soles_at, 2, self.soles.ctypes.data_as(ctypes.POINTER(gl.GLfloat)))
+
+    def unset_state(self) -> None:
+        gl.glDisable(gl.GL_DEPTH_TEST)
+        self.program.stop()
+
+    def __eq__(self, other: object) -> bool:
+        return self is other
+
+    def __hash__(self) -> int:
+        return id(self)
+
+
+class SkinnedView:
+    """One character drawn as the skinned body."""
+
+    def __init__(self, program, batch, body) -> None:
+        from game.render.shaders import MAX_BONES
+
+        if len(body.bone_names) > MAX_BONES:
+            raise ValueError(f"the body has {len(body.bone_names)} bones; the shader takes {MAX_BONES}")
+        self.body = body
+        self.group = SkinGroup(program)
+        colour = np.c_[body.colours, (body.sole + 1).astype(np.float32)]
+        n = len(body.positions)
+        self.vlist = program.vertex_list_indexed(
+            n, gl.GL_TRIANGLES, body.faces.ravel().tolist(), batch=batch, group=self.group,
+            position=("f", body.positions.ravel().tolist()), normal=("f", body.normals.ravel().tolist()),
+            colour=("f", colour.ravel().tolist()), joints=("f", body.joints.astype(np.float32).ravel().tolist()),
+            weights=("f", body.weights.ravel().tolist()))
+
+    def update(self, snap: RenderSnapshot) -> None:
+        self.group.bones = bone_matrices(self.body, snap.rotations, snap.positions, snap.planted).astype(np.float32)
+        foot = np.where(np.asarray(snap.in_contact, dtype=bool)[:, None], geo.CONTACT, geo.SWING)
+        self.group.soles = np.ascontiguousarray(foot, dtype=np.float32)
+
+    def delete(self) -> None:
+        self.vlist.delete()
+
+
+class ShadowGroup(pyglet.graphics.Group):
+    """Alpha-blended shadows on the ground: after the ground, before the characters; they test
+    depth but do not write it."""
+
+    def __init__(self, program, order: int = 1) -> None:
+        super().__init__(order=order)
+        self.program = program
+
+    def set_state(self) -> None:
+        self.program.use()
+        gl.glEnable(gl.GL_DEPTH_TEST)
+        gl.glDepthMask(gl.GL_FALSE)
+        gl.glEnable(gl.GL_BLEND)
+        gl.glBlendFunc(gl.GL_SRC_ALPHA, gl.GL_ONE_MINUS_SRC_ALPHA)
+
+    def unset_state(self) -> None:
+        gl.glDisable(gl.GL_BLEND)
+        gl.glDepthMask(gl.GL_TRUE)
+        gl.glDisable(gl.GL_DEPTH_TEST)
+        self.program.stop()
+
+    def __eq__(self, other: object) -> bool:
+        return self is other
+
+    def __hash__(self) -> int:
+        return id(self)
+
+
+class ShadowView:
+    """Blob shadows under one character."""
+
+    def __init__(self, program, batch, group) -> None:
+        n = 4 * geo.BLOBS
+        self.vlist = program.vertex_list_indexed(
+            n, gl.GL_TRIANGLES, geo.shadow_indices().ravel().tolist(), batch=batch, group=group,
+            position=("f", [0.0] * (3 * n)), blob=("f", [0.0] * (3 * n)))
+
+    def update(self, snap: RenderSnapshot) -> None:
+        v, uv = geo.shadow_quads(snap)
+        np.frombuffer(self.vlist.position, dtype=np.float32)[:] = v.astype(np.float32).ravel()
+        np.frombuffer(self.vlist.blob, dtype=np.float32)[:] = uv.astype(np.float32).ravel()
+
+    def delete(self) -> None:
+        self.vlist.delete()
