@@ -44,12 +44,15 @@ where its parent bone carries its head (forward kinematics on the fitted rig).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from game.body.asset import BodyAsset
 from game.body.build import vertex_normals
 from game.motion import quat
+
+if TYPE_CHECKING:
+    from game.body.asset import BodyAsset
 
 # segment kind (game.motion.retarget.Segment.kind) + sensor joint -> the rig bone it turns
 TORSO_BONES = {"pelvis": "pelvis", "chest": "spine_03", "head": "neck_01"}
@@ -172,149 +175,168 @@ def joint_map_for(skeleton):
     from game.motion import retarget as rt
 
     for jmap in (rt.deepmimic_map(), rt.bandai_map()):
-        wanted = {s.joint for s in jmap.segments} | {s.rest_to for s in jmap.segments if not s.rest_to.startswith("end:")}
+        wanted = {s.joint for s in jmap.segments}
+        wanted |= {s.rest_to for s in jmap.segments if not s.rest_to.startswith("end:")}
         if wanted <= set(skeleton.names):
             return jmap
     return None
 
 
+FINGERS = ("thumb", "index", "middle", "ring", "pinky")
+
+
+class _Fit:
+    """The steps of `fit_body`, sharing the rig, the skeleton and the mapping between them."""
+
+    def __init__(self, asset: BodyAsset, character) -> None:
+        self.asset, self.sk = asset, character.skeleton
+        self.names = asset.bone_names
+        self.kind = [_bone_kind(n) for n in self.names]
+        self.b = {n: i for i, n in enumerate(self.names)}
+        self.heads = asset.bone_heads.astype(float)
+        self.rest = self.sk.rest_positions()
+        self.mapped = _map_bones(asset, self.sk, character.joint_map)
+        self.sole = np.broadcast_to(np.asarray(character.sole_height, dtype=float), (2,))
+        self.pelvis = self.b["pelvis"]
+
+    def leg_scale(self) -> float:
+        """The skeleton's hip -> knee -> ankle -> sole over the mesh's, both legs' mean."""
+        heads, rest, ratios = self.heads, self.rest, []
+        for k, side in enumerate(("l", "r")):
+            th, ca, fo = (self.b[f"{part}_{side}"] for part in ("thigh", "calf", "foot"))
+            mesh = np.linalg.norm(heads[ca] - heads[th]) + np.linalg.norm(heads[fo] - heads[ca]) + heads[fo, 1]
+            j = [self.mapped[i][0] for i in (th, ca, fo)]
+            skel = np.linalg.norm(rest[j[1]] - rest[j[0]]) + np.linalg.norm(rest[j[2]] - rest[j[1]]) + self.sole[k]
+            ratios.append(skel / mesh)
+        return float(np.mean(ratios))
+
+    def hierarchy(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[int, list[int]]]:
+        """driver (each bone shares the transform of the nearest mapped bone above it; the pelvis's
+        for those above the pelvis: Root), the mapped bones parents first, their mapped parents, children."""
+        parents, n = self.asset.bone_parents, len(self.names)
+        driver = np.full(n, -1)
+        for i in range(n):
+            if i in self.mapped:
+                driver[i] = i
+            elif parents[i] >= 0 and driver[parents[i]] >= 0:
+                driver[i] = driver[parents[i]]
+        driver[driver < 0] = self.pelvis
+        order = np.array(sorted(self.mapped), dtype=int)          # rig order: parents before children
+        mparent = np.full(n, -1)
+        children: dict[int, list[int]] = {}
+        for i in order:
+            if i != self.pelvis:
+                mparent[i] = driver[parents[i]]
+                children.setdefault(int(mparent[i]), []).append(int(i))
+        return driver, order, mparent, children
+
+    def tip(self, i: int, children: dict[int, list[int]]) -> int:
+        """The rig bone whose head ends limb bone i's segment: its mapped child, or the hand."""
+        kids = children.get(int(i), [])
+        return kids[0] if kids else self.b[f"hand_{self.names[i][-1]}"]
+
+    def heads_and_align(self, order, mparent, children, scale: float) -> tuple[np.ndarray, np.ndarray]:
+        """The mapped bones' fitted rest heads and their rest alignments (module docstring)."""
+        n, heads, rest = len(self.names), self.heads, self.rest
+        head = np.zeros((n, 3))
+        align = np.tile(quat.identity(()), (n, 1))
+        head[self.pelvis] = heads[self.pelvis]
+        for i in order:
+            j, rest_to = self.mapped[i]
+            if self.kind[i] in LIMBS:
+                target = _rest_point(self.sk, rest, rest_to)
+                align[i] = quat.between(heads[self.tip(i, children)] - heads[i], target - rest[j])
+            if i == self.pelvis:
+                continue
+            p = int(mparent[i])
+            if self.kind[i] == "neck_01":
+                head[i] = head[p] + scale * (heads[i] - heads[p])
+            else:
+                head[i] = head[p] + quat.inv_rotate(align[p], rest[j] - rest[self.mapped[p][0]])
+        return head, align
+
+    def affines(self, order, driver, children, head, scale: float) -> tuple[np.ndarray, np.ndarray, dict]:
+        """(B, 3, 4) fitting affines (original rest -> fitted rest), the mapped bones' fitted
+        tails, and the fitted wrists {hand bone: point}."""
+        heads, names, kind, b = self.heads, self.names, self.kind, self.b
+        affine = np.zeros((len(names), 3, 4))
+        tail = head.copy()
+        wrists: dict[int, np.ndarray] = {}
+        for i in order:
+            if children.get(int(i)):
+                tail[i] = head[children[int(i)][0]]
+            if kind[i] in LIMBS:
+                tip_b = self.tip(i, children)
+                j, rest_to = self.mapped[i]
+                length = np.linalg.norm(_rest_point(self.sk, self.rest, rest_to) - self.rest[j])
+                d = heads[tip_b] - heads[i]
+                tail[i] = head[i] + length * d / np.linalg.norm(d)
+                if kind[tip_b] == "hand":
+                    wrists[tip_b] = tail[i]
+                affine[i] = segment_affine(heads[i], heads[tip_b], head[i], tail[i], scale)
+            elif kind[i] == "foot":
+                squash = np.diag([scale, self.sole[0 if names[i].endswith("_l") else 1] / heads[i, 1], scale])
+                affine[i] = _uniform(heads[i], head[i], squash)
+            else:
+                affine[i] = _uniform(heads[i], head[i], scale * np.eye(3))
+        chest = b["spine_03"]
+        for i in range(len(names)):
+            k = kind[i]
+            if i in self.mapped or k in FINGERS:
+                continue
+            if k == "clavicle":
+                start = affine[chest] @ np.append(heads[i], 1.0)
+                affine[i] = segment_affine(heads[i], heads[b[f"upperarm_{names[i][-1]}"]], start,
+                                           head[b[f"upperarm_{names[i][-1]}"]], scale)
+            elif k in ("spine_01", "spine_02"):
+                # between the pelvis and the chest: the pelvis's scale, moved up by the share of
+                # the chest's fitted displacement its height carries
+                lift = head[chest] - affine[self.pelvis] @ np.append(heads[chest], 1.0)
+                share = (heads[i, 1] - heads[self.pelvis, 1]) / (heads[chest, 1] - heads[self.pelvis, 1])
+                affine[i] = affine[self.pelvis].copy()
+                affine[i][:, 3] += share * lift
+            elif k == "hand":
+                affine[i] = _uniform(heads[i], wrists[i], scale * np.eye(3))
+            else:
+                affine[i] = affine[driver[i]]
+        for i in range(len(names)):                             # fingers ride on their hand
+            if kind[i] in FINGERS:
+                affine[i] = affine[b[f"hand_{names[i][-1]}"]]
+        return affine, tail, wrists
+
+    def soles(self, dense: np.ndarray) -> np.ndarray:
+        b = self.b
+        mask = np.full(len(self.asset), -1, dtype=np.int8)
+        band = self.asset.positions[:, 1] < SOLE_BAND              # the asset's rest pose stands on y = 0
+        for side, s in enumerate(("l", "r")):
+            mask[band & (dense[:, [b[f"foot_{s}"], b[f"ball_{s}"]]].sum(axis=1) > 0.5)] = side
+        return mask
+
+
 def fit_body(asset: BodyAsset, character) -> FittedBody:
     """The body fitted to a character: a CharacterSpec (game.character) or a BodyRig (its
     skeleton, joint map, sole height)."""
-    sk, jmap = character.skeleton, character.joint_map
-    names = asset.bone_names
-    kind = [_bone_kind(n) for n in names]
-    parents = asset.bone_parents
-    heads, tails = asset.bone_heads.astype(float), asset.bone_tails.astype(float)
-    rest = sk.rest_positions()
-    mapped = _map_bones(asset, sk, jmap)
-    b = {n: i for i, n in enumerate(names)}
-    pelvis = b["pelvis"]
-    sole = np.broadcast_to(np.asarray(character.sole_height, dtype=float), (2,))
-
-    # the leg-length scale: the skeleton's hip -> knee -> ankle -> sole over the mesh's
-    def leg(side: str) -> tuple[float, float]:
-        th, ca, fo = (b[f"{k}_{side}"] for k in ("thigh", "calf", "foot"))
-        mesh = np.linalg.norm(heads[ca] - heads[th]) + np.linalg.norm(heads[fo] - heads[ca]) + heads[fo, 1]
-        j = [mapped[i][0] for i in (th, ca, fo)]
-        skel = np.linalg.norm(rest[j[1]] - rest[j[0]]) + np.linalg.norm(rest[j[2]] - rest[j[1]])
-        return skel + sole[0 if side == "l" else 1], mesh
-
-    legs = [leg(s) for s in ("l", "r")]
-    scale = float(np.mean([s / m for s, m in legs]))
-
-    # drivers: each bone shares the transform of the nearest mapped bone above it (the pelvis's
-    # for bones above the pelvis: Root)
-    driver = np.full(len(names), -1)
-    for i in range(len(names)):
-        if i in mapped:
-            driver[i] = i
-        elif parents[i] >= 0 and driver[parents[i]] >= 0:
-            driver[i] = driver[parents[i]]
-    driver[driver < 0] = pelvis
-    order = np.array(sorted(mapped), dtype=int)              # rig order: parents before children
-    mparent = np.full(len(names), -1)
-    for i in order:
-        if i != pelvis:
-            mparent[i] = driver[parents[i]]
-
-    # fitted rest heads and alignments of the mapped bones
-    head = np.zeros((len(names), 3))
-    align = np.tile(quat.identity(()), (len(names), 1))
-    head[pelvis] = heads[pelvis]
-    child_of = {int(mparent[i]): [] for i in order}
-    for i in order:
-        child_of.setdefault(int(mparent[i]), []).append(int(i))
-    for i in order:
-        j, rest_to = mapped[i]
-        if kind[i] in LIMBS:
-            # the segment's rest direction in the skeleton and in the mesh (to the mapped child's
-            # head, or for the forearm to the hand's)
-            target = _rest_point(sk, rest, rest_to)
-            kids = child_of.get(int(i), [])
-            tip = heads[kids[0]] if kids else heads[b[f"hand_{names[i][-1]}"]]
-            align[i] = quat.between(tip - heads[i], target - rest[j])
-        if i == pelvis:
-            continue
-        p = int(mparent[i])
-        if kind[i] == "neck_01":
-            head[i] = head[p] + scale * (heads[i] - heads[p])
-        else:
-            offset = rest[j] - rest[mapped[p][0]]
-            head[i] = head[p] + quat.inv_rotate(align[p], offset)
-    neck = b["neck_01"]
-    neck_offset = float(np.linalg.norm(head[neck] - head[int(mparent[neck])]
-                                       - quat.inv_rotate(align[int(mparent[neck])],
-                                                         rest[mapped[neck][0]] - rest[mapped[int(mparent[neck])][0]])))
-
-    # the fitting affine of every rig bone: original rest -> fitted rest
-    eye = np.eye(3)
-    affine = np.zeros((len(names), 3, 4))
-    tip_fitted = {}
-    tail = head.copy()
-    for i in order:
-        kids = child_of.get(int(i), [])
-        if kids:
-            tail[i] = head[kids[0]]
-        if kind[i] in LIMBS:
-            kids = child_of.get(int(i), [])
-            tip_b = kids[0] if kids else b[f"hand_{names[i][-1]}"]
-            j, rest_to = mapped[i]
-            length = np.linalg.norm(_rest_point(sk, rest, rest_to) - rest[j])
-            tip = head[i] + length * (heads[tip_b] - heads[i]) / np.linalg.norm(heads[tip_b] - heads[i])
-            tip_fitted[tip_b] = tail[i] = tip
-            affine[i] = segment_affine(heads[i], heads[tip_b], head[i], tip, scale)
-        elif kind[i] == "foot":
-            side = 0 if names[i].endswith("_l") else 1
-            squash = np.diag([scale, sole[side] / heads[i, 1], scale])
-            affine[i] = _uniform(heads[i], head[i], squash)
-        else:
-            affine[i] = _uniform(heads[i], head[i], scale * eye)
-    chest = b["spine_03"]
-    for i in range(len(names)):
-        if i in mapped:
-            continue
-        k = kind[i]
-        if k == "clavicle":
-            arm = b[f"upperarm_{names[i][-1]}"]
-            a2 = affine[chest] @ np.append(heads[i], 1.0)
-            affine[i] = segment_affine(heads[i], heads[arm], a2, head[arm], scale)
-        elif k in ("spine_01", "spine_02"):
-            # between the pelvis and the chest: the pelvis's scale, moved up by the share of the
-            # chest's fitted displacement its height carries
-            lift = head[chest] - affine[pelvis] @ np.append(heads[chest], 1.0)
-            share = (heads[i, 1] - heads[pelvis, 1]) / (heads[chest, 1] - heads[pelvis, 1])
-            affine[i] = affine[pelvis].copy()
-            affine[i][:, 3] += share * lift
-        elif k == "hand":
-            affine[i] = _uniform(heads[i], tip_fitted[i], scale * eye)
-        else:
-            affine[i] = affine[driver[i]] if k not in ("thumb", "index", "middle", "ring", "pinky") else None
-    for i in range(len(names)):                             # fingers ride on their hand
-        if kind[i] in ("thumb", "index", "middle", "ring", "pinky"):
-            affine[i] = affine[b[f"hand_{names[i][-1]}"]]
-
+    f = _Fit(asset, character)
+    scale = f.leg_scale()
+    driver, order, mparent, children = f.hierarchy()
+    head, align = f.heads_and_align(order, mparent, children, scale)
+    neck = f.b["neck_01"]
+    p = int(mparent[neck])
+    offset = f.rest[f.mapped[neck][0]] - f.rest[f.mapped[p][0]]
+    neck_offset = float(np.linalg.norm(head[neck] - head[p] - quat.inv_rotate(align[p], offset)))
+    affine, tail, wrists = f.affines(order, driver, children, head, scale)
     dense = asset.dense_weights()
-    x = np.c_[asset.positions.astype(float), np.ones(len(asset))]
-    fitted = np.einsum("vb,bij,vj->vi", dense, affine, x)
-    normals = vertex_normals(fitted, asset.faces)
-
-    colours = clothing(asset, dense, kind)
-    feet_w = np.stack([dense[:, [b["foot_l"], b["ball_l"]]].sum(1), dense[:, [b["foot_r"], b["ball_r"]]].sum(1)])
-    sole_mask = np.full(len(asset), -1, dtype=np.int8)
-    band = asset.positions[:, 1] < SOLE_BAND              # the asset's rest pose stands on y = 0
-    for side in (0, 1):
-        sole_mask[band & (feet_w[side] > 0.5)] = side
-    rings, sections = _rings(asset, sk, mapped, dense, b, kind)
+    fitted = np.einsum("vb,bij,vj->vi", dense, affine, np.c_[asset.positions.astype(float), np.ones(len(asset))])
+    rings, sections = _rings(asset, f.sk, f.mapped, dense, f.b, f.kind)
     for name, (point, ring, w, other) in list(rings.items()):
-        i = b[name]
-        joint_at = head[i] if i in mapped else tip_fitted[i]
+        i = f.b[name]
         centre = (fitted[ring] * w[:, None]).sum(axis=0) / w.sum()
-        rings[name] = (point, ring, w, other, centre - joint_at)
-    return FittedBody(fitted.astype(np.float32), normals.astype(np.float32), asset.faces, asset.joints,
-                      asset.weights, colours.astype(np.float32), sole_mask, names, driver, order,
-                      np.array([mapped[i][0] if i in mapped else -1 for i in range(len(names))]), mparent,
-                      head, tail, align, rings, sections, scale, neck_offset, len(sk), (b["foot_l"], b["foot_r"]))
+        rings[name] = (point, ring, w, other, centre - (head[i] if i in f.mapped else wrists[i]))
+    joint = np.array([f.mapped[i][0] if i in f.mapped else -1 for i in range(len(f.names))])
+    return FittedBody(fitted.astype(np.float32), vertex_normals(fitted, asset.faces).astype(np.float32), asset.faces,
+                      asset.joints, asset.weights, clothing(asset, dense, f.kind).astype(np.float32), f.soles(dense),
+                      f.names, driver, order, joint, mparent, head, tail, align, rings, sections, scale, neck_offset,
+                      len(f.sk), (f.b["foot_l"], f.b["foot_r"]))
 
 
 def clothing(asset: BodyAsset, dense: np.ndarray, kind: list[str]) -> np.ndarray:

@@ -81,9 +81,9 @@ def ground_feet(body, m: np.ndarray, planted: np.ndarray) -> None:
         posed = np.einsum("kij,nj->kni", r, sole)                                      # (K, N, 3)
         low = ankle[:, None, 1] + np.min(np.einsum("kcij,knj->kcni", c[..., 1:2, :], posed)[..., 0], axis=-1)
         ok = (low >= lo) & (low <= hi)
-        angle = np.concatenate([np.linspace(0.0, 1.0, FLATTEN_STEPS)[None] * quat.angle_between(
-            tilt, quat.identity(tilt.shape[:-1]))[:, None], np.broadcast_to(np.abs(PITCH_STEPS), (len(r), len(PITCH_STEPS)))],
-            axis=1)
+        tilted = quat.angle_between(tilt, quat.identity(tilt.shape[:-1]))
+        angle = np.concatenate([np.linspace(0.0, 1.0, FLATTEN_STEPS)[None] * tilted[:, None],
+                                np.broadcast_to(np.abs(PITCH_STEPS), (len(r), len(PITCH_STEPS)))], axis=1)
         # the smallest correction in the band; else the flattest (lifted onto the floor if under
         # it) or, hovering beyond every pivot, the lowest
         cost = np.where(ok, angle, np.inf)

@@ -24,6 +24,7 @@ level footprints), and a cold kernel cache (numba compiling).
   wipnav bench                          # 1 and 100 characters, 300 ticks
   wipnav bench --avatars 1 10 100 --ticks 150 --repeat 5
   wipnav bench --avatars 1 --json --no-extras
+  wipnav bench --render --json          # drawing: fps of the skinned body and the capsules, 1 and 10 characters
 
 Targets (docs/performance.md): one character <= 300 us per tick (>= 100x real time); 100
 characters >= 1x real time; start-up <= 1.5 s with a warm cache."""
@@ -41,6 +42,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="skip the BVH, clip preprocessing and start-up timings")
     parser.add_argument("--bvh", default=None,
                         help="the long BVH file to time (default: a real clip repeated to 7,000 frames)")
+    parser.add_argument("--render", action="store_true",
+                        help="time drawing instead: frames per second of the skinned body and the capsules at 1 and "
+                             "10 characters (a window, or headless EGL without a display)")
+    parser.add_argument("--frames", type=int, default=120, help="with --render: timed frames per case (default 120)")
+    parser.add_argument("--size", default="1280x720", metavar="WxH", help="with --render: the frame size")
     parser.add_argument("--json", action="store_true", help="print JSON")
 
 
@@ -50,6 +56,8 @@ def run(args: argparse.Namespace) -> int:
 
     if any(n < 1 for n in args.avatars) or args.ticks < 1 or args.repeat < 1:
         raise InputError("bench", "--avatars, --ticks and --repeat must be positive")
+    if args.render:
+        return _render(args)
     results = [bench.run_pipeline(n, args.ticks, repeats=args.repeat, level=args.level) for n in args.avatars]
     live = ([bench.run_pipeline(n, args.ticks, repeats=args.repeat, level=args.level, live=True)
              for n in args.avatars] if args.live else [])
@@ -106,5 +114,26 @@ def run(args: argparse.Namespace) -> int:
                      f"{extras['startup_uncached_s']:.2f} s cold cache (clips, level), "
                      f"{extras['startup_kernels_cold_s']:.1f} s cold kernel cache (first run after install: "
                      "numba compiles the kernels)")
+    print("\n".join(lines))  # noqa: T201
+    return 0
+
+
+def _render(args: argparse.Namespace) -> int:
+    from game import bench
+    from game.commands.run import parse_size
+    from game.errors import InputError
+    from game.render.bench import render_bench
+
+    if args.frames < 1:
+        raise InputError("--frames", f"must be at least 1, not {args.frames}")
+    size = parse_size(args.size, "--size")
+    rows = render_bench(frames=args.frames, size=size)
+    m = bench.machine()
+    if args.json:
+        print(json.dumps({"render": rows, "size": list(size), "machine": m}, indent=2))  # noqa: T201
+        return 0
+    lines = [f"machine: {m['cpu']}, {m['cores']} cores; drawing {size[0]}x{size[1]} (median of {args.frames} frames)",
+             f"  {'body':<10} {'characters':>10} {'fps':>8} {'frame ms':>9}"]
+    lines += [f"  {r['body']:<10} {r['characters']:>10} {r['fps']:>8.1f} {r['frame_ms']:>9.2f}" for r in rows]
     print("\n".join(lines))  # noqa: T201
     return 0

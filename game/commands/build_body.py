@@ -22,7 +22,8 @@ The licence (CC0 1.0) is copied beside them. Rebuilding reproduces the shipped a
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--source", metavar="DIR", help="the makehuman-cc0 folder (default ../shared/data/mesh/makehuman-cc0)")
+    parser.add_argument("--source", metavar="DIR",
+                        help="the makehuman-cc0 folder (default ../shared/data/mesh/makehuman-cc0)")
     parser.add_argument("--out", metavar="DIR", help="where to write (default assets/body)")
     parser.add_argument("--triangles", type=int, metavar="N", help="the default body's triangle budget (default 10000)")
 

@@ -124,3 +124,15 @@ def test_play_body_capsules_is_the_debug_figure(play_shots):
     img = play_shots["capsules"]
     assert colour_mask(img, BODY, min_sat=0.7).sum() > 300
     assert colour_mask(img, COLOURS["shirt"], hue_tol=6).sum() < 50
+
+
+def test_bench_render_reports_fps_for_both_bodies_at_1_and_10_characters(display):
+    r = run_python(["-m", "game.cli", "bench", "--render", "--json", "--frames", "3", "--size", "320x200"],
+                   {"DISPLAY": display}, timeout=180)
+    assert r.returncode == 0, r.stderr
+    rows = json.loads(r.stdout)["render"]
+    assert [(row["body"], row["characters"]) for row in rows] == [
+        ("skinned", 1), ("skinned", 10), ("capsules", 1), ("capsules", 10)]
+    for row in rows:
+        assert row["fps"] > 0
+        assert row["frame_ms"] == pytest.approx(1e3 / row["fps"], rel=0.01)
