@@ -5,7 +5,7 @@
 
 Runs the shipped `curve` scenario headless (with the skin measures), then renders its trace
 offscreen (EGL, or the display if there is one) with the skinned body:
-- curve_skinned.gif: 5 s of the walk round the bend at 10 fps, 480x270, one 64-colour palette
+- curve_skinned.gif: 4 s of the walk round the bend at 10 fps, 480x270, one 48-colour palette
   for all frames (so the GIF stays a few hundred KB);
 - curve_frames.png: four moments of the walk at 1280x720, cropped round the character;
 - skin_measures.png: one frame's skinned mesh seen from the side and the front with the skeleton
@@ -22,7 +22,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-GIF_START, GIF_SECONDS, GIF_FPS, GIF_SIZE = 9.0, 5.0, 10.0, (480, 270)
+GIF_START, GIF_SECONDS, GIF_FPS, GIF_SIZE = 9.0, 4.0, 10.0, (480, 270)
 MOMENTS = (4.0, 9.5, 14.0, 20.0)             # s into the run
 FRAME_SIZE = (1280, 720)
 
@@ -65,7 +65,7 @@ def gif(trace, level, path: Path) -> None:
         for i in range(g.n_frames):
             g.seek(i)
             rgb.append(g.convert("RGB"))
-    palette = rgb[len(rgb) // 2].quantize(colors=64, method=Image.Quantize.MEDIANCUT)
+    palette = rgb[len(rgb) // 2].quantize(colors=48, method=Image.Quantize.MEDIANCUT)
     images = [im.quantize(palette=palette, dither=Image.Dither.NONE) for im in rgb]
     images[0].save(path, save_all=True, append_images=images[1:], duration=int(1000 / GIF_FPS), loop=0,
                    optimize=True)

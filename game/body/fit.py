@@ -63,7 +63,7 @@ LIMBS = ("thigh", "calf", "upperarm", "lowerarm")   # aligned by direction (the 
 # and, beside each, the rig bone on the other side of that joint (its ring of vertices)
 RING_PAIRS = {"thigh": "pelvis", "calf": "thigh", "foot": "calf", "upperarm": "clavicle",
               "lowerarm": "upperarm", "hand": "lowerarm", "spine_03": "spine_02"}
-# clothing, for a figure that reads as a person at a distance (vertex colours, `clothing`)
+# clothing, for a figure that reads as a person at a distance (`clothing`)
 COLOURS = {"shirt": (0.20, 0.42, 0.70), "trousers": (0.22, 0.23, 0.28), "shoes": (0.12, 0.11, 0.10),
            "skin": (0.87, 0.68, 0.55), "hair": (0.23, 0.16, 0.11)}
 SOLE_BAND = 0.028      # m: a shoe's sole, drawn in the contact colour (vertices this close to the floor at rest)
@@ -87,7 +87,8 @@ class FittedBody:
     """A body fitted to one skeleton (module docstring). V vertices, B rig bones.
 
     positions, normals (V, 3) float32: the fitted rest mesh;  faces (T, 3);  joints, weights (V, 4)
-    colours (V, 3) float32 clothing;  sole (V,) int8: 0 left sole, 1 right sole, -1 neither
+    clothing (V, 5) float32: the clothes' fields (`clothing`);  sole (V,) int8: 0 left sole,
+    1 right sole, -1 neither (where `ground_feet` finds the soles)
     bone_names (B,);  driver (B,): the mapped rig bone whose transform each bone shares (itself
     if mapped);  order: the mapped bones, parents first;  joint (B,): the skeleton joint turning
     each mapped bone (-1 otherwise);  parent (B,): each mapped bone's mapped parent (-1: the root)
@@ -105,7 +106,7 @@ class FittedBody:
     faces: np.ndarray
     joints: np.ndarray
     weights: np.ndarray
-    colours: np.ndarray
+    clothing: np.ndarray
     sole: np.ndarray
     bone_names: tuple[str, ...]
     driver: np.ndarray
@@ -334,34 +335,48 @@ def fit_body(asset: BodyAsset, character) -> FittedBody:
         rings[name] = (point, ring, w, other, centre - (head[i] if i in f.mapped else wrists[i]))
     joint = np.array([f.mapped[i][0] if i in f.mapped else -1 for i in range(len(f.names))])
     return FittedBody(fitted.astype(np.float32), vertex_normals(fitted, asset.faces).astype(np.float32), asset.faces,
-                      asset.joints, asset.weights, clothing(asset, dense, f.kind).astype(np.float32), f.soles(dense),
+                      asset.joints, asset.weights, clothing(asset, dense, f.kind), f.soles(dense),
                       f.names, driver, order, joint, mparent, head, tail, align, rings, sections, scale, neck_offset,
                       len(f.sk), (f.b["foot_l"], f.b["foot_r"]))
 
 
+CLOTHING = ("shirt", "trousers", "shoes", "skin", "hair")     # the order of the shader's colours
+
+
 def clothing(asset: BodyAsset, dense: np.ndarray, kind: list[str]) -> np.ndarray:
-    """(V, 3) colours: shoes, trousers to a straight waist, a short-sleeved shirt, hair on the
-    crown and the back of the head, skin elsewhere; from the rest pose (standing on y = 0) and
-    the weights (what is an arm, a hand, the head)."""
+    """(V, 5) float32 signed fields whose zero lines are the clothes' edges: trousers (> 0 below
+    a straight waist, off the arms), shoes (> 0 below SHOE_TOP on the feet), skin (> 0 on the
+    forearms, hands, neck and head), hair (> 0 on the crown and the back of the head), sole
+    (> 0 on a shoe's sole). Fields rather than colours: the shader interpolates them and picks
+    each pixel's colour (game.render.shaders.SKIN_FRAGMENT), so an edge runs straight through
+    the decimated mesh's large triangles instead of zigzagging along them. From the rest pose
+    (standing on y = 0) and the weights (what is an arm, a hand, the head, a foot); `colours`
+    evaluates them per vertex."""
     p = asset.positions.astype(float)
+
     def share(*kinds: str) -> np.ndarray:
         return dense[:, [i for i, k in enumerate(kind) if k in kinds]].sum(axis=1)
 
-    arm = share("upperarm", "lowerarm", "hand", "thumb", "index", "middle", "ring", "pinky")
-    bare_arm = share("lowerarm", "hand", "thumb", "index", "middle", "ring", "pinky")
-    head = share("head", "neck_01")
+    arm = share("upperarm", "lowerarm", "hand", *FINGERS)
+    bare = np.maximum(share("lowerarm", "hand", *FINGERS), share("head", "neck_01")) - 0.5
+    head = share("head", "neck_01") - 0.5
     feet = share("foot", "ball")
-    pelvis = asset.bone("pelvis")
-    waist = asset.bone_heads[pelvis, 1] + WAIST
-    head_bone = asset.bone("head")
-    top = p[head > 0.5, 1].max()
-    centre_z = asset.bone_heads[head_bone, 2]
-    out = np.tile(COLOURS["shirt"], (len(p), 1))
-    out[(p[:, 1] < waist) & (arm < 0.5)] = COLOURS["trousers"]
-    out[(p[:, 1] < SHOE_TOP) & (feet > 0.3)] = COLOURS["shoes"]
-    out[(bare_arm > 0.5) | (head > 0.5)] = COLOURS["skin"]
-    crown = (head > 0.5) & ((p[:, 1] > top - 0.075) | ((p[:, 1] > top - 0.19) & (p[:, 2] < centre_z - 0.02)))
-    out[crown] = COLOURS["hair"]
+    waist = asset.bone_heads[asset.bone("pelvis"), 1] + WAIST
+    top = p[head > 0, 1].max()
+    centre_z = asset.bone_heads[asset.bone("head"), 2]
+    trousers = np.minimum(waist - p[:, 1], 0.5 - arm)
+    shoes = np.minimum(SHOE_TOP - p[:, 1], feet - 0.3)
+    crown = np.maximum(p[:, 1] - (top - 0.075), np.minimum(p[:, 1] - (top - 0.19), (centre_z - 0.02) - p[:, 2]))
+    hair = np.minimum(head, crown)
+    sole = np.minimum(SOLE_BAND - p[:, 1], feet - 0.5)
+    return np.stack([trousers, shoes, bare, hair, sole], axis=1).astype(np.float32)
+
+
+def colours(fields: np.ndarray) -> np.ndarray:
+    """(V,) index into CLOTHING of each vertex's colour (the shader's rule, per vertex)."""
+    out = np.zeros(len(fields), dtype=int)
+    for index, k in ((1, 0), (2, 1), (3, 2), (4, 3)):      # trousers, shoes, skin, hair: later ones win
+        out[fields[:, k] > 0] = index
     return out
 
 

@@ -24,19 +24,23 @@ void main() {
 }
 """
 
-LIT_FRAGMENT = """#version 330 core
-in vec3 v_normal;
-in vec4 v_colour;
-
+LIGHTING = """
 uniform vec3 light_dir;      // unit direction the light travels (from the sun toward the ground)
 uniform float ambient;       // share of light that reaches every surface
 
-out vec4 frag;
+vec4 lit(vec3 rgb, vec3 normal) {
+    float diffuse = max(dot(normalize(normal), -light_dir), 0.0);
+    return vec4(rgb * (ambient + (1.0 - ambient) * diffuse), 1.0);   // opaque: screenshots read back alpha 1
+}
+"""
 
+LIT_FRAGMENT = """#version 330 core
+in vec3 v_normal;
+in vec4 v_colour;
+out vec4 frag;
+""" + LIGHTING + """
 void main() {
-    float diffuse = max(dot(normalize(v_normal), -light_dir), 0.0);
-    vec3 rgb = v_colour.rgb * (ambient + (1.0 - ambient) * diffuse);
-    frag = vec4(rgb, 1.0);   // opaque: screenshots read back alpha 1
+    frag = lit(v_colour.rgb, v_normal);
 }
 """
 
@@ -68,19 +72,40 @@ void skin(out vec3 p, out vec3 n) {
 
 SKIN_VERTEX = """#version 330 core
 """ + SKIN_FUNCTIONS + """
-in vec4 colour;              // rgb; a: 0 skin or cloth, 1 the left sole, 2 the right sole
+in vec4 cloth;               // the clothes' fields (game.body.fit.clothing): trousers, shoes, skin, hair
+in vec2 sole;                // x: the sole's field; y: 0 the left foot, 1 the right
 uniform mat4 view_proj;
-uniform vec3 sole_colour[2];         // left, right: contact green or swing white
 
 out vec3 v_normal;
-out vec4 v_colour;
+out vec4 v_cloth;
+out vec2 v_sole;
 
 void main() {
     vec3 p;
     skin(p, v_normal);
     gl_Position = view_proj * vec4(p, 1.0);
-    int side = int(colour.a + 0.5) - 1;
-    v_colour = vec4(side >= 0 ? sole_colour[side] : colour.rgb, 1.0);
+    v_cloth = cloth;
+    v_sole = sole;
+}
+"""
+
+SKIN_FRAGMENT = """#version 330 core
+in vec3 v_normal;
+in vec4 v_cloth;
+in vec2 v_sole;
+uniform vec3 cloth_colour[5];        // shirt, trousers, shoes, skin, hair (game.body.fit.CLOTHING)
+uniform vec3 sole_colour[2];         // left, right: contact green or swing white
+out vec4 frag;
+""" + LIGHTING + """
+void main() {
+    // each pixel's colour from the interpolated fields: the edges run straight across triangles
+    vec3 rgb = cloth_colour[0];
+    if (v_cloth.x > 0.0) rgb = cloth_colour[1];
+    if (v_cloth.y > 0.0) rgb = cloth_colour[2];
+    if (v_cloth.z > 0.0) rgb = cloth_colour[3];
+    if (v_cloth.w > 0.0) rgb = cloth_colour[4];
+    if (v_sole.x > 0.0) rgb = sole_colour[v_sole.y > 0.5 ? 1 : 0];
+    frag = lit(rgb, v_normal);
 }
 """
 
@@ -114,7 +139,7 @@ def skin_program():
     """The skinned body's ShaderProgram: LBS in the vertex shader, the scene's lighting."""
     from pyglet.graphics.shader import Shader, ShaderProgram
 
-    return ShaderProgram(Shader(SKIN_VERTEX, "vertex"), Shader(LIT_FRAGMENT, "fragment"))
+    return ShaderProgram(Shader(SKIN_VERTEX, "vertex"), Shader(SKIN_FRAGMENT, "fragment"))
 
 
 def shadow_program():

@@ -1,7 +1,7 @@
 """The skinned body and the soft shadows in the renderer (needs a GL context; see scene.py).
 
 `SkinnedView` draws one character's fitted body (game.body.fit): its rest mesh, normals,
-clothing colours, sole marks, bone indices and weights are uploaded once; each frame only the
+clothing fields, sole marks, bone indices and weights are uploaded once; each frame only the
 bone matrices change (game.body.skinning.bone_matrices from the snapshot's pose: 3 x 4 floats per
 bone, one uniform array) and the vertex shader skins (game.render.shaders.SKIN_VERTEX).
 `ShadowView` draws blob shadows under a character: one under the body, one under each foot
@@ -17,6 +17,7 @@ import numpy as np
 import pyglet
 from pyglet import gl
 
+from game.body.fit import CLOTHING, COLOURS
 from game.body.skinning import bone_matrices
 from game.render import geometry as geo
 
@@ -35,6 +36,8 @@ class SkinGroup(pyglet.graphics.Group):
         self.soles = np.ones((2, 3), dtype=np.float32)
         self._bones_at = gl.glGetUniformLocation(program.id, b"bones")
         self._soles_at = gl.glGetUniformLocation(program.id, b"sole_colour")
+        self._cloth_at = gl.glGetUniformLocation(program.id, b"cloth_colour")
+        self.cloth = np.ascontiguousarray([COLOURS[c] for c in CLOTHING], dtype=np.float32)
 
     def set_state(self) -> None:
         self.program.use()
@@ -42,6 +45,7 @@ class SkinGroup(pyglet.graphics.Group):
         flat = np.ascontiguousarray(self.bones, dtype=np.float32)
         gl.glUniform4fv(self._bones_at, 3 * len(flat), flat.ctypes.data_as(ctypes.POINTER(gl.GLfloat)))
         gl.glUniform3fv(self._soles_at, 2, self.soles.ctypes.data_as(ctypes.POINTER(gl.GLfloat)))
+        gl.glUniform3fv(self._cloth_at, len(self.cloth), self.cloth.ctypes.data_as(ctypes.POINTER(gl.GLfloat)))
 
     def unset_state(self) -> None:
         gl.glDisable(gl.GL_DEPTH_TEST)
@@ -64,13 +68,15 @@ class SkinnedView:
             raise ValueError(f"the body has {len(body.bone_names)} bones; the shader takes {MAX_BONES}")
         self.body = body
         self.group = SkinGroup(program)
-        colour = np.c_[body.colours, (body.sole + 1).astype(np.float32)]
+        # the sole's field, and which foot (its side; the soles of the two feet share no triangle)
+        side = np.where(body.positions[:, 0] > 0, 0.0, 1.0)
+        sole = np.c_[body.clothing[:, 4], side]
         n = len(body.positions)
         self.vlist = program.vertex_list_indexed(
             n, gl.GL_TRIANGLES, body.faces.ravel().tolist(), batch=batch, group=self.group,
             position=("f", body.positions.ravel().tolist()), normal=("f", body.normals.ravel().tolist()),
-            colour=("f", colour.ravel().tolist()), joints=("f", body.joints.astype(np.float32).ravel().tolist()),
-            weights=("f", body.weights.ravel().tolist()))
+            cloth=("f", body.clothing[:, :4].ravel().tolist()), sole=("f", sole.astype(np.float32).ravel().tolist()),
+            joints=("f", body.joints.astype(np.float32).ravel().tolist()), weights=("f", body.weights.ravel().tolist()))
 
     def update(self, snap: RenderSnapshot) -> None:
         self.group.bones = bone_matrices(self.body, snap.rotations, snap.positions, snap.planted).astype(np.float32)

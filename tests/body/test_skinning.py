@@ -84,7 +84,9 @@ def test_fit_stretches_the_limbs_to_the_skeleton_and_keeps_a_neck(character, bod
     # the fitted mesh is a person's shape: 1.7-1.8 m from its soles to the crown once the legs are straight
     assert 1.6 < float(np.ptp(body.positions[:, 1])) < 1.8
     # clothing and soles: every colour used, both soles marked at the bottom of the shoes
-    assert len(np.unique(body.colours, axis=0)) == 5
+    from game.body.fit import colours
+
+    assert set(colours(body.clothing).tolist()) == {0, 1, 2, 3, 4}      # shirt, trousers, shoes, skin, hair
     for side in (0, 1):
         sole = body.positions[body.sole == side]
         assert len(sole) > 20
