@@ -27,11 +27,12 @@ Fitting, bone by bone (rest pose, metres):
   clavicles turned and stretched to reach the skeleton's shoulders;
 - the foot is squashed vertically about the ankle so its sole lies the character's sole height
   below the ankle (5.5 cm for the default; MakeHuman's ankle stands 7 cm up);
-- the neck keeps the mesh's own length above the chest (scaled). The skeleton's neck joint sits
+- the neck keeps the mesh's own height above the shoulders (scaled). The skeleton's neck joint sits
   2 cm *below* its shoulders (a human's shoulder joints are ~9 cm below the base of the neck,
   C7): a mesh fitted onto it has no neck and its shoulders by its ears (the capsule figure's
-  shrug). So the mesh's neck pivots at its own base, turned by the skeleton's neck joint, and
-  its head stands `neck_offset` above the skeleton's head point; every other joint lands.
+  shrug). So the mesh's neck pivots at its own base, as high above the fitted shoulders as the
+  mesh's, turned by the skeleton's neck joint: it stands `neck_offset` from the skeleton's neck
+  joint (12 cm for the default humanoid); every other joint lands.
 
 Each frame (game.body.skinning.bone_matrices) a mapped bone is turned by its joint's global
 rotation times `align`, the rotation taking the bone's rest direction in the mesh onto the
@@ -251,7 +252,9 @@ class _Fit:
                 continue
             p = int(mparent[i])
             if self.kind[i] == "neck_01":
-                head[i] = head[p] + scale * (heads[i] - heads[p])
+                # the mesh's own neck above the fitted shoulders (module docstring)
+                arms = [self.b["upperarm_l"], self.b["upperarm_r"]]
+                head[i] = head[arms].mean(axis=0) + scale * (heads[i] - heads[arms].mean(axis=0))
             else:
                 head[i] = head[p] + quat.inv_rotate(align[p], rest[j] - rest[self.mapped[p][0]])
         return head, align

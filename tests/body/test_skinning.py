@@ -25,9 +25,13 @@ def body(character):
 
 
 def posed(character, rng, spread: float = 0.6):
-    """World rotations and positions of a random pose of the default skeleton (and its end sites)."""
+    """World rotations and positions of a random pose of a character's skeleton (and its end
+    sites); the joints its joint map leaves unsolved keep their rest rotation, as the retargeting
+    leaves them."""
     sk = character.skeleton
     local = quat.from_rotvec(rng.normal(0.0, spread, (len(sk), 3)))
+    solved = {s.joint for s in character.joint_map.segments}
+    local[[j for j, name in enumerate(sk.names) if name not in solved]] = quat.identity(())
     local[0] = quat.from_axis_angle(np.array([0.0, 1.0, 0.0]), rng.uniform(-3, 3))
     offsets = np.array(sk.offsets)
     offsets[0] = [rng.uniform(-2, 2), 0.9, rng.uniform(-2, 2)]
@@ -200,3 +204,20 @@ def test_a_skeleton_without_a_known_joint_map_has_no_body(chain):
 def test_probe_skins_only_a_few_hundred_vertices(body, character):
     probe = SkinProbe(body, tuple(character.feet))
     assert len(probe.vertices) < 0.5 * len(body.positions)
+
+
+@pytest.mark.realdata
+def test_the_body_fits_the_bandai_skeleton_too(rng):
+    from game.character import bandai_character
+    from tests.conftest import shared
+
+    take = shared("mocap", "bandai", "dataset-2", "dataset-2_walk_normal_001.bvh")
+    character = bandai_character([take])
+    body = fitted_body(character)
+    assert body is not None
+    rot, pos, _ = posed(character, rng, spread=0.3)
+    m = bone_matrices(body, rot, pos)
+    for i in body.order:
+        if body.bone_names[i] != "neck_01":
+            np.testing.assert_allclose(m[i, :, :3] @ body.head[i] + m[i, :, 3], pos[body.joint[i]], atol=1e-9)
+    assert 0.0 < body.neck_offset < 0.1                   # its neck joint sits nearer a person's
