@@ -21,7 +21,7 @@ from pyglet.math import Mat4
 from game.render import geometry as geo
 from game.render.camera import DEFAULT, CameraParams, camera_eye, camera_reset, camera_update, look_at, perspective
 from game.render.shaders import lit_program, shadow_program, skin_program
-from game.render.skin_scene import ShadowGroup, ShadowView, SkinnedView
+from game.render.skin_scene import SceneGroup, ShadowGroup, ShadowView, SkinnedView
 
 if TYPE_CHECKING:
     from collections.abc import Sequence
@@ -36,28 +36,6 @@ WAYPOINT = (0.25, 0.45, 0.95)
 TRAIL = (1.00, 0.95, 0.35)
 BODIES = ("skinned", "full", "capsules")     # the MakeHuman body (decimated / every vertex), the debug figure
 CONFIDENCE_COLORS = ((0.85, 0.15, 0.15), (1.0, 0.70, 0.20), (0.92, 0.94, 0.98))   # none, inferred, tracked
-
-
-class SceneGroup(pyglet.graphics.Group):
-    """3D state: the lit program in use, depth testing on (off again afterwards)."""
-
-    def __init__(self, program, order: int = 0) -> None:
-        super().__init__(order=order)
-        self.program = program
-
-    def set_state(self) -> None:
-        self.program.use()
-        gl.glEnable(gl.GL_DEPTH_TEST)
-
-    def unset_state(self) -> None:
-        gl.glDisable(gl.GL_DEPTH_TEST)
-        self.program.stop()
-
-    def __eq__(self, other: object) -> bool:
-        return self is other
-
-    def __hash__(self) -> int:
-        return id(self)
 
 
 def _f32(a: np.ndarray) -> list[float]:

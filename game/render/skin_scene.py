@@ -25,27 +25,17 @@ if TYPE_CHECKING:
     from game.render.snapshot import RenderSnapshot
 
 
-class SkinGroup(pyglet.graphics.Group):
-    """One character's skinned draw: the skin program in use with this character's bone matrices
-    and sole colours, depth testing on."""
+class SceneGroup(pyglet.graphics.Group):
+    """3D state: a program in use, depth testing on (off again afterwards); groups compare by
+    identity (each is one draw state)."""
 
-    def __init__(self, program, order: int = 2) -> None:
+    def __init__(self, program, order: int = 0) -> None:
         super().__init__(order=order)
         self.program = program
-        self.bones = np.zeros((1, 3, 4), dtype=np.float32)
-        self.soles = np.ones((2, 3), dtype=np.float32)
-        self._bones_at = gl.glGetUniformLocation(program.id, b"bones")
-        self._soles_at = gl.glGetUniformLocation(program.id, b"sole_colour")
-        self._cloth_at = gl.glGetUniformLocation(program.id, b"cloth_colour")
-        self.cloth = np.ascontiguousarray([COLOURS[c] for c in CLOTHING], dtype=np.float32)
 
     def set_state(self) -> None:
         self.program.use()
         gl.glEnable(gl.GL_DEPTH_TEST)
-        flat = np.ascontiguousarray(self.bones, dtype=np.float32)
-        gl.glUniform4fv(self._bones_at, 3 * len(flat), flat.ctypes.data_as(ctypes.POINTER(gl.GLfloat)))
-        gl.glUniform3fv(self._soles_at, 2, self.soles.ctypes.data_as(ctypes.POINTER(gl.GLfloat)))
-        gl.glUniform3fv(self._cloth_at, len(self.cloth), self.cloth.ctypes.data_as(ctypes.POINTER(gl.GLfloat)))
 
     def unset_state(self) -> None:
         gl.glDisable(gl.GL_DEPTH_TEST)
@@ -56,6 +46,27 @@ class SkinGroup(pyglet.graphics.Group):
 
     def __hash__(self) -> int:
         return id(self)
+
+
+class SkinGroup(SceneGroup):
+    """One character's skinned draw: the skin program with this character's bone matrices and
+    sole colours (drawn after the shadows)."""
+
+    def __init__(self, program, order: int = 2) -> None:
+        super().__init__(program, order)
+        self.bones = np.zeros((1, 3, 4), dtype=np.float32)
+        self.soles = np.ones((2, 3), dtype=np.float32)
+        self._bones_at = gl.glGetUniformLocation(program.id, b"bones")
+        self._soles_at = gl.glGetUniformLocation(program.id, b"sole_colour")
+        self._cloth_at = gl.glGetUniformLocation(program.id, b"cloth_colour")
+        self.cloth = np.ascontiguousarray([COLOURS[c] for c in CLOTHING], dtype=np.float32)
+
+    def set_state(self) -> None:
+        super().set_state()
+        flat = np.ascontiguousarray(self.bones, dtype=np.float32)
+        gl.glUniform4fv(self._bones_at, 3 * len(flat), flat.ctypes.data_as(ctypes.POINTER(gl.GLfloat)))
+        gl.glUniform3fv(self._soles_at, 2, self.soles.ctypes.data_as(ctypes.POINTER(gl.GLfloat)))
+        gl.glUniform3fv(self._cloth_at, len(self.cloth), self.cloth.ctypes.data_as(ctypes.POINTER(gl.GLfloat)))
 
 
 class SkinnedView:
@@ -87,17 +98,15 @@ class SkinnedView:
         self.vlist.delete()
 
 
-class ShadowGroup(pyglet.graphics.Group):
+class ShadowGroup(SceneGroup):
     """Alpha-blended shadows on the ground: after the ground, before the characters; they test
     depth but do not write it."""
 
     def __init__(self, program, order: int = 1) -> None:
-        super().__init__(order=order)
-        self.program = program
+        super().__init__(program, order)
 
     def set_state(self) -> None:
-        self.program.use()
-        gl.glEnable(gl.GL_DEPTH_TEST)
+        super().set_state()
         gl.glDepthMask(gl.GL_FALSE)
         gl.glEnable(gl.GL_BLEND)
         gl.glBlendFunc(gl.GL_SRC_ALPHA, gl.GL_ONE_MINUS_SRC_ALPHA)
@@ -105,14 +114,7 @@ class ShadowGroup(pyglet.graphics.Group):
     def unset_state(self) -> None:
         gl.glDisable(gl.GL_BLEND)
         gl.glDepthMask(gl.GL_TRUE)
-        gl.glDisable(gl.GL_DEPTH_TEST)
-        self.program.stop()
-
-    def __eq__(self, other: object) -> bool:
-        return self is other
-
-    def __hash__(self) -> int:
-        return id(self)
+        super().unset_state()
 
 
 class ShadowView:
