@@ -15,6 +15,7 @@ import pytest
 from game.config import SimConfig
 from game.driver import KEY_HELP, SimDriver
 from game.level import load_level
+from game.body.fit import COLOURS
 from game.render.geometry import BODY, CONTACT
 from tests.render.conftest import display  # noqa: F401  (the Xvfb fixture)
 from tests.render.helpers import colour_mask, load_png, run_python
@@ -147,19 +148,21 @@ def test_a_recording_drives_the_window_but_takes_no_keys(tmp_path):
 # -- real windows, EGL, no display ---------------------------------------------------------------------
 
 def assert_scene(path, level_name: str) -> dict[str, int]:
-    """The picture shows the character's colour, the level's obstacle colours and a foot in contact green."""
+    """The picture shows the character (the skinned body's shirt, play's default), the level's
+    obstacle colours and a sole in contact green."""
     img = load_png(path)
     assert img.shape == (SIZE[1], SIZE[0], 4)
-    body = colour_mask(img, BODY)
+    body = colour_mask(img, COLOURS["shirt"], hue_tol=6)
     obstacles = np.zeros(img.shape[:2], dtype=bool)
     for ob in load_level(level_name).obstacles:
         if ob.kind != "boundary":
             obstacles |= colour_mask(img, ob.color)
     contact = colour_mask(img, CONTACT)
     counts = {"body": int(body.sum()), "obstacles": int(obstacles.sum()), "contact": int(contact.sum())}
-    assert counts["body"] > 400, counts
+    assert counts["body"] > 300, counts
     assert counts["obstacles"] > 1000, counts
-    assert counts["contact"] > 15, counts
+    assert counts["contact"] > 4, counts                       # the soles' rims seen from behind
+    assert colour_mask(img, BODY, min_sat=0.7).sum() < 50        # not the capsules
     by, bx = np.nonzero(body)
     cy, cx = np.nonzero(contact)
     assert cy.mean() > by.mean()                                # the green is under the body (a foot)
