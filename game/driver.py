@@ -40,6 +40,8 @@ from components.navigation import Navigation
 from components.pose import GlobalPose
 from components.sensor import SensorInput
 from components.skeleton import Skeleton
+from components.splice import Gait
+from game.character import default_character
 from game.config import SimConfig
 
 if TYPE_CHECKING:
@@ -112,6 +114,7 @@ class SimDriver:
         self.sim = Simulation(self.source, character=self.character, level=self.level, config=self.config)
         if self.setup is not None:
             self.setup(self.sim)
+        self.rig = self.character or default_character()      # what the skinned body is fitted to
         self.trail = [self.sim.locomotion.position.copy()]
         self.last_event = ""
         self.pilot = None
@@ -148,7 +151,8 @@ class SimDriver:
         nav, stepping = g(Navigation), g(Stepping)
         hud = HudInfo(cadence=hud_cadence(nav, stepping), time=self.sim.t, text=self.hud_text())
         return from_components(g(Skeleton), g(GlobalPose), g(Character), g(Contact), g(Locomotion),
-                               trail=np.array(self.trail), sensor=g(SensorInput).raw, hud=hud)
+                               trail=np.array(self.trail), sensor=g(SensorInput).raw, hud=hud, gait=g(Gait),
+                               rig=self.rig)
 
     # -- keyboard ------------------------------------------------------------------------------
     @property

@@ -699,7 +699,8 @@ class ScenarioResult:
 def run_scenario(scenario: Scenario, *, gestures: Iterable[Any] = (),
                  progress: Callable[[float, float], None] | None = None,
                  on_tick: Callable[[Simulation], bool | None] | None = None,
-                 setup: Callable[[Simulation], None] | None = None, realtime: bool = False) -> ScenarioResult:
+                 setup: Callable[[Simulation], None] | None = None, realtime: bool = False,
+                 skin: bool = False) -> ScenarioResult:
     """Tick a scenario headless to its end; record every tick and compute the metrics.
 
     progress(t, duration) is called after every tick; on_tick(sim) returning True ends the run;
@@ -708,6 +709,9 @@ def run_scenario(scenario: Scenario, *, gestures: Iterable[Any] = (),
     (end_at_goal) once the character has reached the goal and been at rest for REST_TIME. With
     `realtime`, or a live source (one with `live` true: a VMC stream), tick k waits for k * dt of
     the wall clock.
+
+    skin: also measure the skinned body against the recorded poses, after the run (metrics'
+    `skin`: game.body.quality.skin_metrics; `wipnav run` does); the ticks never skin.
     """
     from game.trace import TraceRecorder, compute_metrics
 
@@ -745,6 +749,10 @@ def run_scenario(scenario: Scenario, *, gestures: Iterable[Any] = (),
     wall = time.perf_counter() - start
     trace = recorder.finish()
     metrics = compute_metrics(trace, scenario.level, truth, wall_s=wall, radius=scenario.config.locomotion.radius)
+    if skin:
+        from game.body.quality import skin_metrics
+
+        metrics["skin"] = {k: (round(v, 4) if isinstance(v, float) else v) for k, v in skin_metrics(trace).items()}
     return ScenarioResult(scenario, trace, metrics, check_expectations(metrics, scenario.expect), truth)
 
 
