@@ -193,3 +193,31 @@ def test_cross_validated_msr_action3d(cross_validated):
     assert s.msr_detected.n == 8
     assert s.msr_detected.k >= 5
     assert s.msr_other.rate <= an.TARGET_MSR_FALSE
+
+
+@pytest.mark.realdata
+@pytest.mark.slow
+def test_a_user_who_enters_the_view_already_stepping_is_recognised():
+    """The Kinder-Gator walks and runs cut to begin a second after the first lift: no standing
+    phase to calibrate on (the leg ratio's window is the first second of stepping) and the steps
+    already under way. Measured: 12 of the 14 that navigate whole (p577's and p290's runs, a second
+    in, do not: each has 1-2 steps the contacts see in its first two seconds)."""
+    from game.sensor.formats import read_recording
+
+    root = shared("kinect", "kinder-gator-dev")
+    found = whole = 0
+    for path in sorted(root.glob("*/*-in-place-[0-9]*.csv")):
+        seq = read_recording(path)
+        first = an.first_lift(seq)
+        full = an.analyze_sequence(seq, str(path))
+        if not (np.isfinite(first) and full.intervals):
+            continue
+        t = seq.timestamps - seq.timestamps[0]
+        cut = t >= first + 1.0
+        mid = dataclasses.replace(seq, timestamps=seq.timestamps[cut], positions=seq.positions[cut],
+                                  confidence=seq.confidence[cut], tracked=seq.tracked[cut], valid=seq.valid[cut],
+                                  user_ids=seq.user_ids[cut], reference_feet=seq.reference_feet[cut])
+        whole += 1
+        found += bool(an.analyze_sequence(mid, str(path)).intervals)
+    assert whole >= 14
+    assert found >= whole - 2
