@@ -34,6 +34,7 @@ from game.sensor.noise import KINDS, Noise, SensorNoise
 
 if TYPE_CHECKING:
     from game.motion.skeleton import Skeleton
+    from game.sensor.noise import SensorModel
 
 LN2 = math.log(2.0)
 HALF_FOV = math.radians(28.5)       # Kinect v1: 57 degrees horizontal field of view
@@ -232,13 +233,16 @@ class VirtualPerformer:
     truth_window:      seconds of per-frame ground truth kept (landings: the last 20000)
     skeleton:          a body of other proportions (body.build_skeleton_like); default: the
                        standard proportions for `height`
+    sensor_model:      the jitter model and spike placement of another sensor (noise.SensorModel;
+                       default: the fitted Kinect v1, noise.kinect_v1())
     """
 
     def __init__(self, seed: int = 0, timeline: Any = None, *, height: float = 1.75, fps: float = 30.0,
                  distance: float = 3.0, sensor_height: float = 0.8, has_orientations: bool = True,
                  noise: Any = "realistic", cadence: float = 1.7, lift: float = 0.10,
                  run_cadence: float = 2.7, run_lift: float = 0.17, lead: str | None = None,
-                 truth_window: float = 120.0, skeleton: Skeleton | None = None) -> None:
+                 truth_window: float = 120.0, skeleton: Skeleton | None = None,
+                 sensor_model: SensorModel | None = None) -> None:
         if not (0.8 <= height <= 2.3):
             raise ScenarioError("performer", f"height must be 0.8-2.3 m, not {height!r}")
         if not (5.0 <= fps <= 240.0):
@@ -262,7 +266,7 @@ class VirtualPerformer:
         self._timeline = deque(parse_timeline(timeline))
         self._queue: deque[tuple[str, tuple, dict]] = deque()
         self._rng = np.random.default_rng([self.seed & 0xFFFFFFFF, 1])
-        self.noise = SensorNoise(Noise.parse(noise), self.seed, self.fps)
+        self.noise = SensorNoise(Noise.parse(noise), self.seed, self.fps, sensor_model)
         self._planner = gait.StepPlanner(self._rng, 1.0 + 0.05 * np.array([1.0, -1.0]) *
                                          self._rng.uniform(-1.0, 1.0))
         self._lead = {"left": 0, "right": 1, None: None}[lead]
@@ -325,21 +329,29 @@ class VirtualPerformer:
         """Nothing to release."""
 
     def poll(self, t: float) -> SensorFrame | None:
-        """The newest frame due by simulation time t (frames k/fps <= t), or None if none is new."""
+        """The newest frame due by simulation time t (frames k/fps <= t), or None if none is new (a
+        frame the sensor dropped, noise kind frame_drops, never comes)."""
         last_due = int(math.floor(t * self.fps + 1e-6))
         frame = None
         while self._k <= last_due:
-            frame = self._make_frame(self._k)
+            made = self._make_frame(self._k)
+            if not self.noise.dropped:
+                frame = made
             self._k += 1
         return frame
 
     def generate(self, seconds: float) -> tuple[FrameSequence, GroundTruth]:
-        """Run for `seconds` more and return every frame made and the ground truth of that window."""
+        """Run for `seconds` more and return every frame made and the ground truth of that window
+        (frame for frame: a frame the sensor dropped is kept, invalid with confidence 0, as a
+        reader marks a frame that did not come; `poll` never returns it)."""
         frames = []
         start = self._k
         end = start + int(round(seconds * self.fps))
         while self._k < end:
-            frames.append(self._make_frame(self._k))
+            made = self._make_frame(self._k)
+            if self.noise.dropped:
+                made.valid, made.confidence = False, np.zeros_like(made.confidence)
+            frames.append(made)
             self._k += 1
         seq = FrameSequence.from_frames(frames, {"format": "performer", "source": self.name,
                                                  "nominal_fps": self.fps})
