@@ -6,6 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from components.splice import FootLock
+
 
 @dataclass(eq=False)
 class Retargeting:
@@ -47,3 +49,20 @@ class Puppet:
     ratio: float = 1.0
     airborne: float = 0.0
     segment_ok: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+
+
+@dataclass(eq=False)
+class Grounding:
+    """Grounded puppetry (systems.ground.GroundSystem, its only writer): the lock of the feet the
+    user has on the ground, in the puppet's own space, and the puppet with its legs solved onto it.
+
+    lock:       the foot lock's state (components.splice.FootLock)
+    rotations:  (J, 4) the puppet's local rotations with the hips, knees and feet grounded (every
+                other joint the puppet's exactly); None without grounding (the splice then takes
+                Puppet.rotations)
+    positions:  (J, 3) the grounded puppet's joints in character space
+    """
+
+    lock: FootLock = field(default_factory=FootLock)
+    rotations: np.ndarray | None = None
+    positions: np.ndarray | None = None

@@ -206,6 +206,13 @@ class FootLockSettings:
                      is dragged toward the animated foot instead. Pinned straight while the body
                      moved on, the knee snapped back to the animation's bend on release (8.2 rad/s
                      at a Kinect recording's seam, 1.22x the walks' 99th percentile)
+    grounded:        grounded puppetry (systems.ground.GroundSystem): a foot the user has on the
+                     ground (Contact.in_contact) stays planted where it landed in the puppet's
+                     own space, by the same lock and IK, before the splice takes the puppet's
+                     legs; a foot the user lifts chases the puppet's foot, never faster than it
+                     moves, so it gets there without a pop. The user's standing feet carry the
+                     sensor's jitter into the puppet (1.7-8.3 cm/s median on the Kinect
+                     recordings: a standing avatar that shuffles); grounded, they stand still
     """
 
     enabled: bool = True
@@ -217,6 +224,7 @@ class FootLockSettings:
     carry_from: float = 0.5
     carry_full: float = 1.0
     straighten_deg: float = 10.0
+    grounded: bool = True
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.straighten_deg <= 180.0:

@@ -1,6 +1,6 @@
 """The esper world of one simulation: the system order (declared once, here) and its entities.
 
-    begin -> sensor -> retarget -> contact -> gesture(s) -> navigation -> splice -> locomotion -> footlock
+    begin -> sensor -> retarget -> contact -> gesture(s) -> navigation -> ground -> splice -> locomotion -> footlock
 
 | stage      | system                       | reads                                  | writes                    |
 |------------|------------------------------|----------------------------------------|---------------------------|
@@ -11,8 +11,9 @@
 | gesture    | WalkInPlace, RunInPlace, ... | Puppet, Contact, SensorInput, Gestures,| Gestures, Stepping,       |
 |            |                              | Retargeting, Motion                    | GestureState              |
 | navigation | NavigationSystem             | Gestures                               | Navigation                |
-| splice     | SpliceSystem                 | Puppet, Navigation, Stepping, Motion,  | Pose (locals), Gait,      |
-|            |                              | Locomotion*                            | SpliceState               |
+| ground     | GroundSystem                 | Puppet, Contact, Character, Skeleton   | Grounding                 |
+| splice     | SpliceSystem                 | Puppet, Grounding, Navigation,         | Pose (locals), Gait,      |
+|            |                              | Stepping, Motion, Locomotion*          | SpliceState               |
 | locomotion | LocomotionSystem             | Pose, Puppet, Navigation, Gait         | Locomotion, Pose (root)   |
 | footlock   | FootLockSystem               | Pose, Skeleton, Character, Gait        | GlobalPose (only writer), |
 |            |                              |                                        | FootLock                  |
@@ -37,7 +38,7 @@ from components.gesture import Gestures, GestureState, Stepping
 from components.locomotion import Locomotion
 from components.navigation import Navigation
 from components.pose import GlobalPose, Pose
-from components.puppet import Puppet, Retargeting
+from components.puppet import Grounding, Puppet, Retargeting
 from components.sensor import SensorInput, SensorLink
 from components.splice import FootLock, Gait, Motion, SpliceState
 from game.motion import quat
@@ -49,7 +50,7 @@ if TYPE_CHECKING:
     from game.config import SimConfig
     from game.character import CharacterSpec
 
-SYSTEM_ORDER: tuple[str, ...] = ("begin", "sensor", "retarget", "contact", "gesture", "navigation",
+SYSTEM_ORDER: tuple[str, ...] = ("begin", "sensor", "retarget", "contact", "gesture", "navigation", "ground",
                                  "splice", "locomotion", "footlock")
 
 _names = itertools.count()
@@ -71,6 +72,7 @@ def default_systems(clock: Clock, config: SimConfig, level=None) -> list[esper.P
     from systems.contact import ContactSystem
     from systems.footlock import FootLockSystem
     from systems.gesture import RunInPlaceSystem, WalkInPlaceSystem
+    from systems.ground import GroundSystem
     from systems.locomotion import LocomotionSystem
     from systems.navigation import NavigationSystem
     from systems.retarget import RetargetSystem
@@ -81,7 +83,8 @@ def default_systems(clock: Clock, config: SimConfig, level=None) -> list[esper.P
     lift = "knee" if config.contact.mode == "adaptive" and config.contact.knee else "height"
     return [TickSystem(clock), SensorSystem(clock, config.sensor), RetargetSystem(clock),
             ContactSystem(clock, config.contact), WalkInPlaceSystem(clock, config.walk, lift),
-            RunInPlaceSystem(clock, config.run), NavigationSystem(), SpliceSystem(config.splice, clock),
+            RunInPlaceSystem(clock, config.run), NavigationSystem(), GroundSystem(config.footlock),
+            SpliceSystem(config.splice, clock),
             LocomotionSystem(config.locomotion, level), FootLockSystem(config.footlock)]
 
 
@@ -102,6 +105,7 @@ def character_components(spec: CharacterSpec, source, config: SimConfig, positio
         SensorInput(),
         Retargeting(spec.plan, config.retarget, rt.RetargetState()),
         Puppet(rest_rot, spec.plan.p0.copy(), rest_rot.copy(), rest_pos),
+        Grounding(),
         Contact.initial(config.contact),
         Gestures(),
         GestureState(),

@@ -1,5 +1,5 @@
-"""FootLockSystem: the last pose step: forward kinematics, then the mocap's stance feet held where
-they landed by two-bone IK on the legs, into GlobalPose.
+"""FootLockSystem: the last pose step: forward kinematics, then the stance feet held where they
+landed by two-bone IK on the legs, into GlobalPose.
 
 Reads: Pose (world), Skeleton, Character, Gait (the mocap's stance feet and the splice weight).
 Writes: GlobalPose (the only writer), FootLock.
@@ -14,6 +14,12 @@ foot is released when the mocap lifts it: the lock's weight then springs to zero
 halflife, so the foot glides back onto the animation (no pop); it locks again in its next stance.
 A released foot the animation takes away fast (a run's toe-off: carry_from, carry_full) carries
 its anchor along, so it does not lag the animation and snap the leg after it.
+
+The same lock grounds the puppet upstream (systems.ground.GroundSystem, settings.grounded): the
+feet the user has on the ground held where they landed, in the puppet's own space, before the
+splice blends the puppet's legs; here, with the lower body mostly the puppet's, no foot locks and
+every released one is carried (`foot_lock_update`'s `chase` and its raised reach are the
+grounding's).
 
 The ground contact (settings.ground), locked or not: a foot whose sole (the foot joint less the
 character's sole_height) the animation puts below the ground (the shipped run's heel strikes
@@ -40,11 +46,16 @@ GROUND_PLANE = np.array([1.0, 0.0, 1.0])     # keeps a vector's horizontal (x, z
 
 
 def reach_limit(target: np.ndarray, anim: np.ndarray, anchor: np.ndarray, hips: np.ndarray,
-                thigh: np.ndarray, shin: np.ndarray, straighten: float) -> tuple[np.ndarray, np.ndarray]:
+                thigh: np.ndarray, shin: np.ndarray, straighten: float | np.ndarray,
+                lift: bool | np.ndarray = False) -> tuple[np.ndarray, np.ndarray]:
     """(target, anchor) with every leg's target (..., 3) pulled horizontally toward its animated
     foot `anim` just enough that the leg (hip `hips`, bone lengths `thigh`, `shin` (...,)) keeps
     its knee bent at least `straighten` (rad), or the animation's own bend where that is less;
-    the anchor moves with it (the lock yields rather than pin the leg straight).
+    the anchor moves with it (the lock yields rather than pin the leg straight). Where `lift`
+    (..., bool), a target the leg cannot reach is raised instead, straight up to where it can
+    (its ground position kept: the hip rose from a foot still held down, as in a bounce the
+    contacts missed, and the foot leaves the ground rather than slide on it); pulled only where
+    even that is too far.
 
     A knee bent by b puts the foot at sqrt(thigh^2 + shin^2 + 2 thigh shin cos b) from the hip; the
     pull s in [0, 1] along (anim - target), horizontal, is the first root of |u + s v| = that
@@ -59,38 +70,54 @@ def reach_limit(target: np.ndarray, anim: np.ndarray, anchor: np.ndarray, hips: 
     b = 2.0 * np.sum(u * v, axis=-1)
     c = np.sum(u * u, axis=-1) - d_max2
     root = (-b - np.sqrt(np.maximum(b * b - 4.0 * a * c, 0.0))) / np.maximum(2.0 * a, 1e-12)
-    pull = np.where((c > 0.0) & (a > 1e-12), np.clip(root, 0.0, 1.0), 0.0)[..., None]
-    return target + pull * v, anchor + pull * (anim - anchor) * GROUND_PLANE
+    h2 = u[..., 0] ** 2 + u[..., 2] ** 2
+    raise_ = np.asarray(lift, dtype=bool) & (c > 0.0) & (h2 < d_max2)
+    pull = np.where((c > 0.0) & (a > 1e-12) & ~raise_, np.clip(root, 0.0, 1.0), 0.0)[..., None]
+    out = target + pull * v
+    out[..., 1] = np.where(raise_, np.maximum(out[..., 1], hips[..., 1] - np.sqrt(np.maximum(d_max2 - h2, 0.0))),
+                           out[..., 1])
+    return out, anchor + pull * (anim - anchor) * GROUND_PLANE
 
 
 def foot_lock_update(lock: FootLock, contacts: np.ndarray, anim: np.ndarray, dt: float,
                      settings: FootLockSettings, sole_height: np.ndarray | None = None,
-                     carried: np.ndarray | None = None, reach: tuple | None = None
-                     ) -> tuple[FootLock, np.ndarray]:
-    """Pure: the new lock state and the (2, 3) foot targets, from the mocap's stance feet
-    `contacts` (2,) and the animated foot joint positions `anim` (2, 3); or of C characters at once
-    (a FootLock of (C, 2) arrays, contacts (C, 2), anim (C, 2, 3)).
+                     carried: np.ndarray | None = None, reach: tuple | None = None,
+                     chase: np.ndarray | None = None) -> tuple[FootLock, np.ndarray]:
+    """Pure: the new lock state and the (2, 3) foot targets, from the stance feet `contacts` (2,)
+    (the mocap's; the user's in grounded puppetry) and the animated foot joint positions `anim`
+    (2, 3); or of C characters at once (a FootLock of (C, 2) arrays, contacts (C, 2), anim (C, 2, 3)).
 
     A stance foot locks once it is slower than settle_speed, at the position it has then, so the
-    lock starts without a jump; it is held while the mocap keeps it down, and released when the
-    mocap lifts it (a released foot the animation takes away faster than carry_from carries its
-    anchor along, in full from carry_full, so the weight blends out only the offset it held at
-    release; a slower one is held where it stood). An anchor more than unlock_distance from the
-    animated foot is dragged after it (by the excess), so the leg never has to stretch. The lock
-    holds the foot's ground position; its height follows the animation (the heel still rises
-    before toe-off). With `sole_height` ((2,) or (C, 2): the feet's rest heights over their soles)
-    and settings.ground, a target whose sole is below the ground is raised onto ik.soft_floor.
-    `carried` ((2,) or (C, 2) bool): released feet carried in full whatever their speed (the lower
-    body going back to the puppet: its feet are the user's, so a stance anchor means nothing).
-    `reach` (hips (..., 2, 3), thigh and shin lengths (..., 2)): no lock straightens a knee below
-    settings.straighten_deg (or the animation's bend, if less: `reach_limit`).
+    lock starts without a jump; it is held while the stance lasts, and released when it ends (a released foot the animation takes away
+    faster than carry_from carries its anchor along, in full from carry_full, so the weight blends
+    out only the offset it held at release; a slower one is held where it stood). An anchor more
+    than unlock_distance from the animated foot is dragged after it (by the excess), so the leg
+    never has to stretch. The lock holds the foot's ground position; its height follows the
+    animation (the heel still rises before toe-off). With `sole_height` ((2,) or (C, 2): the feet's
+    rest heights over their soles) and settings.ground, a target whose sole is below the ground is
+    raised onto ik.soft_floor.
+    `carried` ((2,) or (C, 2) bool): released feet carried in full whatever their speed.
+    `chase` ((2,) or (C, 2) bool): released feet chase the animation instead (grounded puppetry):
+    the anchor moves with the animated foot and closes the offset it holds as fast as keeps the
+    foot shown no faster than the animated one (`chase_step`), so it reaches the user's foot
+    without a pop, its leg moving as the user's; the lock's weight stays 1 meanwhile, and once
+    caught up the foot simply follows.
+    `reach` (hips (..., 2, 3), thigh and shin lengths (..., 2), and optionally the knee bend (rad)
+    below which no lock straightens a leg, (..., 2) or a float, default settings.straighten_deg,
+    and whether an unreachable target is raised rather than pulled, (..., 2) bool): the lock
+    yields rather than straighten a knee below it (or the animation's bend, if less: `reach_limit`).
     """
     contacts = np.asarray(contacts, dtype=bool)
-    prev = np.where(np.isfinite(lock.previous), lock.previous, anim)
-    speed = np.linalg.norm((anim - prev)[..., [0, 2]], axis=-1) / max(dt, 1e-6)
+    seen = np.isfinite(lock.previous).all(axis=-1)
+    prev = np.where(seen[..., None], lock.previous, anim)
+    base = np.where(seen[..., None], lock.anchor, anim)       # before its first tick a lock is at the animation
+    lock = FootLock(lock.locked, base, lock.weight, lock.velocity, lock.previous, lock.spent)
+    step = anim - prev
+    speed = np.linalg.norm(step[..., [0, 2]], axis=-1) / max(dt, 1e-6)
     start = contacts & ~lock.locked & ~lock.spent & (speed < settings.settle_speed)
     locked = contacts & (lock.locked | start)
     anchor = np.where(start[..., None], anim, lock.anchor)
+    chasing = ~locked & (np.zeros_like(locked) if chase is None else np.asarray(chase, dtype=bool))
     # a released foot leaving fast carries its anchor with it (settings.carry_from, carry_full):
     # what the weight then blends out is the offset held at release, not the way back to where
     # it stood
@@ -98,27 +125,53 @@ def foot_lock_update(lock: FootLock, contacts: np.ndarray, anim: np.ndarray, dt:
     carry = np.clip((speed - lo) / max(hi - lo, 1e-6), 0.0, 1.0)
     if carried is not None:
         carry = np.where(carried, 1.0, carry)
-    carry = carry * ~locked
-    anchor = anchor + (anim - prev) * GROUND_PLANE * carry[..., None]
+    carry = carry * ~locked * ~chasing
+    anchor = anchor + step * GROUND_PLANE * carry[..., None]
+    # a chasing foot moves with the animated one and closes the offset it holds by as much as keeps
+    # its own (horizontal) step within the animation's (3-D) step this tick: never faster than the
+    # user's foot, and the leg moves as the user's does, the offset shrinking as the foot moves
+    anchor = anchor + step * GROUND_PLANE * chasing[..., None]
+    anchor = anchor + chase_step(anchor - anim, step) * chasing[..., None]
     # an anchor left further than unlock_distance behind is dragged along (by the excess only):
-    # the leg never stretches, and the foot slides only as much as the animation insists
+    # the leg never stretches, and the foot slides only as much as the animation insists. Not a
+    # grounded foot the user has down: the user's foot is where it was (the puppet's has wandered
+    # off with the sensor, or the contacts missed a step); held, its leg reaches or is raised
+    # (reach_limit), and its chase begins when the user lifts it
     d = (anchor - anim) * GROUND_PLANE
     dist = np.linalg.norm(d, axis=-1)
-    excess = np.maximum(dist - settings.unlock_distance, 0.0) / np.maximum(dist, 1e-9)
+    grounded = np.zeros_like(locked) if chase is None else np.asarray(chase, dtype=bool)
+    excess = np.maximum(dist - settings.unlock_distance, 0.0) / np.maximum(dist, 1e-9) * ~(locked & grounded)
     anchor = anchor - d * excess[..., None]
     held = locked & lock.locked
     spent = contacts & (lock.spent | (lock.locked & ~locked))
-    # held feet stay at 1; new locks start at 1 (anchor == animation); released ones decay to 0
+    # held and chasing feet stay at 1; new locks start at 1 (anchor == animation); released ones decay to 0
     w_dec, v_dec = springs.decay_spring(lock.weight, lock.velocity, settings.halflife, dt)
-    weight = np.where(locked, 1.0, np.clip(w_dec, 0.0, 1.0))
-    velocity = np.where(locked | held, 0.0, v_dec)
+    weight = np.where(locked | chasing, 1.0, np.clip(w_dec, 0.0, 1.0))
+    velocity = np.where(locked | held | chasing, 0.0, v_dec)
     target = anim + (anchor - anim) * weight[..., None] * GROUND_PLANE
     if reach is not None:
-        target, anchor = reach_limit(target, anim, anchor, *reach, np.radians(settings.straighten_deg))
+        bend = reach[3] if len(reach) > 3 else np.radians(settings.straighten_deg)
+        target, anchor = reach_limit(target, anim, anchor, *reach[:3], bend, reach[4] if len(reach) > 4 else False)
     if sole_height is not None and settings.ground:
         sole = np.asarray(sole_height, dtype=float)
         target[..., 1] = sole + ik.soft_floor(target[..., 1] - sole, settings.ground_allowance)
     return FootLock(locked, anchor, weight, velocity, anim.copy(), spent), target
+
+
+def chase_step(offset: np.ndarray, step: np.ndarray) -> np.ndarray:
+    """(..., 3) the horizontal move that closes a chasing foot's `offset` (its anchor less the
+    animated foot, (..., 3), already carried by the animation's `step`) the most while the foot's
+    own step this tick (step's horizontal part plus the move) stays within |step| (3-D): the
+    largest c with |step_h + c u| <= |step|, u the unit vector against the offset, at most the
+    offset's length (the root of a quadratic; |step| >= |step_h|, so it is real)."""
+    o = offset * GROUND_PLANE
+    d = np.linalg.norm(o, axis=-1)
+    u = -o / np.maximum(d, 1e-12)[..., None]
+    a = step * GROUND_PLANE
+    au = np.sum(a * u, axis=-1)
+    room = np.sum(step * step, axis=-1) - np.sum(a * a, axis=-1)
+    c = np.clip(-au + np.sqrt(np.maximum(au * au + room, 0.0)), 0.0, d)
+    return u * c[..., None]
 
 
 def _stacked(arrays: list[np.ndarray]) -> np.ndarray:
@@ -180,31 +233,48 @@ class FootLockSystem(esper.Processor):
             g_rot, g_pos = kinematics.forward(local_rot, local_pos.copy(), skel.parents, skel.levels)
         out = [(g_rot[k], g_pos[k]) for k in range(len(rows))]
         if s.enabled or s.ground:
-            locking, carried = [], []
+            locking, modes = [], []
             for k, (ent, _, _, _) in enumerate(rows):
                 lock = esper.try_component(ent, FootLock)
                 if lock is None:
                     continue
                 char = esper.component_for_entity(ent, Character)
-                gait = esper.try_component(ent, Gait)
-                mocap = s.enabled and gait is not None and gait.weight > 0.5
-                contacts = gait.contacts if mocap else np.zeros(2, bool)
+                contacts, mode = self._mode(ent)
                 locking.append((k, lock, char, contacts))
-                carried.append(np.full(2, not mocap))
+                modes.append(mode)
             if locking:
-                self.lock_feet(locking, skel, g_rot, g_pos, out, dt, carried)
+                self.lock_feet(locking, skel, g_rot, g_pos, out, dt, *(list(m) for m in zip(*modes, strict=True)))
         for (_, _, _, gpose), (rot, pos) in zip(rows, out, strict=True):
             gpose.rotations, gpose.positions = rot, pos
 
+    def _mode(self, ent: int) -> tuple[np.ndarray, tuple]:
+        """(contacts, (carried, chase, straighten)) of one character this tick: with the lower body
+        mostly from mocap, the mocap's stance feet; else none, every released foot carried in
+        full (the lower body is the puppet's, grounded upstream by GroundSystem: its feet are the
+        user's, so a stance anchor means nothing)."""
+        s = self.settings
+        gait = esper.try_component(ent, Gait)
+        mocap = s.enabled and gait is not None and gait.weight > 0.5
+        contacts = gait.contacts if mocap else np.zeros(2, dtype=bool)
+        return contacts, (np.full(2, not mocap), np.zeros(2, dtype=bool), np.radians(s.straighten_deg))
+
     def lock_feet(self, locking: list, skel: Skeleton, g_rot: np.ndarray, g_pos: np.ndarray, out: list,
-                  dt: float, carried: list | None = None) -> None:
+                  dt: float, carried: list | None = None, chase: list | None = None,
+                  straighten: list | None = None, ground: bool | None = None) -> None:
         """The lock update of every locking character at once (foot_lock_update over (L, 2)), then
         the legs of those with a lock in force or a sole lifted off the ground's soft floor solved
-        onto their targets (ik.place_legs). `carried`: per locking character, (2,) bool, released
-        feet carried in full (the lower body mostly the puppet's: the mocap's stance means nothing)."""
+        onto their targets (ik.place_legs). Per locking character: `carried`, (2,) bool, released
+        feet carried in full; `chase`, (2,) bool, released feet chasing the animation (grounded
+        puppetry); `straighten`, the knee bend (rad) below which a lock yields (default
+        settings.straighten_deg). `ground`: the ground contact (default settings.ground)."""
         s = self.settings
         fields = ("locked", "anchor", "weight", "velocity", "previous", "spent")
-        carry = (np.array(carried, dtype=bool) if carried is not None else np.zeros((len(locking), 2), dtype=bool))
+        n = len(locking)
+        carry = np.array(carried, dtype=bool) if carried is not None else np.zeros((n, 2), dtype=bool)
+        chasing = np.array(chase, dtype=bool) if chase is not None else np.zeros((n, 2), dtype=bool)
+        bend = (np.array(straighten, dtype=float) if straighten is not None
+                else np.full(n, np.radians(s.straighten_deg)))
+        ground = s.ground if ground is None else ground
         if kernels.AVAILABLE:                  # the same step in one compiled call (kernels.foot_lock)
             if len(locking) == 1:               # _stacked of one: each array with the batch axis
                 lock, c = locking[0][1], locking[0][3]
@@ -214,7 +284,8 @@ class FootLockSystem(esper.Processor):
             else:
                 batch = FootLock(*(_stacked([getattr(lock, f) for _, lock, _, _ in locking]) for f in fields))
                 contacts = _stacked([np.asarray(c, dtype=bool) for *_, c in locking])
-            self._lock_feet_compiled(locking, skel, g_rot, g_pos, out, dt, batch, contacts, carry)
+            self._lock_feet_compiled(locking, skel, g_rot, g_pos, out, dt, batch, contacts, carry, chasing, bend,
+                                     ground)
             return
         batch = FootLock(*(np.array([getattr(lock, f) for _, lock, _, _ in locking]) for f in fields))
         contacts = np.array([c for *_, c in locking], dtype=bool)
@@ -224,7 +295,9 @@ class FootLockSystem(esper.Processor):
         hips = np.array([g_pos[k, leg[0]] for (k, *_), leg in zip(locking, legs, strict=True)])
         thigh = np.array([leg[8] for leg in legs])
         shin = np.array([leg[9] for leg in legs])
-        new, target = foot_lock_update(batch, contacts, anim, dt, s, sole, carry, (hips, thigh, shin))
+        lift = chasing.any(axis=-1, keepdims=True) & np.ones((1, 2), dtype=bool)       # grounded characters
+        new, target = foot_lock_update(batch, contacts, anim, dt, s, sole if ground else None, carry,
+                                       (hips, thigh, shin, bend[:, None], lift), chasing)
         weight_on = ((new.weight > 1e-4) | (target[..., 1] > anim[..., 1])).any(axis=-1).tolist()
         for i, (k, lock, char, _) in enumerate(locking):
             lock.locked, lock.anchor, lock.weight = new.locked[i], new.anchor[i], new.weight[i]
@@ -236,7 +309,8 @@ class FootLockSystem(esper.Processor):
                                        below, side)
 
     def _lock_feet_compiled(self, locking: list, skel: Skeleton, g_rot: np.ndarray, g_pos: np.ndarray, out: list,
-                            dt: float, batch: FootLock, contacts: np.ndarray, carried: np.ndarray) -> None:
+                            dt: float, batch: FootLock, contacts: np.ndarray, carried: np.ndarray, chase: np.ndarray,
+                            straighten: np.ndarray, ground: bool) -> None:
         """`lock_feet` by kernels.foot_lock: foot_lock_update and ik.place_legs of every locking
         character in one call (tests/motion/test_kernels.py checks it against them)."""
         s = self.settings
@@ -249,8 +323,8 @@ class FootLockSystem(esper.Processor):
             g_rot, g_pos, hips, knees, feet, knee_off, foot_off, below, side,
             batch.locked, batch.anchor, batch.weight, batch.velocity, batch.previous, batch.spent,
             contacts, float(dt), float(s.settle_speed), float(s.unlock_distance), float(s.halflife),
-            sole, bool(s.ground), float(s.ground_allowance), float(s.carry_from), float(s.carry_full), carried,
-            float(np.radians(s.straighten_deg)))
+            sole, bool(ground), float(s.ground_allowance), float(s.carry_from), float(s.carry_full), carried,
+            chase, np.ascontiguousarray(straighten, dtype=float))
         locked, anchor, weight, velocity, previous, spent = state
         for i, (k, lock, _, _) in enumerate(locking):
             lock.locked, lock.anchor, lock.weight = locked[i], anchor[i], weight[i]

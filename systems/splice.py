@@ -1,8 +1,8 @@
 """SpliceSystem: the final local pose: the live upper body over (when navigating) the mocap lower
 body, blended to the user's speed and in step with the user's landings (paper §3.3, SPEC §3.5).
 
-Reads: Puppet, Navigation, Stepping, Locomotion (last tick's turn rate, blocked flag and placement
-frames), Motion.
+Reads: Puppet (its legs grounded: Grounding), Navigation, Stepping, Locomotion (last tick's turn
+rate, blocked flag and placement frames), Motion.
 Writes: Pose (local rotations; root in character space, placed by LocomotionSystem), Gait,
 SpliceState.
 
@@ -20,6 +20,7 @@ One-tick lag: the turn rate comes from LocomotionSystem's last tick.
 
 from __future__ import annotations
 
+import copy
 import functools
 import math
 
@@ -30,7 +31,7 @@ from components.gesture import Stepping
 from components.locomotion import Locomotion
 from components.navigation import Navigation
 from components.pose import Pose
-from components.puppet import Puppet
+from components.puppet import Grounding, Puppet
 from components.splice import Gait, Motion, SpliceState
 from game.clock import Clock
 from game.motion import blend, quat, springs
@@ -68,6 +69,16 @@ def _step_time(landings: tuple, cadence: float) -> float:
     return sp.user_step_time(landings, cadence)
 
 
+def grounded(puppet: Puppet, ground: Grounding | None) -> Puppet:
+    """The puppet the splice takes: its legs grounded (GroundSystem) where there is grounding, every
+    other joint as retargeted (a shallow copy: the puppet's own arrays are not touched)."""
+    if ground is None or ground.rotations is None:
+        return puppet
+    shown = copy.copy(puppet)
+    shown.rotations = ground.rotations
+    return shown
+
+
 class SpliceSystem(esper.Processor):
     stage = "splice"
 
@@ -83,7 +94,8 @@ class SpliceSystem(esper.Processor):
             lib = motion.library if motion is not None else None
             stepping = esper.try_component(ent, Stepping)
             loc = esper.try_component(ent, Locomotion)
-            self.update(puppet, nav, gait, pose, state, lib, stepping, loc, dt)
+            self.update(grounded(puppet, esper.try_component(ent, Grounding)), nav, gait, pose, state, lib, stepping,
+                        loc, dt)
 
     def update(self, puppet: Puppet, nav: Navigation, gait: Gait, pose: Pose, state: SpliceState,
                lib, stepping: Stepping | None, loc: Locomotion | None,

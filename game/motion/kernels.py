@@ -924,15 +924,19 @@ def decay_and_apply(offset_rot, offset_vel, offset_pos, offset_pos_vel, y, e, dt
 @_njit
 def foot_lock(g_rot, g_pos, hips, knees, feet, knee_off, foot_off, below, side, locked, anchor, weight, velocity,
               previous, spent, contacts, dt, settle_speed, unlock_distance, halflife, sole, ground, allowance,
-              carry_from, carry_full, carried, straighten):
+              carry_from, carry_full, carried, chase, straighten):
     """systems.footlock's lock step for C characters of one skeleton (its NumPy reference is
     foot_lock_update then ik.place_legs): each stance foot locks once slower than settle_speed,
-    its anchor dragged after the animation beyond unlock_distance, the lock weight a decaying
-    spring once released (the anchor carried along by the animation as the foot leaves faster
-    than carry_from m/s, in full from carry_full, and always where `carried` (C, 2) bool); with
-    `ground`, a target whose sole (the foot joint less `sole`) is below y = 0 raised onto
-    ik.soft_floor (`allowance`); a target pulled toward the animated foot where it would straighten
-    the knee below `straighten` (rad; the animation's bend if less: systems.footlock.reach_limit);
+    its anchor dragged after the animation beyond unlock_distance (not a held foot of a character
+    with a `chase`: grounded), the lock weight a decaying spring once released (the anchor
+    carried along by the animation as the foot leaves faster than carry_from m/s, in full from
+    carry_full, and always where `carried` (C, 2) bool), or, where `chase` (C, 2) bool, the anchor
+    carried and closing on the animated foot as fast as keeps the foot's step within the
+    animation's (systems.footlock.chase_step), at full weight; with `ground`, a
+    target whose sole (the foot joint less `sole`) is below y = 0 raised onto ik.soft_floor
+    (`allowance`); a target pulled toward the animated foot where it would straighten the knee
+    below `straighten` (C,) (rad; the animation's bend if less; raised instead, where it can be,
+    for the characters with a `chase`: systems.footlock.reach_limit);
     the legs with a lock in force or a lifted foot solved onto their targets.
     Per character: g_rot (C, J, 4), g_pos (C, J, 3) world, hips/knees/feet (C, 2), knee_off and
     foot_off (C, 2, 3) rest offsets, sole (C, 2) the feet's rest heights over their soles; lock
@@ -953,33 +957,54 @@ def foot_lock(g_rot, g_pos, hips, knees, feet, knee_off, foot_off, below, side, 
     e = math.exp(-y * dt)
     for c in range(C):
         on = False
+        lift = chase[c, 0] or chase[c, 1]               # grounded: an unreachable target is raised
         for f in range(2):
             anim = g_pos[c, feet[c, f]]
-            px = previous[c, f, 0] if math.isfinite(previous[c, f, 0]) else anim[0]
-            pz = previous[c, f, 2] if math.isfinite(previous[c, f, 2]) else anim[2]
+            seen = math.isfinite(previous[c, f, 0]) and math.isfinite(previous[c, f, 1]) and \
+                math.isfinite(previous[c, f, 2])
+            px = previous[c, f, 0] if seen else anim[0]
+            py = previous[c, f, 1] if seen else anim[1]
+            pz = previous[c, f, 2] if seen else anim[2]
+            ax = anchor[c, f, 0] if seen else anim[0]       # before its first tick a lock is at the animation
+            ay = anchor[c, f, 1] if seen else anim[1]
+            az = anchor[c, f, 2] if seen else anim[2]
             speed = math.sqrt((anim[0] - px) ** 2 + (anim[2] - pz) ** 2) / max(dt, 1e-6)
             start = contacts[c, f] and not locked[c, f] and not spent[c, f] and speed < settle_speed
-            for i in range(3):
-                n_anchor[c, f, i] = anim[i] if start else anchor[c, f, i]
-            if not (contacts[c, f] and (locked[c, f] or start)):      # released: carried as it leaves
+            now = contacts[c, f] and (locked[c, f] or start)
+            chasing = chase[c, f] and not now
+            if start:
+                n_anchor[c, f, 0], n_anchor[c, f, 1], n_anchor[c, f, 2] = anim[0], anim[1], anim[2]
+            else:
+                n_anchor[c, f, 0], n_anchor[c, f, 1], n_anchor[c, f, 2] = ax, ay, az
+            if not now and not chasing:                  # released: carried as it leaves
                 cf = 1.0 if carried[c, f] else min(max((speed - carry_from) / max(carry_full - carry_from, 1e-6),
                                                            0.0), 1.0)
                 n_anchor[c, f, 0] += (anim[0] - px) * cf
                 n_anchor[c, f, 2] += (anim[2] - pz) * cf
+            if chasing:                     # carried, closing as fast as keeps it within the animation's step
+                sx, sy, sz = anim[0] - px, anim[1] - py, anim[2] - pz
+                n_anchor[c, f, 0] += sx
+                n_anchor[c, f, 2] += sz
+                ox, oz = n_anchor[c, f, 0] - anim[0], n_anchor[c, f, 2] - anim[2]
+                d = math.sqrt(ox * ox + oz * oz)
+                ux, uz = -ox / max(d, 1e-12), -oz / max(d, 1e-12)
+                au = sx * ux + sz * uz
+                k = min(max(-au + math.sqrt(max(au * au + sy * sy, 0.0)), 0.0), d)
+                n_anchor[c, f, 0] += ux * k
+                n_anchor[c, f, 2] += uz * k
             dx, dz = n_anchor[c, f, 0] - anim[0], n_anchor[c, f, 2] - anim[2]
             dist = math.sqrt(dx * dx + dz * dz)
-            excess = max(dist - unlock_distance, 0.0) / max(dist, 1e-9)
+            excess = 0.0 if (now and chase[c, f]) else max(dist - unlock_distance, 0.0) / max(dist, 1e-9)
             n_anchor[c, f, 0] -= dx * excess
             n_anchor[c, f, 2] -= dz * excess
-            now = contacts[c, f] and (locked[c, f] or start)
             held = now and locked[c, f]
             n_spent[c, f] = contacts[c, f] and (spent[c, f] or (locked[c, f] and not now))
             n_locked[c, f] = now
             j1 = velocity[c, f] + weight[c, f] * y
             w_dec = e * (weight[c, f] + j1 * dt)
             v_dec = e * (velocity[c, f] - j1 * y * dt)
-            n_weight[c, f] = 1.0 if now else min(max(w_dec, 0.0), 1.0)
-            n_velocity[c, f] = 0.0 if (now or held) else v_dec
+            n_weight[c, f] = 1.0 if (now or chasing) else min(max(w_dec, 0.0), 1.0)
+            n_velocity[c, f] = 0.0 if (now or held or chasing) else v_dec
             target[f, 0] = anim[0] + (n_anchor[c, f, 0] - anim[0]) * n_weight[c, f]
             target[f, 1] = anim[1]
             target[f, 2] = anim[2] + (n_anchor[c, f, 2] - anim[2]) * n_weight[c, f]
@@ -989,13 +1014,16 @@ def foot_lock(g_rot, g_pos, hips, knees, feet, knee_off, foot_off, below, side, 
             l2 = math.sqrt(foot_off[c, f, 0] ** 2 + foot_off[c, f, 1] ** 2 + foot_off[c, f, 2] ** 2)
             d_a2 = (anim[0] - hp[0]) ** 2 + (anim[1] - hp[1]) ** 2 + (anim[2] - hp[2]) ** 2
             cb = min(max((d_a2 - l1 * l1 - l2 * l2) / max(2.0 * l1 * l2, 1e-12), -1.0), 1.0)
-            d_max2 = max(l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * math.cos(min(math.acos(cb), straighten)), d_a2)
+            d_max2 = max(l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * math.cos(min(math.acos(cb), straighten[c])), d_a2)
             ux, uy, uz = target[f, 0] - hp[0], target[f, 1] - hp[1], target[f, 2] - hp[2]
             vx, vz = anim[0] - target[f, 0], anim[2] - target[f, 2]
             qa = vx * vx + vz * vz
             qb = 2.0 * (ux * vx + uz * vz)
             qc = ux * ux + uy * uy + uz * uz - d_max2
-            if qc > 0.0 and qa > 1e-12:
+            h2 = ux * ux + uz * uz
+            if qc > 0.0 and lift and h2 < d_max2:          # raised to where the leg reaches, not pulled
+                target[f, 1] = max(target[f, 1], hp[1] - math.sqrt(max(d_max2 - h2, 0.0)))
+            elif qc > 0.0 and qa > 1e-12:
                 pull = min(max((-qb - math.sqrt(max(qb * qb - 4.0 * qa * qc, 0.0))) / max(2.0 * qa, 1e-12), 0.0), 1.0)
                 target[f, 0] += pull * vx
                 target[f, 2] += pull * vz

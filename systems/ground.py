@@ -1,0 +1,83 @@
+"""GroundSystem: grounded puppetry: the puppet's feet that the user has on the ground held where
+they landed, by the foot lock and two-bone IK walking uses (systems.footlock), before the splice
+takes the puppet's legs.
+
+Reads: Puppet, Contact (the user's feet on the ground), Character, Skeleton.  Writes: Grounding.
+
+The puppet carries whatever the sensor does to the user's standing feet (a Kinect v1's ankles
+jitter by 1.7-8.3 cm/s median, 5-29 cm/s at the 95th percentile, on the Kinder-Gator
+recordings): a standing avatar that shuffles. Here a foot the ContactSystem has down (computed
+from the raw puppet upstream: recognition never sees the grounding) locks where it is shown as
+it lands, in the puppet's own space (the character space LocomotionSystem places in the level,
+so in puppetry the world); its leg is solved onto it, its height following the puppet's (the
+heel still rises). A foot the user lifts is released into a chase: it moves with the puppet's
+foot and closes the offset it held no faster than keeps its own step within the puppet foot's
+step (`footlock.chase_step`), so it never outruns the user's foot and gets there without a pop.
+A foot held down whose leg cannot reach it (the hips rose from a foot the contacts still hold)
+is raised to where the leg reaches rather than slid; a held foot is never dragged after a
+wandering puppet foot (the user's is where it landed; the chase begins when it lifts).
+
+The root, the upper body and every other joint are the puppet's exactly: only the hips', knees'
+and feet's local rotations change (the feet keep their world rotations). The splice blends the
+grounded puppet's legs (Grounding.rotations) wherever it blends the puppet's; FootLockSystem then
+locks the mocap's stance feet as before. Runs on fresh puppet poses only (the sensor's rate).
+"""
+
+from __future__ import annotations
+
+import esper
+import numpy as np
+
+from components.character import Character
+from components.contact import Contact
+from components.puppet import Grounding, Puppet
+from components.skeleton import Skeleton
+from game.motion import quat
+from systems.footlock import FootLockSystem
+
+
+class GroundSystem(FootLockSystem):
+    stage = "ground"
+
+    def process(self, dt: float) -> None:
+        s = self.settings
+        groups: dict[int, list] = {}
+        for ent, (puppet, ground, skel) in esper.get_components(Puppet, Grounding, Skeleton):
+            if not (s.enabled and s.grounded):
+                ground.rotations = None
+                continue
+            if puppet.updated or ground.rotations is None:
+                groups.setdefault(id(skel), []).append((ent, puppet, ground, skel))
+        for rows in groups.values():          # characters sharing a skeleton: one lock update
+            self._ground(rows, dt)
+
+    def _ground(self, rows: list, dt: float) -> None:
+        skel = rows[0][3]
+        g_rot = np.array([p.global_rotations for _, p, _, _ in rows], dtype=float)
+        g_pos = np.array([p.positions for _, p, _, _ in rows], dtype=float)
+        out = [(g_rot[k], g_pos[k]) for k in range(len(rows))]
+        locking = []
+        for k, (ent, _, ground, _) in enumerate(rows):
+            char = esper.component_for_entity(ent, Character)
+            contact = esper.try_component(ent, Contact)
+            down = np.array(contact.in_contact, dtype=bool) if contact is not None else np.zeros(2, dtype=bool)
+            locking.append((k, ground.lock, char, down))
+        n = len(locking)
+        # no sole lifted onto the floor here: the puppet already stands on it (RetargetSystem), and the
+        # final pose's ground contact is FootLockSystem's
+        self.lock_feet(locking, skel, g_rot, g_pos, out, dt, [np.zeros(2, dtype=bool)] * n,
+                       [np.ones(2, dtype=bool)] * n, [0.0] * n, ground=False)
+        for (ent, puppet, ground, _), (rot, pos) in zip(rows, out, strict=True):
+            char = esper.component_for_entity(ent, Character)
+            ground.rotations = grounded_locals(puppet.rotations, rot, skel.parents,
+                                               np.concatenate([char.hips, char.knees, char.feet]))
+            ground.positions = pos
+
+
+def grounded_locals(rotations: np.ndarray, g_rot: np.ndarray, parents: np.ndarray, joints: np.ndarray) -> np.ndarray:
+    """(J, 4) the puppet's local rotations with those of `joints` (the legs the IK solved) taken
+    from the solved world rotations `g_rot` (J, 4); every other joint's local kept bit for bit."""
+    out = np.array(rotations, dtype=float)
+    j = np.asarray(joints, dtype=int)
+    out[j] = quat.inv_mul(g_rot[np.asarray(parents)[j]], g_rot[j])
+    return out
