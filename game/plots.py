@@ -11,6 +11,8 @@
 | path.png             | top-down: obstacles, goal, waypoints, the path walked and the footprints     |
 |                      | (the paper's Figs. 10 and 11)                                                |
 | speed.png            | target and achieved speed over time, the gait state shaded                   |
+| standing_feet.png    | top-down: the standing feet's paths in the longest spells of puppetry, as   |
+|                      | the puppet had them and as shown (grounded), in cm                          |
 
 Top-down views are seen from above: +Z up the page and therefore +X to the *left* (a right-handed
 frame with +Y toward the viewer), so a character's left turn bends the path to the left.
@@ -32,7 +34,9 @@ if TYPE_CHECKING:
 
 STATE_COLOURS = {"walking": "#cfe8cf", "running": "#f5d2b8"}
 FOOT_COLOURS = ("#1f77b4", "#d62728")          # left, right
-PLOT_FILES = ("contact_timeline.png", "blend_weights.png", "path.png", "speed.png")
+PLOT_FILES = ("contact_timeline.png", "blend_weights.png", "path.png", "speed.png", "standing_feet.png")
+STANDING_SPELLS = 3             # standing_feet.png shows at most this many spells of puppetry
+STANDING_MIN_S = 0.5            # ... each at least this long
 
 
 def _figure(width: float, height: float) -> Figure:
@@ -184,13 +188,56 @@ def speed(trace: Trace, title: str = "") -> Figure:
     return fig
 
 
+def standing_feet(trace: Trace, title: str = "") -> Figure:
+    """Top-down (+X to the left) paths of the soles in the longest spells of puppetry, each foot
+    round its own mean, in cm: as the puppet had them (before grounding: the sensor's jitter the
+    user's standing feet carry) and as shown (the lock holds the feet the user has down); a panel
+    per spell, the planted feet's median speed of both in the legend."""
+    from game.motion import metrics
+
+    fig = _figure(11, 4.2)
+    spells = [(a, b) for a, b in runs(trace.state == "puppetry") if (b - a + 1) * trace.dt >= STANDING_MIN_S]
+    spells = sorted(sorted(spells, key=lambda r: r[0] - r[1])[:STANDING_SPELLS])
+    before = trace.feet_animated if trace.feet_animated is not None else trace.feet
+    if not spells:
+        ax = fig.add_subplot()
+        ax.text(0.5, 0.5, "no spell of puppetry", ha="center", va="center", transform=ax.transAxes)
+        ax.set_axis_off()
+        return fig
+    for n, (a, b) in enumerate(spells):
+        ax = fig.add_subplot(1, len(spells), n + 1)
+        sel = np.zeros(len(trace), dtype=bool)
+        sel[a:b + 1] = True
+        for side in (0, 1):
+            name = "left" if side == 0 else "right"
+            centre = trace.feet[a:b + 1, side][:, [0, 2]].mean(axis=0)
+            looks = ((before, {"color": FOOT_COLOURS[side], "lw": 0.7, "alpha": 0.45, "ls": "--"}, "before"),
+                     (trace.feet, {"color": FOOT_COLOURS[side], "lw": 1.6}, "shown"))
+            for soles, style, what in looks:
+                q = 100.0 * (soles[a:b + 1, side][:, [0, 2]] - centre)
+                planted = np.zeros_like(trace.in_contact)
+                planted[:, side] = trace.in_contact[:, side]
+                v = 100.0 * metrics.planted_speeds(soles, trace.dt, planted, sel)
+                med = f"{np.median(v):.2f} cm/s" if len(v) else "-"
+                ax.plot(q[:, 0] + (6.0 if side == 0 else -6.0), q[:, 1], label=f"{name} {what} (planted {med})",
+                        **style)
+        ax.set_aspect("equal")
+        ax.invert_xaxis()
+        ax.set_xlabel("x (cm; feet 12 cm apart)  +X to the left")
+        ax.set_ylabel("z (cm)")
+        ax.set_title(f"{trace.t[a]:.1f}-{trace.t[b]:.1f} s", fontsize=9)
+        ax.legend(fontsize=6, loc="upper right")
+    fig.suptitle(f"{title}  standing feet, before and after grounding".strip())
+    return fig
+
+
 def save_plots(trace: Trace, level: Level | None, out_dir: str | Path, truth: Any = None, title: str = "",
                radius: float = 0.25) -> list[Path]:
-    """Write the four PNGs (PLOT_FILES) into out_dir; returns their paths."""
+    """Write the PNGs (PLOT_FILES) into out_dir; returns their paths."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     figures = (contact_timeline(trace, truth, title), blend_weights(trace, title), path(trace, level, title, radius),
-               speed(trace, title))
+               speed(trace, title), standing_feet(trace, title))
     paths = []
     for name, fig in zip(PLOT_FILES, figures, strict=True):
         fig.savefig(out / name)

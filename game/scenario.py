@@ -58,9 +58,15 @@ LOOKAHEAD_STEP_M = 0.25    # m between the points it tests along a bearing
 AVOID_STEP_DEG = 10.0      # degrees between the bearings it tries round an obstacle
 AVOID_MAX_DEG = 90.0       # and at most this far either side of the target's
 METRIC_KEYS = ("reached_goal", "collisions", "skating_ratio", "skating_ratio_planted", "stance_drift_cm",
-               "speed_rmse_mps", "speed_rmse_steady_mps", "upper_body_max_error_deg", "phase_error_frames",
+               "foot_sliding_mps", "clip_foot_sliding_mps", "puppetry_foot_slide_cmps", "speed_rmse_mps",
+               "speed_rmse_steady_mps", "upper_body_max_error_deg", "phase_error_frames",
                "phase_error_detected_frames", "seam_ratio", "transition_ratio", "start_latency_s",
                "stop_latency_s", "path_length_m", "ticks", "wall_s")
+# the metrics that are tables of figures, and their parts: an [expect] names a part as
+# `foot_sliding_mps.walking = { max = ... }` (TOML's dotted key: a table of parts)
+METRIC_PARTS = {"foot_sliding_mps": ("all", "puppetry", "walking", "running"),
+                "clip_foot_sliding_mps": ("walking", "running"),
+                "puppetry_foot_slide_cmps": ("median", "p95")}
 
 
 # ----------------------------------------------------------------------------------- the format
@@ -242,7 +248,7 @@ class _Parser:
 
     def _key_line(self, table: str, key: str) -> int | None:
         current = ""
-        pattern = re.compile(rf"^\s*{re.escape(key)}\s*=")
+        pattern = re.compile(rf"^\s*{re.escape(key)}\s*[=.]")      # (key = ..., or a dotted key.part = ...)
         for i, raw in enumerate(self.lines, start=1):
             head = re.match(r"^\s*\[\[?\s*([^\]]+?)\s*\]\]?", raw)
             if head:
@@ -474,29 +480,43 @@ class _Parser:
             where = f"expect.{k}"
             if k not in METRIC_KEYS:
                 raise self.fail(where, f"unknown metric (known: {', '.join(METRIC_KEYS)})")
-            if isinstance(v, dict):
-                self.known(v, {"min", "max"}, where)
-                if not v:
-                    raise self.fail(where, "give min, max or both")
-                lo = self.number(v, "min", where, -math.inf)
-                hi = self.number(v, "max", where, math.inf) if "max" in v else math.inf
-                if lo > hi:
-                    raise self.fail(where, f"min {lo:g} is above max {hi:g}")
-                out[k] = (lo, hi)
-            elif isinstance(v, bool):
-                out[k] = v
-            elif finite(v) is not None:
-                out[k] = int(v) if isinstance(v, int) else float(v)
+            if k in METRIC_PARTS:
+                parts = METRIC_PARTS[k]
+                if not isinstance(v, dict) or not v or not set(v) <= set(parts):
+                    raise self.fail(where, f"a table of its parts ({', '.join(parts)}), e.g. {k}.{parts[0]} = "
+                                           "{ max = ... }")
+                for part, want in v.items():
+                    out[f"{k}.{part}"] = self._expected(want, f"{where}.{part}")
             else:
-                raise self.fail(where, f"must be a value or a {{min, max}} table, not {_short(v)}")
+                out[k] = self._expected(v, where)
         return out
+
+    def _expected(self, v: Any, where: str) -> Any:
+        """One expectation: a value the metric must equal, or (min, max) bounds."""
+        if isinstance(v, dict):
+            self.known(v, {"min", "max"}, where)
+            if not v:
+                raise self.fail(where, "give min, max or both")
+            lo = self.number(v, "min", where, -math.inf)
+            hi = self.number(v, "max", where, math.inf) if "max" in v else math.inf
+            if lo > hi:
+                raise self.fail(where, f"min {lo:g} is above max {hi:g}")
+            return (lo, hi)
+        if isinstance(v, bool):
+            return v
+        if finite(v) is not None:
+            return int(v) if isinstance(v, int) else float(v)
+        raise self.fail(where, f"must be a value or a {{min, max}} table, not {_short(v)}")
 
 
 def check_expectations(metrics: dict[str, Any], expect: dict[str, Any]) -> list[str]:
     """The expectations a run's metrics miss, one readable line each (empty: all met)."""
     failures = []
     for k, want in expect.items():
-        got = metrics.get(k)
+        name, _, part = k.partition(".")
+        got = metrics.get(name)
+        if part:
+            got = got.get(part) if isinstance(got, dict) else None
         if isinstance(want, tuple):
             lo, hi = want
             if got is None or not (lo <= got <= hi):

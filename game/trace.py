@@ -25,7 +25,7 @@ from components.gesture import Gestures, Stepping
 from components.locomotion import Locomotion
 from components.navigation import Navigation
 from components.pose import GlobalPose
-from components.puppet import Puppet
+from components.puppet import Grounding, Puppet
 from components.sensor import SensorInput
 from components.skeleton import Skeleton
 from components.splice import Gait, Motion, SpliceState
@@ -52,7 +52,8 @@ class Trace:
     user's contacts (ContactSystem);  mocap_contacts (F, 2) the blended clip's;  weight (F,) the
     splice's transition weight;  weights (F, K) the blend weights of the examples (NaN-padded);
     cadence (F,) steps/s;  p_max, v_max (F, 2) contact thresholds;  puppet (F, J, 4) the
-    retargeted sensor locals;  sensor (F, 15, 3), confidence (F, 15) the raw sensor frame (NaN /
+    retargeted sensor locals as the splice takes them (the legs grounded: GroundSystem);
+    sensor (F, 15, 3), confidence (F, 15) the raw sensor frame (NaN /
     0 before the first);  gait (F,) the gait the mocap plays ("walk", "run"; puppetry keeps the
     last);  crossfade (F,) the gait a walk <-> run crossfade comes from on that tick ("" none);
     rate (F,) its playback rate;  events: (t, gesture, kind, data) of every gesture event;
@@ -63,6 +64,10 @@ class Trace:
     right), their sole heights and the lower-body mask (the joints the splice takes from mocap);
     the joints the blends pose (`blend_joints`) and the library's continuity references per gait
     (game.motion.splice.continuity_references; empty without clips).
+    feet_animated (F, 2, 3): the sole points less what grounding moved them by (in puppetry, the
+    raw puppet's: the standing feet before grounding); clip_sliding (F,): the clips' own foot
+    sliding (m/s, blend.Examples.sliding) weighted as the blend played them that tick, NaN in
+    puppetry (the floor a splice's foot sliding is held to).
     mocap (F, Jl + 1, 4): the mocap the splice blended in on each tick, before the splice: the
     blend joints' locals and (last) its root's world rotation as walking places it; NaN while
     there is none (puppetry). blend (F, Jl + 1, 4): the same before the inertialization offsets
@@ -110,6 +115,8 @@ class Trace:
     blend: np.ndarray | None = None
     blend_continues: np.ndarray | None = None
     crossfade: np.ndarray | None = None
+    feet_animated: np.ndarray | None = None
+    clip_sliding: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.t)
@@ -159,11 +166,13 @@ class TraceRecorder:
         self.rows: dict[str, list] = {k: [] for k in (
             "t", "positions", "rotations", "root_position", "heading", "root_speed", "target_speed", "state",
             "collided", "in_contact", "mocap_contacts", "weight", "weights", "cadence", "p_max", "v_max",
-            "puppet", "sensor", "confidence", "gait", "rate", "mocap", "blend", "blend_continues", "crossfade")}
+            "puppet", "sensor", "confidence", "gait", "rate", "mocap", "blend", "blend_continues", "crossfade",
+            "animated", "clip_sliding")}
         self.events: list[tuple[float, str, str, dict]] = []
         self.avatar_landings: list[tuple[float, int]] = []
         self.user_landings: list[tuple[float, int]] = []
         lib = sim.get(Motion).library
+        self.library = lib
         self.blend_joints = np.asarray(lib.joints, dtype=int)
         self.references = continuity_references(lib) if lib.spaces else {}
         self._no_sensor = (np.full((NUM_JOINTS, 3), np.nan), np.zeros(NUM_JOINTS))
@@ -189,7 +198,9 @@ class TraceRecorder:
         r["cadence"].append(nav.cadence if nav.active else stepping.cadence)
         r["p_max"].append(np.broadcast_to(np.asarray(contact.p_max, dtype=float), (2,)).copy())
         r["v_max"].append(np.broadcast_to(np.asarray(contact.v_max, dtype=float), (2,)).copy())
-        r["puppet"].append(np.array(get(Puppet).rotations, dtype=float))
+        puppet, ground = get(Puppet), get(Grounding)
+        # the puppet the splice takes (its legs grounded): the upper body's reference and the continuity floor
+        r["puppet"].append(np.array(puppet.rotations if ground.rotations is None else ground.rotations, dtype=float))
         raw = get(SensorInput).raw
         pos, conf = self._no_sensor if raw is None else (raw.positions, raw.confidence)
         r["sensor"].append(np.array(pos, dtype=float))
@@ -201,11 +212,34 @@ class TraceRecorder:
         r["mocap"].append(mocap_source(state, gait, loc.heading, len(self.blend_joints)))
         r["blend"].append(blend_source(state, loc.heading, len(self.blend_joints)))
         r["blend_continues"].append(bool(state.active and state.blend_continues))
+        r["animated"].append(self._ungrounded_feet(g, puppet, ground))
+        r["clip_sliding"].append(self._clip_sliding(gait))
         self.events += [(e.t, e.name, e.kind, dict(e.data)) for e in get(Gestures).events]
         if gait.landed >= 0:
             self.avatar_landings.append((float(gait.landed_t), int(gait.landed)))
         if nav.landed >= 0:
             self.user_landings.append((float(stepping.last_landing[nav.landed]), int(nav.landed)))
+
+    def _ungrounded_feet(self, g: GlobalPose, puppet: Puppet, ground: Grounding) -> np.ndarray:
+        """(2, 3) the shown feet less what grounding moved them by (the puppet's own feet less the
+        grounded puppet's, turned into the world as the character's root is placed): the feet as
+        the raw puppet had them wherever the legs are the puppet's (puppetry)."""
+        feet = self.character.feet
+        shown = np.array(g.positions[feet], dtype=float)
+        if ground.positions is None:
+            return shown
+        place = quat.mul(g.rotations[0], quat.conj(puppet.global_rotations[0]))
+        return shown + quat.rotate(place, puppet.positions[feet] - ground.positions[feet])
+
+    def _clip_sliding(self, gait: Gait) -> float:
+        """The blend's clips' own foot sliding this tick (their weights), NaN without one."""
+        if gait.weight <= 0.0 or not gait.gait or gait.weights is None or not self.library.spaces:
+            return math.nan
+        ex = self.library.space(gait.gait).examples[gait.lead]
+        w = np.asarray(gait.weights, dtype=float)
+        if ex.sliding is None or len(w) != len(ex):
+            return math.nan
+        return float(w @ ex.sliding)
 
     def finish(self) -> Trace:
         r = self.rows
@@ -244,7 +278,9 @@ class TraceRecorder:
             mocap=np.array(r["mocap"], dtype=float).reshape(f, len(self.blend_joints) + 1, 4),
             blend=np.array(r["blend"], dtype=float).reshape(f, len(self.blend_joints) + 1, 4),
             blend_continues=np.array(r["blend_continues"], dtype=bool).reshape(f),
-            crossfade=np.array(r["crossfade"], dtype=str).reshape(f))
+            crossfade=np.array(r["crossfade"], dtype=str).reshape(f),
+            feet_animated=metrics.sole_points(np.array(r["animated"], dtype=float).reshape(f, 2, 3), char.sole_height),
+            clip_sliding=np.array(r["clip_sliding"], dtype=float).reshape(f))
 
 
 # ------------------------------------------------------------------------------------ metrics
@@ -365,6 +401,47 @@ def continuity(trace: Trace, local: np.ndarray | None = None) -> tuple[float | N
     return seam, transition
 
 
+STATES = ("puppetry", "walking", "running")
+
+
+def foot_sliding(trace: Trace) -> dict[str, float | None]:
+    """SPEC §4 (b) of a run: metrics.foot_sliding of the shown soles over every tick ("all") and
+    over each state's ticks (None where the run has none)."""
+    out = {"all": metrics.foot_sliding(trace.feet, trace.dt)}
+    for state in STATES:
+        out[state] = metrics.foot_sliding(trace.feet, trace.dt, trace.state == state)
+    return {k: (v if math.isfinite(v) else None) for k, v in out.items()}
+
+
+def clip_foot_sliding(trace: Trace) -> dict[str, float | None]:
+    """The clips' own foot sliding as the blend played them (Trace.clip_sliding), averaged over
+    the walking and the running ticks: the floor `foot_sliding` is held to (None without them)."""
+    out: dict[str, float | None] = {}
+    c = trace.clip_sliding if trace.clip_sliding is not None else np.full(len(trace), np.nan)
+    for state in STATES[1:]:
+        v = c[(trace.state == state) & np.isfinite(c)]
+        out[state] = float(np.mean(v)) if len(v) else None
+    return out
+
+
+def puppetry_foot_slide(trace: Trace) -> dict[str, float | None]:
+    """SPEC §4 (a) while not walking: the median and 95th percentile (cm/s) of the shown soles'
+    speed on the puppetry ticks whose foot the user has on the ground (the ContactSystem's
+    contacts) on that tick and the one before (None without such ticks)."""
+    v = 100.0 * metrics.planted_speeds(trace.feet, trace.dt, trace.in_contact, trace.state == "puppetry")
+    if not len(v):
+        return {"median": None, "p95": None}
+    return {"median": float(np.median(v)), "p95": float(np.percentile(v, 95))}
+
+
+def _rounded(v: Any) -> Any:
+    if isinstance(v, float):
+        return round(v, 4)
+    if isinstance(v, dict):
+        return {k: _rounded(x) for k, x in v.items()}
+    return v
+
+
 def compute_metrics(trace: Trace, level: Level | None, truth: Any = None, *, wall_s: float = math.nan,
                     radius: float = 0.25) -> dict[str, Any]:
     """metrics.json (docs/scenarios.md defines each key)."""
@@ -393,6 +470,9 @@ def compute_metrics(trace: Trace, level: Level | None, truth: Any = None, *, wal
         "skating_ratio_planted": metrics.planted_skating_ratio(trace.feet, dt, trace.mocap_contacts,
                                                                mocap_driven(trace)),
         "stance_drift_cm": float(np.mean(drift)) if len(drift) else 0.0,
+        "foot_sliding_mps": foot_sliding(trace),
+        "clip_foot_sliding_mps": clip_foot_sliding(trace),
+        "puppetry_foot_slide_cmps": puppetry_foot_slide(trace),
         "speed_rmse_mps": metrics.speed_rmse(trace.root_speed[asked], trace.target_speed[asked]),
         "speed_rmse_steady_mps": metrics.speed_rmse(trace.root_speed[steady], trace.target_speed[steady]),
         "upper_body_max_error_deg": metrics.upper_body_error(local, trace.puppet, upper),
@@ -406,4 +486,4 @@ def compute_metrics(trace: Trace, level: Level | None, truth: Any = None, *, wal
         "ticks": len(trace),
         "wall_s": float(wall_s),
     }
-    return {k: (round(v, 4) if isinstance(v, float) else v) for k, v in out.items()}
+    return {k: _rounded(v) for k, v in out.items()}

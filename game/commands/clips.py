@@ -4,11 +4,15 @@ from __future__ import annotations
 
 import argparse
 
+import numpy as np
+
 HELP = "list the step cycles (left/right-leading, speed) of the default clip set or of mocap files"
 DESCRIPTION = """\
 Cut mocap walks into single steps (paper §3.3.1, Table 1): foot contacts are detected, each step
 from a left landing to the next right landing is a left-leading cycle (and vice versa), and each
 cycle's duration, speed (pelvis travel / time) and turn rate (rad/s, + = left) are measured.
+Each clip's foot sliding as captured (SPEC §4, Zhang et al. 2018: its ankles' horizontal speed
+weighted by their nearness to the floor, m/s) is the floor a splice of it is held to.
 Without PATH: the shipped default clip set (assets/motions). Files: BVH or DeepMimic JSON.
 Lengths are converted to metres from the leg length unless --scale is given. Results are
 cached (see docs/clips.md).
@@ -50,8 +54,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-cache", action="store_true", help="recompute, do not read or write the cache")
 
 
-def format_table(analyses) -> str:
-    """The Table-1-like text: one row per cycle, then a line per file (and per file without cycles)."""
+def format_table(analyses, sliding: list[float] | None = None) -> str:
+    """The Table-1-like text: one row per cycle, then a line per file (with its foot sliding as
+    captured, `sliding` per analysis) and one per file without cycles."""
     width = min(max([len(a.file) for a in analyses] + [4]), 72)
     head = (f"{'#':>3}  {'cycle type':<13} {'speed m/s':>9}  {'file':<{width}} {'frames':>9} "
             f"{'dur s':>6} {'turn rad/s':>10}")
@@ -71,11 +76,12 @@ def format_table(analyses) -> str:
     left = sum(c.lead == "left" for c in cycles)
     rows.append(f"{len(cycles)} cycles ({left} left-leading, {len(cycles) - left} right-leading) "
                 f"from {len(analyses)} file(s)")
-    for a in analyses:
+    for k, a in enumerate(analyses):
         loop = ", looped" if a.clip.loop else ""
         plural = "" if len(a.cycles) == 1 else "s"
+        slide = f", foot sliding {sliding[k]:.4f} m/s" if sliding is not None and np.isfinite(sliding[k]) else ""
         rows.append(f"  {a.file}: {a.clip.num_frames} frames at {a.clip.fps:.4g} fps{loop}, "
-                    f"unit {a.unit} ({a.scale:.6g} m), {len(a.cycles)} cycle{plural}")
+                    f"unit {a.unit} ({a.scale:.6g} m), {len(a.cycles)} cycle{plural}{slide}")
     for a in empty:
         rows.append(f"no step cycles found in {a.file}")
     return "\n".join(rows)
@@ -88,12 +94,16 @@ def _short(text: str, width: int) -> str:
 def run(args: argparse.Namespace) -> int:
     import json
 
-    from game.motion.cycles import analyse_set
+    from game.motion.cycles import analyse_set, clip_foot_sliding
 
     loop = {"auto": None, "yes": True, "no": False}[args.loop]
     analyses = analyse_set(args.paths or None, args.scale, args.feet, cache=not args.no_cache, loop=loop)
+    sliding = [clip_foot_sliding(a) for a in analyses]
     if args.json:
-        print(json.dumps({"cycles": [c.to_json() for a in analyses for c in a.cycles]}, indent=1))  # noqa: T201
+        clips = [{"file": a.file, "foot_sliding_mps": round(s, 5) if np.isfinite(s) else None}
+                 for a, s in zip(analyses, sliding, strict=True)]
+        print(json.dumps({"cycles": [c.to_json() for a in analyses for c in a.cycles], "clips": clips},  # noqa: T201
+                         indent=1))
     else:
-        print(format_table(analyses))  # noqa: T201
+        print(format_table(analyses, sliding))  # noqa: T201
     return 0

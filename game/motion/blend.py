@@ -292,6 +292,9 @@ class Examples:
     fractions:  (N, 3) each example's key-time fractions (k_m - k_0) / (k_2 - k_0); the knots of
                 eq. 8/9 for a blend are their weighted mean (`knots_for`), so generic time runs
                 evenly in the blend's own time
+    sliding:    (N,) each cycle's own foot sliding as captured, re-grounded (metrics.foot_sliding of
+                its ankles over its frames after k_0 up to k_2, m/s; NaN without the feet): what a
+                splice of it is held to
     """
 
     lead: int
@@ -309,6 +312,7 @@ class Examples:
     length: np.ndarray
     names: tuple[str, ...]
     fractions: np.ndarray
+    sliding: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.keys.shape[0])
@@ -434,7 +438,8 @@ def tabulate(cycles: Sequence, lead: int, joints: np.ndarray, hips: tuple[int, i
         p_rot = quat.inv_mul(heading, g_rot[:, 0])
         plant = (planted_feet(g_pos, feet, clip.fps) if feet is not None
                  else np.zeros((len(g_pos), 2), dtype=bool))
-        tables.append((k - first, rot[:, joints], p_rot, p_pos, rel, c, plant, track_length(rel, k - first)))
+        tables.append((k - first, rot[:, joints], p_rot, p_pos, rel, c, plant, track_length(rel, k - first),
+                       cycle_sliding(g_pos, feet, k - first, rise, sole_height, clip.fps)))
     T = max(len(t[1]) for t in tables)
 
     def pad_rows(a: np.ndarray) -> np.ndarray:
@@ -455,7 +460,24 @@ def tabulate(cycles: Sequence, lead: int, joints: np.ndarray, hips: tuple[int, i
         length=np.array([t[7] for t in tables]),
         names=tuple(f"{t[5].file}:{t[5].start_frame}-{t[5].end_frame}" for t in tables),
         fractions=key_fractions(np.array([t[0] for t in tables])),
+        sliding=np.array([t[8] for t in tables]),
     )
+
+
+def cycle_sliding(g_pos: np.ndarray, feet: tuple[int, int] | None, keys: np.ndarray, rise: float,
+                  sole_height: np.ndarray | None, fps: float) -> float:
+    """metrics.foot_sliding of a cycle's ankles (world positions (T, J, 3) of its table's rows,
+    `keys` its key times as rows) over its rows after k_0 up to k_2 (a clip's cycles, one after the
+    other, count each frame once), the clip raised by `rise` (its re-grounding) and the soles
+    `sole_height` under the ankles; NaN without the feet."""
+    from game.motion import metrics
+
+    if feet is None or sole_height is None:
+        return float("nan")
+    a, b = int(np.floor(keys[0])), int(np.floor(keys[-1]))     # (row a only gives row a + 1 its speed)
+    p = np.array(g_pos[a:b + 1][:, list(feet)], dtype=float)
+    p[..., 1] += rise
+    return metrics.foot_sliding(metrics.sole_points(p, np.broadcast_to(sole_height, (2,))), 1.0 / fps)
 
 
 @dataclass(frozen=True, eq=False)

@@ -592,6 +592,24 @@ def analyse_clip(clip: Clip, file: str = "", scale: str | float = "auto",
     return ClipAnalysis(m, file or clip.source, unit, s, found, contacts, ground, cycles)
 
 
+def clip_foot_sliding(analysis: ClipAnalysis) -> float:
+    """SPEC §4 (b) of a clip played as captured (one loop of a looped clip, at its own rate),
+    re-grounded as the splice plays it (blend.ground_offset: the median of its ankles' planted
+    levels on the floor): metrics.foot_sliding of its ankles' sole points, m/s. The floor a splice
+    of its steps is held to."""
+    from game.motion import blend, kinematics, metrics
+
+    clip = analysis.clip
+    # a loop's first frame comes after its last (the root moved on by a loop): with it, every
+    # frame of the loop has its speed (the first's backward difference needs the frame before)
+    n = clip.period + 1 if clip.loop else clip.num_frames
+    rot, pos = clip.sample(np.arange(n, dtype=float))
+    _, g_pos = kinematics.forward(rot, pos, clip.skeleton.parents, clip.skeleton.levels)
+    feet = tuple(analysis.feet.ankle)
+    level = float(np.median(blend.ankle_level(g_pos, feet)))
+    return metrics.foot_sliding(metrics.sole_points(g_pos[:, list(feet)], np.full(2, level)), 1.0 / clip.fps)
+
+
 # -- files, cache ------------------------------------------------------------------------------
 
 def _manifest_loop(path: Path) -> bool:

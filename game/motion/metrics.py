@@ -9,6 +9,10 @@ Glossary:
                  foot-frames (both feet, every frame); the planted ratio counts only the feet the
                  motion has planted
     stance       a run of consecutive low, slow frames of one foot (a contact)
+    sliding      Zhang et al. 2018 (MANN): a sole's horizontal speed weighted by how near the
+                 ground it is, v (2 - 2^(h / H)) for h < H (2.5 cm), 0 above; the mean over frames
+                 and feet (m/s). A planted foot that slides counts in full, a swing foot skimming
+                 the floor less the higher it is, a lifted one not at all
     phase error  a user landing's distance in time to the avatar's nearest landing of the same foot
 
 Every function takes whole recordings (frames first) and returns plain floats or arrays.
@@ -23,6 +27,7 @@ from game.motion import quat
 SKATE_HEIGHT = 0.05       # m, SPEC §4
 SKATE_SPEED = 0.5         # m/s, SPEC §4
 SKATE_WINDOW = 5          # frames of the averaged variant
+SLIDE_HEIGHT = 0.025      # m, H of Zhang et al. 2018's foot sliding (SPEC §4)
 
 
 def sole_points(foot_positions: np.ndarray, sole_height: np.ndarray) -> np.ndarray:
@@ -84,6 +89,36 @@ def planted_skating_ratio(sole: np.ndarray, dt: float | np.ndarray, planted: np.
     bad = held & low & fast
     bad = bad if frames is None else bad[np.asarray(frames, dtype=bool)]
     return float(np.mean(bad)) if bad.size else 0.0
+
+
+def foot_sliding(sole: np.ndarray, dt: float | np.ndarray, frames: np.ndarray | None = None,
+                 height: float = SLIDE_HEIGHT) -> float:
+    """SPEC §4 (b), Zhang et al. 2018 (MANN): the mean over the selected frames (`frames` (F,)
+    bool, default all; frame 0, which has no speed, never) and both feet of v (2 - 2^(h / H)) where
+    the sole's height h is under H = `height`, 0 where it is not; v the sole point's horizontal
+    speed (m/s, tick to tick). NaN with no frame selected. The weight is 1 on the ground and grows
+    below it (a sole sunk into the floor slides worse), as the formula has it."""
+    p = np.asarray(sole, dtype=float)
+    v = horizontal_speed(p, dt)
+    h = p[..., 1]
+    s = np.where(h < height, v * (2.0 - np.exp2(h / height)), 0.0)
+    pick = np.ones(len(p), dtype=bool) if frames is None else np.asarray(frames, dtype=bool).copy()
+    if len(pick):
+        pick[0] = False
+    return float(np.mean(s[pick])) if pick.any() else float("nan")
+
+
+def planted_speeds(sole: np.ndarray, dt: float | np.ndarray, planted: np.ndarray,
+                   frames: np.ndarray | None = None) -> np.ndarray:
+    """SPEC §4 (a): the horizontal speeds (m/s, tick to tick) of the soles (F, 2, 3) on the
+    foot-frames planted (`planted` (F, 2) bool) on this frame and the one before, over the frames
+    selected by `frames` (F,) bool (this frame and the one before; default all): a 1-D array."""
+    planted = np.asarray(planted, dtype=bool)
+    pick = np.ones(len(planted), dtype=bool) if frames is None else np.asarray(frames, dtype=bool)
+    held = planted & pick[:, None]
+    held[1:] &= held[:-1]
+    held[:1] = False
+    return horizontal_speed(sole, dt)[held]
 
 
 def stance_runs(sole: np.ndarray, dt: float | np.ndarray, height: float = SKATE_HEIGHT,
