@@ -88,9 +88,10 @@ def foot_lock_update(lock: FootLock, contacts: np.ndarray, anim: np.ndarray, dt:
     (2, 3); or of C characters at once (a FootLock of (C, 2) arrays, contacts (C, 2), anim (C, 2, 3)).
 
     A stance foot locks once it is slower than settle_speed, at the position it has then, so the
-    lock starts without a jump; it is held while the stance lasts, and released when it ends (a released foot the animation takes away
-    faster than carry_from carries its anchor along, in full from carry_full, so the weight blends
-    out only the offset it held at release; a slower one is held where it stood). An anchor more
+    lock starts without a jump; it is held while the stance lasts, and released when it ends (a
+    released foot the animation takes away faster than carry_from carries its anchor along, in
+    full from carry_full, so the weight blends out only the offset it held at release; a slower
+    one is held where it stood). An anchor more
     than unlock_distance from the animated foot is dragged after it (by the excess), so the leg
     never has to stretch. The lock holds the foot's ground position; its height follows the
     animation (the heel still rises before toe-off). With `sole_height` ((2,) or (C, 2): the feet's

@@ -323,7 +323,7 @@ def test_the_cache_key_changes_with_parameters_and_content(tmp_path):
 def test_clips_json_prints_exactly_the_documented_record(capsys):
     assert main(["clips", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
-    assert list(doc) == ["cycles"]
+    assert list(doc) == ["cycles", "clips"]
     assert len(doc["cycles"]) == 14
     types = {"file": str, "lead": str, "start_frame": int, "end_frame": int, "duration_s": float,
              "speed_mps": float}
@@ -333,6 +333,8 @@ def test_clips_json_prints_exactly_the_documented_record(capsys):
         assert c["lead"] in ("left", "right")
         assert c["end_frame"] > c["start_frame"]
     assert {c["file"] for c in doc["cycles"]} == {f"assets/motions/{n}" for n in DEFAULT_CLIPS}
+    assert [c["file"] for c in doc["clips"]] == [f"assets/motions/{n}" for n in DEFAULT_CLIPS]
+    assert all(0.0 < c["foot_sliding_mps"] < 0.5 for c in doc["clips"])
 
 
 def test_clips_table_is_like_the_papers_table_1(capsys):
@@ -453,3 +455,30 @@ def test_the_deepmimic_json_and_its_shipped_bvh_give_the_same_cycles(name):
         assert_allclose(a.key_times, b.key_times, atol=0.05)
         assert a.speed_mps == pytest.approx(b.speed_mps, rel=5e-3)
         assert a.turn_rate == pytest.approx(b.turn_rate, abs=1e-3)
+
+
+def test_a_clips_foot_sliding_is_zhangs_measure_of_its_ankles_as_captured():
+    """cycles.clip_foot_sliding: metrics.foot_sliding of the clip's ankles over one loop (the loop's
+    first frame after its last, so every frame has its speed), re-grounded as the splice plays it.
+    The shipped walk: its left ankle's landing jumps 9 cm in one frame 3 mm over the floor, about
+    a third of its figure; with the loop's wrap-around frame its right ankle's counts too (0.056
+    m/s without it)."""
+    from game.motion import blend, kinematics, metrics
+    from game.motion.cycles import analyse_set, clip_foot_sliding
+
+    walk = analyse_set(None)[0]
+    clip = walk.clip
+    assert clip.loop
+    got = clip_foot_sliding(walk)
+    rot, pos = clip.sample(np.arange(clip.period + 1, dtype=float))
+    _, g = kinematics.forward(rot, pos, clip.skeleton.parents, clip.skeleton.levels)
+    feet = list(walk.feet.ankle)
+    sole = g[:, feet].copy()
+    sole[..., 1] -= np.median(blend.ankle_level(g, tuple(feet)))
+    v = np.linalg.norm(np.diff(sole[..., [0, 2]], axis=0), axis=-1) * clip.fps
+    h = sole[1:, :, 1]
+    by_hand = np.mean(np.where(h < 0.025, v * (2.0 - 2.0 ** (h / 0.025)), 0.0))
+    assert got == pytest.approx(by_hand, rel=1e-12)
+    assert 0.08 < got < 0.095
+    one_loop_less = metrics.foot_sliding(sole[:-1], 1.0 / clip.fps)
+    assert one_loop_less < 0.7 * got

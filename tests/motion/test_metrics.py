@@ -69,6 +69,36 @@ def test_planted_skating_counts_only_feet_planted_now_and_on_the_last_frame():
     assert metrics.planted_skating_ratio(p, DT, planted, frames) == pytest.approx(1 / 10)
 
 
+def test_foot_sliding_is_zhangs_speed_weighted_by_nearness_to_the_floor():
+    """SPEC §4 (b), Zhang et al. 2018: mean over frames (after the first) and feet of
+    v (2 - 2^(h / H)), H = 2.5 cm, 0 at or above H. Hand-worked: the left sole slides 0.3 m/s on
+    the floor (weight 1), the right moves 1 m/s at H / 2 (weight 2 - sqrt 2) for two frames and at
+    3 cm (weight 0) for two."""
+    dt = 0.1
+    sole = np.zeros((5, 2, 3))
+    sole[:, 0, 0] = 0.03 * np.arange(5)
+    sole[:, 1, 2] = 0.1 * np.arange(5)
+    sole[:, 1, 1] = [0.0125, 0.0125, 0.0125, 0.03, 0.03]
+    w = 2.0 - np.sqrt(2.0)
+    assert metrics.foot_sliding(sole, dt) == pytest.approx((4 * 0.3 + 2 * 1.0 * w) / 8)
+    frames = np.array([True, True, False, False, False])           # frame 0 never counts: no speed
+    assert metrics.foot_sliding(sole, dt, frames) == pytest.approx((0.3 + w) / 2)
+    assert np.isnan(metrics.foot_sliding(sole, dt, np.zeros(5, dtype=bool)))
+    sunk = sole.copy()
+    sunk[:, 0, 1] = -0.025                                         # below the floor: weight 1.5
+    assert metrics.foot_sliding(sunk, dt, frames) == pytest.approx((1.5 * 0.3 + w) / 2)
+
+
+def test_planted_speeds_are_of_feet_planted_now_and_on_the_frame_before():
+    dt = 0.1
+    sole = np.zeros((4, 2, 3))
+    sole[:, 0, 0] = [0.0, 0.01, 0.03, 0.06]
+    planted = np.array([[True, False], [True, False], [False, True], [True, True]])
+    np.testing.assert_allclose(metrics.planted_speeds(sole, dt, planted), [0.1, 0.0])   # left f1; right f3
+    np.testing.assert_allclose(metrics.planted_speeds(sole, dt, planted, np.array([False, True, True, True])),
+                               [0.0])                               # f1 needs f0 selected too
+
+
 def test_stance_drift_is_the_largest_slide_of_each_contact_in_cm():
     p = _feet(30)
     p[:, 1, 1] = 0.3                                  # right foot up: no contact

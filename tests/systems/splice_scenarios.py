@@ -49,6 +49,7 @@ class Recording:
     blend_turn: list = field(default_factory=list)     # turn rate of the blended examples (rad/s)
     avatar_landings: list = field(default_factory=list)
     detected_landings: list = field(default_factory=list)   # the user's landings as detected
+    seen_landings: list = field(default_factory=list)       # (the tick they were detected on, foot)
     user_landings: list = field(default_factory=list)   # ground truth (t, foot)
     sole_height: np.ndarray | None = None
     lower: np.ndarray | None = None
@@ -117,6 +118,7 @@ def run(timeline: list, seconds: float, *, character=None, level=None, config: S
             nav = s.get(Navigation)
             if nav.landed >= 0:
                 rec.detected_landings.append((float(s.get(Stepping).last_landing[nav.landed]), nav.landed))
+                rec.seen_landings.append((s.t, nav.landed))
 
         sim.run(seconds, on_tick=tick)
     truth = src.ground_truth() if hasattr(src, "ground_truth") else None

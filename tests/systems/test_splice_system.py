@@ -404,11 +404,14 @@ def test_the_trace_keeps_the_clips_blend_before_its_offsets_and_where_it_continu
 
 def _on_the_users_tick(rec: sc.Recording) -> tuple[int, int]:
     """(avatar landings that fall on the tick a user landing of the same foot is detected, how
-    many of them come at that tick's time exactly)."""
+    many of them come at that tick's time exactly). The tick it is detected on, not the time it
+    is stamped with (a landing in a frame the sensor dropped is seen a tick after its stamp); an
+    avatar landing within a microsecond of the tick before is that tick's (interpolated to the
+    very end of it: the float rounding of g crossing 1 there)."""
     on = exact = 0
-    for t_user, foot in rec.detected_landings:
+    for t_user, foot in rec.seen_landings:
         for t, f in rec.avatar_landings:
-            if f == foot and t_user - rec.dt < t <= t_user + 1e-9:
+            if f == foot and t_user - rec.dt + 1e-6 < t <= t_user + 1e-9:
                 on += 1
                 exact += abs(t - t_user) < 1e-9
     return on, exact
@@ -589,7 +592,9 @@ def walk_run(spec):
                   character=spec)
 
 
-def test_running_in_place_switches_to_the_run_blend_space_without_a_pop(walk_run):
+def test_running_in_place_switches_to_the_run_blend_space_without_a_pop(walk_run, spec):
+    from game.motion.splice import library_for
+
     rec = walk_run
     a = rec.arrays()
     running = a["gait"] == "run"
@@ -597,10 +602,17 @@ def test_running_in_place_switches_to_the_run_blend_space_without_a_pop(walk_run
     assert not running[:100].any()
     assert np.all(a["weight"][np.flatnonzero(running)[0] - 5:] == 1.0)     # no fade through puppetry
     assert np.mean(a["speed"][-30:]) > 2.5
-    # a second after the switch the run follows its target (cadence x the run's step): the step
-    # prediction no longer averages the walk's longer steps (it lagged ~2 s and missed by 10%)
+    # a second after the switch the run steps with the user: the step prediction no longer
+    # averages the walk's longer steps (it lagged ~2 s and missed by 10%). Measured against the
+    # user's true steps (the avatar's step time D / rate), not the gesture's target speed: that
+    # follows the recogniser's cadence, which on this performer reads 2.8 steps/s for its 3.0
+    # (the avatar, in step, then runs 12% over the target, with the sensor noise fitted to the
+    # real Kinect and with none; the 5% this once read was the old noise's realisation)
     late = np.arange(len(running)) >= np.flatnonzero(running)[0] + 30
-    assert np.mean(np.abs(a["speed"][late] - a["target"][late]) / a["target"][late]) <= 0.08
+    step = float(np.mean(library_for(spec).space("run").examples[0].duration))
+    user = np.diff([t for t, _ in rec.user_landings if t > rec.t[np.flatnonzero(late)[0]] - 0.5])
+    assert len(user) >= 3
+    assert abs(np.mean(step / a["rate"][late]) / np.mean(user) - 1.0) <= 0.08
     f = sc.figures(rec)
     _report("walk-run", f)
     assert f["upper_deg"] <= 0.5
