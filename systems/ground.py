@@ -25,6 +25,8 @@ locks the mocap's stance feet as before. Runs on fresh puppet poses only (the se
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import esper
 import numpy as np
 
@@ -32,12 +34,19 @@ from components.character import Character
 from components.contact import Contact
 from components.puppet import Grounding, Puppet
 from components.skeleton import Skeleton
-from game.motion import quat
+from game.motion import kernels, quat
 from systems.footlock import FootLockSystem
+
+if TYPE_CHECKING:
+    from game.config import FootLockSettings
 
 
 class GroundSystem(FootLockSystem):
     stage = "ground"
+
+    def __init__(self, settings: FootLockSettings | None = None) -> None:
+        super().__init__(settings)
+        self._joints: dict[int, tuple] = {}       # _solved's cache
 
     def process(self, dt: float) -> None:
         s = self.settings
@@ -53,30 +62,54 @@ class GroundSystem(FootLockSystem):
 
     def _ground(self, rows: list, dt: float) -> None:
         skel = rows[0][3]
-        g_rot = np.array([p.global_rotations for _, p, _, _ in rows], dtype=float)
-        g_pos = np.array([p.positions for _, p, _, _ in rows], dtype=float)
+        if len(rows) == 1:            # one character: its arrays with a batch axis (the kernel copies them)
+            g_rot, g_pos = rows[0][1].global_rotations[None], rows[0][1].positions[None]
+        else:
+            g_rot = np.array([p.global_rotations for _, p, _, _ in rows], dtype=float)
+            g_pos = np.array([p.positions for _, p, _, _ in rows], dtype=float)
         out = [(g_rot[k], g_pos[k]) for k in range(len(rows))]
-        locking = []
+        locking, chars = [], []
         for k, (ent, _, ground, _) in enumerate(rows):
             char = esper.component_for_entity(ent, Character)
             contact = esper.try_component(ent, Contact)
             down = np.array(contact.in_contact, dtype=bool) if contact is not None else np.zeros(2, dtype=bool)
             locking.append((k, ground.lock, char, down))
+            chars.append(char)
         n = len(locking)
         # no sole lifted onto the floor here: the puppet already stands on it (RetargetSystem), and the
         # final pose's ground contact is FootLockSystem's
-        self.lock_feet(locking, skel, g_rot, g_pos, out, dt, [np.zeros(2, dtype=bool)] * n,
-                       [np.ones(2, dtype=bool)] * n, [0.0] * n, ground=False)
-        for (ent, puppet, ground, _), (rot, pos) in zip(rows, out, strict=True):
-            char = esper.component_for_entity(ent, Character)
-            ground.rotations = grounded_locals(puppet.rotations, rot, skel.parents,
-                                               np.concatenate([char.hips, char.knees, char.feet]))
+        self.lock_feet(locking, skel, g_rot, g_pos, out, dt, [NO_FEET] * n, [BOTH_FEET] * n, [0.0] * n, ground=False)
+        parents = np.asarray(skel.parents, dtype=np.int64)
+        for (_, puppet, ground, _), char, (rot, pos) in zip(rows, chars, out, strict=True):
+            ground.rotations = grounded_locals(puppet.rotations, rot, parents, self._solved(char))
             ground.positions = pos
+
+    def _solved(self, char: Character) -> np.ndarray:
+        """The joints the leg IK solves (hips, knees, feet), once per character."""
+        key = id(char)
+        hit = self._joints.get(key)
+        if hit is None or hit[0] is not char:
+            hit = self._joints[key] = (char, np.concatenate([char.hips, char.knees, char.feet]).astype(np.int64))
+        return hit[1]
+
+
+NO_FEET = np.zeros(2, dtype=bool)
+BOTH_FEET = np.ones(2, dtype=bool)
 
 
 def grounded_locals(rotations: np.ndarray, g_rot: np.ndarray, parents: np.ndarray, joints: np.ndarray) -> np.ndarray:
     """(J, 4) the puppet's local rotations with those of `joints` (the legs the IK solved) taken
-    from the solved world rotations `g_rot` (J, 4); every other joint's local kept bit for bit."""
+    from the solved world rotations `g_rot` (J, 4); every other joint's local kept bit for bit.
+    One compiled call where numba is installed (kernels.local_rows)."""
+    if kernels.AVAILABLE:
+        return kernels.local_rows(np.asarray(rotations, dtype=float), np.ascontiguousarray(g_rot, dtype=float),
+                                  np.asarray(parents, dtype=np.int64), np.asarray(joints, dtype=np.int64))
+    return grounded_locals_numpy(rotations, g_rot, parents, joints)
+
+
+def grounded_locals_numpy(rotations: np.ndarray, g_rot: np.ndarray, parents: np.ndarray,
+                          joints: np.ndarray) -> np.ndarray:
+    """`grounded_locals` in NumPy (the kernel's reference)."""
     out = np.array(rotations, dtype=float)
     j = np.asarray(joints, dtype=int)
     out[j] = quat.inv_mul(g_rot[np.asarray(parents)[j]], g_rot[j])

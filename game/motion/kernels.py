@@ -45,7 +45,8 @@ def _njit(fn):
 
 # kernels every walking tick calls (the splice, foot locking, contacts, the walk gesture): loading a
 # scenario already compiles others (forward kinematics, the retargeting solver)
-TICK_KERNELS = ("sample_blend", "decay_and_apply", "foot_lock", "place_legs", "contact_update", "swing_update")
+TICK_KERNELS = ("sample_blend", "decay_and_apply", "foot_lock", "place_legs", "contact_update", "swing_update",
+                "local_rows")
 
 
 def compiled_on_disk(dirs: list[Path] | None = None, names: tuple[str, ...] = TICK_KERNELS) -> bool:
@@ -1039,6 +1040,19 @@ def foot_lock(g_rot, g_pos, hips, knees, feet, knee_off, foot_off, below, side, 
             rot[c], pos[c] = place_legs(g_rot[c], g_pos[c], hips[c], knees[c], feet[c], knee_off[c], foot_off[c],
                                         target, below, side)
     return rot, pos, n_locked, n_anchor, n_weight, n_velocity, n_previous, n_spent
+
+
+@_njit
+def local_rows(local, g_rot, parents, joints):
+    """systems.ground.grounded_locals (its NumPy reference): a copy of the local rotations (J, 4)
+    with the rows `joints` taken from the world rotations (J, 4), inv(parent's) x own."""
+    out = local.copy()
+    inv = np.empty(4)
+    for j in joints:
+        p = parents[j]
+        inv[0], inv[1], inv[2], inv[3] = g_rot[p, 0], -g_rot[p, 1], -g_rot[p, 2], -g_rot[p, 3]
+        _qmul(inv, g_rot[j], out[j])
+    return out
 
 
 @_njit

@@ -169,3 +169,19 @@ def test_real_kinect_standing_feet_stand_still(name):
     assert m["puppetry_foot_slide_cmps"]["median"] <= 0.5
     assert m["puppetry_foot_slide_cmps"]["p95"] <= 3.0
     assert m["upper_body_max_error_deg"] <= 0.1
+
+
+def test_grounded_locals_kernel_equals_numpy(rng):
+    from systems.ground import grounded_locals, grounded_locals_numpy
+
+    def unit(q):
+        return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+    parents = np.array([-1, 0, 1, 2, 0, 4, 5], dtype=np.int64)
+    for _ in range(20):
+        local, g_rot = unit(rng.normal(size=(7, 4))), unit(rng.normal(size=(7, 4)))
+        joints = np.array([1, 2, 5], dtype=np.int64)
+        got = grounded_locals(local, g_rot, parents, joints)
+        np.testing.assert_allclose(got, grounded_locals_numpy(local, g_rot, parents, joints), atol=1e-14)
+        keep = np.setdiff1d(np.arange(7), joints)
+        assert np.array_equal(got[keep], local[keep])           # every other joint bit for bit
