@@ -12,7 +12,8 @@ Rates are events per minute; an event starts in a frame with probability rate * 
                       (a stepping foot's error grows with it). `jitter` scales all three. The
                       orientations follow the noisy bones (NiTE fits them to its joints)
     spikes            one joint thrown 4-10 cm off for 1-3 frames (a wrong depth pixel); which joint
-                      as often as the real recordings jump per group
+                      as often as the real recordings jump per group (a scripted one, `inject`, a
+                      foot or a hand unless it names joints)
     confidence_drops  a limb joint drops to 0.5 ("inferred": jitter doubled) or 0 ("lost": the
                       position freezes where it was) for 0.1-0.8 s
     foot_swaps        left and right foot (and half the time the knees) exchanged for 3-10 frames
@@ -49,6 +50,7 @@ JITTER_PARAMS = ("sd_m", "rho", "level_rate", "level_sd_m", "motion_s")
 ELBOWS = ("left_elbow", "right_elbow")
 
 LIMBS = np.array([INDEX[j] for j in JOINTS if j.endswith(("foot", "knee", "hand", "elbow"))])
+EXTREMITIES = np.array([INDEX[j] for j in ("left_foot", "right_foot", "left_hand", "right_hand")])
 FEET = np.array([INDEX["left_foot"], INDEX["right_foot"]])
 HANDS = np.array([INDEX["left_hand"], INDEX["right_hand"]])
 KNEES = np.array([INDEX["left_knee"], INDEX["right_knee"]])
@@ -229,7 +231,8 @@ def turned_with_bones(orientations: np.ndarray, clean: np.ndarray, noisy: np.nda
 
 
 class SensorNoise:
-    """Applies Noise to one clean frame after another (stateful: AR jitter, running events)."""
+    """Applies Noise to one clean frame after another (stateful: the jitter's AR part and held
+    levels, the last clean frame for the joints' speeds, running events)."""
 
     def __init__(self, noise: Noise, seed: int, fps: float, model: SensorModel | None = None) -> None:
         self.noise = noise
@@ -252,6 +255,8 @@ class SensorNoise:
             raise ScenarioError("performer fault", f"unknown fault kind {kind!r} (known: {', '.join(KINDS[1:])})")
         n = max(1, int(round(duration / self.dt)))
         js = np.array([INDEX[j] for j in joints]) if joints else None
+        if kind == "spikes" and js is None:             # a scripted spike: a foot or a hand, as ever
+            js = np.array([self.rng[kind].choice(EXTREMITIES)])
         self._events[kind].append(self._new_event(kind, n, js))
 
     def _start(self, kind: str, frames: tuple[int, int]) -> None:
