@@ -12,6 +12,7 @@ from components.contact import Contact
 from components.pose import GlobalPose
 from components.puppet import Grounding, Puppet
 from game.config import FootLockSettings, SimConfig
+from game.motion.gesture import WalkSettings
 from components.skeleton import Skeleton
 from game.motion import kernels, kinematics, quat
 from game.scenario import run_scenario, scenario_from_dict
@@ -28,8 +29,10 @@ SHUFFLE = [{"t": 0.0, "action": "stand"}, {"t": 2.0, "action": "turn", "yaw_deg"
 
 def _run(grounded: bool, seconds: float = 8.0, seed: int = 4) -> dict[str, np.ndarray]:
     """Tick by tick: the shown feet (world), the puppet's and the grounded puppet's (character
-    space), the user's contacts, the shown upper body and root (world)."""
-    config = SimConfig(footlock=FootLockSettings(grounded=grounded))
+    space), the user's contacts, the shown upper body and root (world). Recognised by the hand
+    rules, whose twist check keeps the turn's shuffle in puppetry (the verified rule takes some of
+    its steps for walking: a shuffle that turns the body is stepping on the spot to it)."""
+    config = SimConfig(footlock=FootLockSettings(grounded=grounded), walk=WalkSettings(start_rule="lift"))
     rows: dict[str, list] = {k: [] for k in ("feet", "raw", "ground", "down", "pose", "root", "state", "locals",
                                              "puppet")}
     with Simulation(open_source(f"performer:{seed}", timeline=SHUFFLE), config=config) as sim:
@@ -92,7 +95,9 @@ def test_the_root_and_the_upper_body_are_the_puppets(grounded, free):
     """In puppetry the root is where it is ungrounded; the upper body's local rotations are the
     puppet's, exactly, on every tick (walking too)."""
     both = np.concatenate([[False], _puppetry(grounded) & _puppetry(free)])
-    np.testing.assert_allclose(grounded["root"][both], free["root"][both], atol=1e-12)
+    # (within 0.1 mm: a walk's fade out times itself on the legs it blends from, grounded or not,
+    # and the heading frame it leaves behind can differ by a few micrometres at the root)
+    np.testing.assert_allclose(grounded["root"][both], free["root"][both], atol=1e-4)
     up = grounded["upper"]
     err = quat.angle_between(grounded["locals"][:, up], grounded["puppet"][:, up])
     assert np.degrees(err.max()) < 1e-6
