@@ -4,7 +4,8 @@
     .venv/bin/python tools/convert_deepmimic.py [--source DIR] [--urdf FILE] [--out assets/motions]
 
 DIR holds the clips as the PyPI wheel pybullet==3.2.7 ships them in pybullet_data/data/motions/
-(humanoid3d_walk.txt, humanoid3d_run.txt, walker/*.txt); FILE is the wheel's
+(humanoid3d_walk.txt, humanoid3d_run.txt, walker/*.txt, and the actions humanoid3d_jump.txt and
+humanoid3d_kick.txt, which this project's reference data keeps in an actions/ folder); FILE is the wheel's
 pybullet_data/humanoid/humanoid.urdf (default: found beside the clips or up to two folders up;
 in this project's reference data both sit in ../shared/data/mocap/pybullet-deepmimic/).
 
@@ -15,7 +16,9 @@ Zrotation Xrotation Yrotation`, every other joint with `Zrotation Xrotation Yrot
 degrees, 6 decimals. The 1-DOF knees and elbows become 3-channel joints whose rotation is about
 one axis only (the URDF's z axis, which the -90° yaw turns onto -X). The output is deterministic:
 rerunning the script reproduces the shipped files byte for byte. It also writes clips.json (which
-files are closed loops, their source) and copies the source's LICENSE.txt (zlib).
+files are closed loops, their source; the actions with their name, body part, whether a new request
+may interrupt them and the foot a kick kicks with: docs/actions.md) and copies the source's
+LICENSE.txt (zlib). The jump's "Loop": "wrap" is not kept: an action plays once.
 """
 
 from __future__ import annotations
@@ -34,6 +37,16 @@ from game.motion.clip import DEFAULT_CLIPS  # noqa: E402
 from game.motion.deepmimic import load_deepmimic  # noqa: E402
 
 WHEEL = "pybullet==3.2.7"
+# The actions a gesture can ask for (docs/actions.md): the shipped file, the wheel's source file (in
+# the reference data's actions/ folder), and what clips.json says of each. "body": "whole" plays the
+# whole clip; "lower" plays its lower body under the user's live upper body. "foot": the leg the
+# clip kicks with (a kick with the other leg plays it mirrored).
+ACTIONS = (
+    {"name": "jump", "file": "actions/humanoid3d_jump.bvh", "source": "actions/humanoid3d_jump.txt",
+     "body": "whole", "interruptible": False, "foot": None},
+    {"name": "kick", "file": "actions/humanoid3d_kick.bvh", "source": "actions/humanoid3d_kick.txt",
+     "body": "lower", "interruptible": True, "foot": "right"},
+)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -57,9 +70,23 @@ def main(argv: list[str] | None = None) -> int:
                         "fps": round(clip.fps, 4),
                         "source": f"{WHEEL}: pybullet_data/data/motions/{rel_src}"})
         print(f"{src} -> {dst} ({clip.num_frames} frames, loop={clip.loop})")  # noqa: T201
+    actions = []
+    for a in ACTIONS:
+        src = args.source / a["source"]
+        clip = load_deepmimic(src, character=args.urdf)
+        dst = args.out / a["file"]
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        save_bvh(dst, clip, order="zxy", decimals=6)
+        actions.append({"name": a["name"], "file": a["file"], "body": a["body"], "interruptible": a["interruptible"],
+                        "foot": a["foot"], "frames": clip.num_frames, "fps": round(clip.fps, 4),
+                        "source": f"{WHEEL}: pybullet_data/data/motions/{Path(a['source']).name}"})
+        print(f"{src} -> {dst} ({clip.num_frames} frames, action {a['name']})")  # noqa: T201
     manifest = {"about": "wipnav's default clip set; see assets/README.md. 'loop': a closed loop "
-                         "(DeepMimic \"Loop\": \"wrap\"): the last frame starts the next stride.",
-                "clips": entries}
+                         "(DeepMimic \"Loop\": \"wrap\"): the last frame starts the next stride. 'actions': "
+                         "clips a gesture can ask for (docs/actions.md): 'body' whole or lower (under the live "
+                         "upper body), 'interruptible' (a new request may cut it short), 'foot' the leg it kicks "
+                         "with (the other leg plays it mirrored).",
+                "clips": entries, "actions": actions}
     (args.out / "clips.json").write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
     shutil.copyfile(args.source / "LICENSE.txt", args.out / "LICENSE.txt")
     return 0
