@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from game.errors import ScenarioError
+from game.motion.actions import ActionSettings
 from game.motion.contact import ContactSettings
 from game.motion.gesture import WalkSettings
 from game.motion.retarget import RetargetSettings
@@ -238,6 +239,7 @@ class SimConfig:
     splice: SpliceSettings = field(default_factory=SpliceSettings)
     locomotion: LocomotionSettings = field(default_factory=LocomotionSettings)
     footlock: FootLockSettings = field(default_factory=FootLockSettings)
+    actions: ActionSettings = field(default_factory=ActionSettings)
     dt: float = 1.0 / 30.0
 
     def with_overrides(self, table: dict[str, Any], source: str = "<settings>") -> SimConfig:

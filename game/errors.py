@@ -49,3 +49,8 @@ class ScenarioError(InputError):
 
 class SensorUnavailable(WipnavError):
     """A live sensor or its native runtime is missing; the message says what and how to install it."""
+
+
+class GestureError(InputError):
+    """A gesture that cannot be loaded: an unknown name, no such module or class, a class that is not
+    a GestureSystem, or a constructor that raised (names the spec and the reason)."""

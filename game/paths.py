@@ -9,6 +9,7 @@ ROOT = Path(__file__).resolve().parent.parent
 ASSETS = ROOT / "assets"
 # the shipped walk verifier (game.motion.verifier; refit with `wipnav fit-recogniser`)
 VERIFIER = ASSETS / "recogniser" / "walk-verifier.json"
+ACTION_MODELS = ASSETS / "recogniser" / "actions.json"        # the jump and kick models (docs/actions.md)
 
 
 def cache_dir() -> Path:

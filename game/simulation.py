@@ -93,6 +93,9 @@ class Simulation:
         stage = stage or getattr(system, "stage", "gesture")
         if getattr(system, "clock", None) is not None and hasattr(system, "name") and stage == "gesture":
             system.clock = self.clock         # plug-in gestures share the simulation's clock
+            configure = getattr(system, "configure", None)
+            if callable(configure):
+                configure(self.config)        # ... and its settings (systems.gesture.GestureSystem.configure)
         index = self._stage_counts.get(stage, 0)
         self._stage_counts[stage] = index + 1
         with self._in_world():

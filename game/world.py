@@ -1,7 +1,7 @@
 """The esper world of one simulation: the system order (declared once, here) and its entities.
 
-    begin -> sensor -> retarget -> contact -> gesture(s) -> navigation -> splice -> locomotion -> footlock
-    -> output
+    begin -> sensor -> retarget -> contact -> gesture(s) -> action -> navigation -> splice -> locomotion
+    -> perform -> footlock -> output
 
 | stage      | system                       | reads                                  | writes                    |
 |------------|------------------------------|----------------------------------------|---------------------------|
@@ -9,12 +9,15 @@
 | sensor     | SensorSystem                 | SensorLink                             | SensorInput               |
 | retarget   | RetargetSystem               | SensorInput, Retargeting               | Puppet                    |
 | contact    | ContactSystem                | Puppet, Character                      | Contact                   |
-| gesture    | WalkInPlace, RunInPlace, ... | Puppet, Contact, SensorInput, Gestures,| Gestures, Stepping,       |
-|            |                              | Retargeting, Motion                    | GestureState              |
-| navigation | NavigationSystem             | Gestures                               | Navigation                |
+| gesture    | WalkInPlace, RunInPlace,     | Puppet, Contact, SensorInput, Gestures,| Gestures, Stepping,       |
+|            | Jump, Kick, plug-ins         | Retargeting, Motion                    | GestureState              |
+| action     | ActionDirector               | Gestures, ActionClips, Locomotion*     | Action                    |
+| navigation | NavigationSystem             | Gestures, Action                       | Navigation                |
 | splice     | SpliceSystem                 | Puppet, Navigation, Stepping, Motion,  | Pose (locals), Gait,      |
 |            |                              | Locomotion*                            | SpliceState               |
 | locomotion | LocomotionSystem             | Pose, Puppet, Navigation, Gait         | Locomotion, Pose (root)   |
+| perform    | ActionPerformer              | Action, ActionClips, Pose, Locomotion, | Action, Pose, Locomotion, |
+|            |                              | Character                              | Gait.contacts (cleared)   |
 | footlock   | FootLockSystem               | Pose, Skeleton, Character, Gait        | GlobalPose (only writer), |
 |            |                              |                                        | FootLock                  |
 | output     | VmcOutSystem (with --vmc)    | GlobalPose, Locomotion, SensorInput    | - (a datagram: VMC out)   |
@@ -22,7 +25,8 @@
 Everything within one tick sees this tick's sensor frame: there is no one-frame lag between
 systems, except *: SpliceSystem blends curved clips for the turn rate LocomotionSystem asked for
 on the previous tick (and stops walking when it was blocked by an obstacle then; a transition
-is timed from last tick's placement frames). esper runs
+is timed from last tick's placement frames), and an action starts turned onto last tick's heading
+(systems.actions). esper runs
 processors by descending priority; priorities are derived from this order.
 """
 
@@ -33,6 +37,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from components.action import Action, ActionClips
 from components.character import Character
 from components.contact import Contact
 from components.gesture import Gestures, GestureState, Stepping
@@ -51,8 +56,8 @@ if TYPE_CHECKING:
     from game.config import SimConfig
     from game.character import CharacterSpec
 
-SYSTEM_ORDER: tuple[str, ...] = ("begin", "sensor", "retarget", "contact", "gesture", "navigation",
-                                 "splice", "locomotion", "footlock", "output")
+SYSTEM_ORDER: tuple[str, ...] = ("begin", "sensor", "retarget", "contact", "gesture", "action", "navigation",
+                                 "splice", "locomotion", "perform", "footlock", "output")
 
 _names = itertools.count()
 
@@ -69,7 +74,9 @@ def new_world_name(prefix: str = "wipnav") -> str:
 
 
 def default_systems(clock: Clock, config: SimConfig, level=None) -> list[esper.Processor]:
-    """The standard systems in order (gesture plug-ins are added after walk/run in place)."""
+    """The standard systems in order: walk and run in place, then the shipped action gestures that
+    config.actions.gestures names (game.gestures; plug-ins are added after them), the ActionSystem's
+    two stages around navigation, splice and locomotion."""
     from systems.contact import ContactSystem
     from systems.footlock import FootLockSystem
     from systems.gesture import RunInPlaceSystem, WalkInPlaceSystem
@@ -80,16 +87,22 @@ def default_systems(clock: Clock, config: SimConfig, level=None) -> list[esper.P
     from systems.splice import SpliceSystem
     from systems.tick import TickSystem
 
+    from game.gestures import load_gesture
+    from systems.actions import ActionDirector, ActionPerformer
+
     lift = "knee" if config.contact.mode == "adaptive" and config.contact.knee else "height"
     return [TickSystem(clock), SensorSystem(clock, config.sensor), RetargetSystem(clock),
             ContactSystem(clock, config.contact), WalkInPlaceSystem(clock, config.walk, lift),
-            RunInPlaceSystem(clock, config.run), NavigationSystem(), SpliceSystem(config.splice, clock),
-            LocomotionSystem(config.locomotion, level), FootLockSystem(config.footlock)]
+            RunInPlaceSystem(clock, config.run), *(load_gesture(g) for g in config.actions.gestures),
+            ActionDirector(clock), NavigationSystem(), SpliceSystem(config.splice, clock),
+            LocomotionSystem(config.locomotion, level), ActionPerformer(config.splice, level, config.locomotion.radius),
+            FootLockSystem(config.footlock)]
 
 
 def character_components(spec: CharacterSpec, source, config: SimConfig, position: np.ndarray,
                          heading: float) -> list:
     """The components of one character entity, in their starting state."""
+    from game.motion.action_clips import actions_for
     from game.motion.splice import library_for
 
     sk = spec.skeleton
@@ -112,6 +125,8 @@ def character_components(spec: CharacterSpec, source, config: SimConfig, positio
         Gait(),
         SpliceState(),
         Motion(library_for(spec)),
+        ActionClips(actions_for(spec)),
+        Action(),
         FootLock(),
         Pose(rest_rot.copy(), spec.plan.p0.copy()),
         loc,

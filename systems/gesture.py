@@ -84,6 +84,18 @@ class GestureSystem(esper.Processor):
             del view.gestures.history[: len(view.gestures.history) - HISTORY_LIMIT]
         return ev
 
+    def act(self, view: GestureView, action: str, **data: Any) -> GestureEvent:
+        """Ask for an action: a clip of the character's clip set by name (its clips.json; the
+        shipped set has "jump" and "kick", with foot="left" or "right"): an "action" event, which
+        the ActionSystem plays unless the character has no such clip or an uninterruptible action
+        plays (docs/actions.md). `since`: when the movement that asked for it began (s), so that a
+        locomotion start it caused is not walked."""
+        return self.emit(view, "action", action=action, **data)
+
+    def configure(self, config: Any) -> None:
+        """Called with the simulation's SimConfig when the gesture is added to it (a plug-in that
+        needs settings reads them here); nothing by default."""
+
     def set_active(self, view: GestureView, activity: GestureActivity | None) -> None:
         """Declare this gesture active (with its parameters) or inactive (None)."""
         if activity is None:

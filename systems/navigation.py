@@ -1,15 +1,19 @@
 """NavigationSystem: the winning locomotion gesture becomes the navigation intent.
 
-Reads: Gestures.  Writes: Navigation.
+Reads: Gestures, Action.  Writes: Navigation.
 The active locomotion gesture with the highest precedence wins (running beats walking); the
 user's landings of this tick (walk_in_place "step" events, and a "start" on a landing) are passed
-on for step sync.
+on for step sync. While an action plays (a jump, a kick: components.action.Action, started by
+ActionDirector this tick or before) no gesture wins, and afterwards neither does one that started
+with it (`Action.quiets`: a jump's take-off or a kick's swing can look like a step to the walking
+recogniser); one that started before it, the user walking on, wins again (docs/actions.md).
 """
 
 from __future__ import annotations
 
 import esper
 
+from components.action import Action
 from components.gesture import Gestures
 from components.navigation import Navigation
 
@@ -27,8 +31,11 @@ class NavigationSystem(esper.Processor):
     stage = "navigation"
 
     def process(self, dt: float) -> None:  # noqa: ARG002 (esper's signature)
-        for _ent, (gestures, nav) in esper.get_components(Gestures, Navigation):
+        for ent, (gestures, nav) in esper.get_components(Gestures, Navigation):
             best = choose(gestures.active)
+            action = esper.try_component(ent, Action)
+            if best is not None and action is not None and (action.playing or action.quiets(best[1].since)):
+                best = None                   # the action plays first (module docstring)
             if best is None:
                 nav.gesture, nav.gait, nav.target_speed, nav.cadence = "", "", 0.0, 0.0
                 nav.since, nav.brake = float("nan"), 1.0

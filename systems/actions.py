@@ -1,0 +1,333 @@
+"""Gestures that make the character act, and the system that plays the actions they ask for
+(docs/actions.md).
+
+JumpGesture, KickGesture (stage "gesture", after walking and running in place): on every fresh
+frame they measure the user's jump and kick cues (game.motion.actions, once per frame for both) and
+score the decision points with the fitted models (assets/recogniser/actions.json); a DP at or above
+its threshold asks for the action ("jump"; "kick" with the foot that kicked) through an "action"
+event (GestureSystem.act), at most once per ActionSettings.refractory.
+
+ActionSystem plays what is asked, in two stages:
+- ActionDirector ("action", after the gestures, before navigation): takes this tick's requests: a
+  request for an action the character has (its clip set's clips.json: ActionClips) starts it,
+  unless an uninterruptible one plays; a request while an interruptible one plays replaces it,
+  crossfading from the one shown. So NavigationSystem knows this tick that an action plays: while
+  one does, and for a locomotion gesture that began with it, the character does not walk.
+- ActionPerformer ("perform", after locomotion, before foot locking): plays the clip: its pose over
+  the pipeline's (the whole body, or the lower body under the live upper body, as the clip
+  declares), blended in and out over sp.transition_time of the two poses and held back by the
+  splice's governor (sp.governed_weight) where a blended joint would turn faster than the clip's
+  own 99th percentile and both sources' own speeds: the bounds walking's transitions keep; its root
+  motion turned onto the character's heading at the start and moved through the level (collisions
+  kept); then back to whatever the pipeline shows (puppetry, or walking if the user walks again).
+
+Reads: Puppet, Contact, SensorInput, Character, Skeleton, Gestures (gestures); Gestures, ActionClips,
+Locomotion (director); Pose, Locomotion, Character, Skeleton, ActionClips, Gait (performer).
+Writes: Gestures (events), GestureState (gestures); Action (director, performer); Pose, Locomotion
+(position and speed while an action moves the character), Gait.contacts (cleared while an action
+holds the legs: the mocap's stance feet are not the feet shown) (performer).
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import esper
+import numpy as np
+
+from components.action import Action, ActionClips
+from components.character import Character
+from components.gesture import Gestures, GestureState
+from components.locomotion import Locomotion
+from components.pose import Pose
+from components.skeleton import Skeleton
+from components.splice import Gait
+from game.motion import actions as ac
+from game.motion import contact as ct
+from game.motion import quat
+from game.motion import splice as sp
+from systems.gesture import GestureSystem, GestureView
+
+CUES_KEY = "actions:cues"           # GestureState entry of the cues both action gestures share
+RAW_JOINTS = (9, 10, 13, 14)        # sensor joints: left and right hip, left and right foot (game.sensor.frame)
+
+
+@lru_cache(maxsize=64)
+def _joints(char: Character, sk: Skeleton) -> tuple[np.ndarray, int]:
+    """The puppet rows an ActionFrame reads: feet, knees, hips (left, right), then the spine top."""
+    rows = np.array([*char.feet.tolist(), *char.knees.tolist(), *char.hips.tolist()])
+    return rows, ct.spine_top(sk.parents, sk.offsets)
+
+
+def action_frame(view: GestureView) -> ac.ActionFrame | None:
+    """This tick's ActionFrame of a character (None without a sensor frame)."""
+    frame = view.sensor.frame
+    if frame is None:
+        return None
+    rows, top = _joints(esper.component_for_entity(view.entity, Character),
+                        esper.component_for_entity(view.entity, Skeleton))
+    pos = view.puppet.positions
+    legs = pos[rows].reshape(3, 2, 3)
+    p = frame.positions
+    raw = np.array([0.5 * (p[RAW_JOINTS[0], 1] + p[RAW_JOINTS[1], 1]), p[RAW_JOINTS[2], 1], p[RAW_JOINTS[3], 1]])
+    c = view.contact
+    return ac.ActionFrame(view.t, np.asarray(c.in_contact, dtype=bool), np.asarray(c.height, dtype=float),
+                          float(view.puppet.airborne), legs[0], legs[1], legs[2], pos[0], pos[top], raw,
+                          float(view.puppet.ratio))
+
+
+def shared_cues(view: GestureView, settings: ac.ActionSettings, gate: float) -> tuple:
+    """This fresh frame's action decision points (game.motion.actions.cues_update), measured once
+    per frame for every action gesture of the character (kept in GestureState under CUES_KEY)."""
+    states = esper.component_for_entity(view.entity, GestureState).states
+    t, cues, dps = states.get(CUES_KEY, (math.nan, ac.ActionCues(), ()))
+    if t == view.puppet.t:
+        return dps
+    frame = action_frame(view)
+    if frame is None:
+        return ()
+    cues, dps = ac.cues_update(cues, frame, settings, gate)
+    states[CUES_KEY] = (view.puppet.t, cues, dps)
+    return dps
+
+
+class ActionGesture(GestureSystem):
+    """A gesture that asks for an action when its fitted model says the user performs it.
+
+    kind:   which decision points and model it uses (game.motion.actions.KINDS)
+    action: the action it asks for (a name in the clip set's clips.json)
+    Its state (GestureState under its name): {"dps": this frame's decision points (kept for
+    fitting: game.recogniser), "last": when it last asked}.
+    """
+
+    kind = ""
+    action = ""
+
+    def __init__(self, clock=None, settings: ac.ActionSettings | None = None, gate: float | None = None) -> None:
+        super().__init__(clock)
+        self.settings = settings or ac.ActionSettings()
+        self.gate = ct.ContactSettings().flight_height if gate is None else float(gate)
+
+    def configure(self, config) -> None:
+        """Take the simulation's settings: [settings.actions] and the contacts' flight height."""
+        self.settings = config.actions
+        self.gate = config.contact.flight_height
+
+    def update(self, view: GestureView) -> None:
+        if not view.fresh:
+            return
+        mine = tuple(d for d in shared_cues(view, self.settings, self.gate) if d[0] == self.kind)
+        st = self.state(view) or {"dps": (), "last": -math.inf}
+        st["dps"] = mine
+        models = ac.models_of(self.settings) if mine else None
+        if models is not None and self.kind in models and view.t - st["last"] >= self.settings.refractory:
+            model = models[self.kind]
+            p = model.probability(np.array([d[4] for d in mine]))
+            hit = np.flatnonzero(p >= model.threshold)
+            if len(hit):
+                d = mine[int(hit[0])]
+                self.ask(view, d, float(p[hit[0]]))
+                st["last"] = view.t
+        self.set_state(view, st)
+
+    def ask(self, view: GestureView, dp: tuple, p: float) -> None:
+        self.act(view, self.action, since=float(dp[5]), p=round(p, 4))
+
+
+class JumpGesture(ActionGesture):
+    """The user jumps (both feet off the ground together, with flight): the character jumps."""
+
+    name = "jump"
+    kind = "jump"
+    action = "jump"
+
+
+class KickGesture(ActionGesture):
+    """The user kicks (a foot thrown forward and up while the other carries): the character kicks
+    with the same leg."""
+
+    name = "kick"
+    kind = "kick"
+    action = "kick"
+
+    def ask(self, view: GestureView, dp: tuple, p: float) -> None:
+        self.act(view, self.action, foot=ac.FOOT_NAMES[dp[1]], since=float(dp[5]), p=round(p, 4))
+
+
+# -------------------------------------------------------------------------------------------------
+# Playing them
+
+QUIET_BEFORE = ac.JUMP_BEFORE     # s before an action's episode began from which a locomotion start is its own
+
+
+def find_clip(clips: dict, name: str, foot: str = ""):
+    """The ActionClip of an action for a foot: that foot's, else the action's own (one without a
+    foot, or the one its clips.json declares), else None (the character has no such action)."""
+    if (name, foot) in clips:
+        return clips[(name, foot)]
+    if (name, "") in clips:
+        return clips[(name, "")]
+    return next((c for (n, f), c in clips.items() if n == name and f == getattr(c, "foot", f)), None)
+
+
+def start_action(action: Action, clip, gesture: str, foot: str, t: float, since: float, heading: float) -> None:
+    """Action starts playing `clip` at simulation time t (what it played before, if anything, is
+    crossfaded from: ActionPerformer)."""
+    action.prior = (action.clip, action.t, action.weight, action.heading) if action.playing else None
+    action.name, action.clip, action.foot, action.gesture = clip.name, clip, clip.foot or foot, gesture
+    action.t, action.started, action.ramp, action.ramp_s, action.fading = 0.0, t, 0.0, 0.0, False
+    action.held_s, action.last_rows = 0.0, None
+    action.heading = heading
+    action.quiet_from = min(since, t) - QUIET_BEFORE if math.isfinite(since) else t - QUIET_BEFORE
+    action.quiet_to = math.inf
+    action.last, action.last_t, action.last_foot = clip.name, t, clip.foot
+    action.counts[clip.name] = action.counts.get(clip.name, 0) + 1
+    action.started_now = True
+
+
+class ActionDirector(esper.Processor):
+    """Takes this tick's action requests (module docstring)."""
+
+    stage = "action"
+
+    def __init__(self, clock=None) -> None:
+        from game.clock import Clock
+
+        self.clock = clock or Clock()
+
+    def process(self, dt: float) -> None:  # noqa: ARG002 (esper's signature)
+        for _ent, (gestures, action, clips, loc) in esper.get_components(Gestures, Action, ActionClips, Locomotion):
+            action.started_now = False
+            for ev in gestures.events:
+                if ev.kind != "action":
+                    continue
+                clip = find_clip(clips.clips, str(ev.data.get("action", "")), str(ev.data.get("foot", "") or ""))
+                if clip is None or (action.playing and not action.clip.interruptible):
+                    continue
+                start_action(action, clip, ev.name, str(ev.data.get("foot", "") or ""), self.clock.t,
+                             float(ev.data.get("since", math.nan)), loc.heading)
+
+
+def _body_rows(char: Character, body: str) -> np.ndarray:
+    """The joints (root first) an action of this body part poses: all, or the lower body."""
+    n = len(char.lower_body)
+    mask = np.ones(n, dtype=bool) if body == "whole" else np.asarray(char.lower_body, dtype=bool).copy()
+    mask[0] = True
+    return np.flatnonzero(mask)
+
+
+def clip_rows(clip, t: float, rows: np.ndarray, heading: float) -> tuple[np.ndarray, np.ndarray]:
+    """(rows (R, 4), root track (3,)) of a clip at time t: the posed joints' locals, the root's world
+    rotation (the clip's start frame turned onto `heading`) first."""
+    rot, root = clip.sample(t)
+    out = rot[rows]
+    out[0] = quat.mul(quat.from_yaw(heading), rot[0])
+    return out, root
+
+
+class ActionPerformer(esper.Processor):
+    """Plays the action under way over the pose (module docstring)."""
+
+    stage = "perform"
+
+    def __init__(self, splice, level=None, radius: float = 0.25) -> None:
+        self.settings = splice            # SpliceSettings: the transitions' bounds (walking's)
+        self.level = level
+        self.radius = radius
+
+    def process(self, dt: float) -> None:
+        for ent, (action, pose, loc, char) in esper.get_components(Action, Pose, Locomotion, Character):
+            action.under = action.pose = action.rows = action.reference = None     # (kept for the tick they were made)
+            if action.playing:
+                self.update(action, pose, loc, char, dt)
+                if action.weight > 0.0:
+                    gait = esper.try_component(ent, Gait)
+                    if gait is not None:
+                        gait.contacts = np.zeros(2, dtype=bool)
+            action.previous_position = np.array(loc.position, dtype=float)
+
+    def update(self, action: Action, pose: Pose, loc: Locomotion, char: Character, dt: float) -> None:
+        s = self.settings
+        clip = action.clip
+        rows = _body_rows(char, clip.body)
+        t_prev = action.t
+        if not action.started_now:
+            action.t = min(action.t + dt, clip.duration)
+        pipe = np.array(pose.rotations, dtype=float)[rows]            # the pipeline's pose (root: world)
+        prior = action.prior
+        if prior is not None:                                          # crossfading from the action it replaced
+            pclip, pt, pw, ph = prior
+            prow = _body_rows(char, pclip.body)
+            pt = min(pt + dt, pclip.duration)
+            action.prior = (pclip, pt, pw, ph)
+            under, _ = clip_rows(pclip, pt, prow, ph)
+            shared = np.isin(rows, prow)
+            pipe[shared] = quat.slerp(pipe[shared], under[np.isin(prow, rows)], pw)
+        target, root = clip_rows(clip, action.t, rows, action.heading)
+        if action.ramp_s == 0.0:                                        # the blend in is timed on its first pose
+            action.ramp_s = sp.transition_time(pipe, target, clip.reference[rows], s.transition_s, s.transition_max_s)
+        if not action.fading:
+            left = clip.duration - action.t
+            end, _ = clip_rows(clip, clip.duration, rows, action.heading)
+            out_s = sp.transition_time(end, pipe, clip.reference[rows], s.transition_s, s.transition_max_s)
+            if left <= out_s + 1e-9 and action.ramp >= 1.0:
+                action.fading, action.ramp_s = True, out_s
+        w_prev = action.weight
+        action.ramp = sp.transition_ramp(action.ramp, not action.fading, dt, max(action.ramp_s, s.transition_s))
+        w = float(sp.smoothstep(action.ramp))
+        last = action.last_rows
+        if s.transition_governor and last is not None and w != w_prev and len(last[0]) == len(rows):
+            w = self._governed(action, w_prev, w, last, pipe, target, clip.reference[rows], dt)
+        action.weight = w
+        out = quat.slerp(pipe, target, w)
+        rot = np.array(pose.rotations, dtype=float)
+        action.under, action.pose, action.rows, action.reference = rot.copy(), rot.copy(), rows, clip.reference
+        action.under[rows], action.pose[rows] = pipe, target
+        rot[rows] = out
+        pose.rotations = rot
+        self._move(action, pose, loc, clip, t_prev, root, w, dt)
+        action.last_rows = (pipe, target, out)
+        if prior is not None and action.ramp >= 1.0:
+            action.prior = None
+        if action.fading and action.ramp <= 0.0:
+            action.name, action.clip, action.foot, action.weight = "", None, "", 0.0
+            action.quiet_to = action.started + action.t
+            action.prior, action.last_rows = None, None
+
+    def _governed(self, action: Action, w_prev: float, w: float, last: tuple, pipe: np.ndarray, target: np.ndarray,
+                  reference: np.ndarray, dt: float) -> float:
+        """The blend's weight held back where it would turn a joint faster than the clip's own 99th
+        percentile and both sources' own speeds (sp.governed_weight; the ramp then goes on from the
+        weight shown), for at most SpliceSettings.transition_hold_s in all."""
+        held = action.held_s
+        if held >= self.settings.transition_hold_s:
+            return w
+        step = max(dt, 1e-9)
+        bound = np.maximum.reduce([reference, quat.angle_between(last[0], pipe) / step,
+                                   quat.angle_between(last[1], target) / step])
+        g = sp.governed_weight(w_prev, w, last[2], pipe, target, bound, dt)
+        if g != w:
+            action.held_s = held + dt * (1.0 - (g - w_prev) / (w - w_prev))
+            action.ramp = sp.smoothstep_inverse(g)
+        return g
+
+    def _move(self, action: Action, pose: Pose, loc: Locomotion, clip, t_prev: float, root: np.ndarray, w: float,
+              dt: float) -> None:
+        """The clip's root motion this tick, weighted, turned onto the action's heading and moved
+        through the level; the root placed over the character's ground point at the clip's height."""
+        _, before = clip.sample(t_prev)
+        d = (root - before) if not action.started_now else np.zeros(3)
+        disp = w * quat.rotate(quat.from_yaw(action.heading), d * np.array([1.0, 0.0, 1.0]))
+        start = np.array(loc.position, dtype=float)
+        if self.level is not None:
+            new, hit, _ = self.level.move(start, disp, self.radius)
+            loc.collided = bool(loc.collided or hit)
+        else:
+            new = start + disp
+        loc.position = np.asarray(new, dtype=float)
+        prev = action.previous_position
+        if prev is not None and np.any(disp != 0.0):
+            loc.speed = float(math.hypot(loc.position[0] - prev[0], loc.position[2] - prev[2]) / max(dt, 1e-9))
+        placed = np.array([loc.position[0], root[1], loc.position[2]])
+        pose.root_position = np.asarray(pose.root_position, dtype=float) + w * (placed - np.asarray(pose.root_position))
