@@ -12,7 +12,8 @@ Pieces, each usable alone:
 - `motion_intervals`: spans in which the character moves forward (speed > MOVING_SPEED), each
   labelled with the gesture that drove it (split where the gesture changes). They come from the
   character's actual motion as the pipeline produced it (splice transition and locomotion
-  spring included), not from a separate classifier.
+  spring included), not from a separate classifier. The ticks an action plays (a jump's own root
+  motion: docs/actions.md) are not forward motion by a gesture: the actions played are listed apart.
 - `first_lift` / `last_landing`: reference times of the user's first foot lift and last landing,
   from the raw sensor joints, independent of the recogniser (docs/evaluation.md defines them).
 - `label_kinder_gator`, `evaluate`, `action_rows`, `format_text`, `format_markdown`: labelled
@@ -78,6 +79,17 @@ class Landing:
     t: float
 
 
+@dataclass(frozen=True)
+class Played:
+    """An action the character played: its name, when it started (s), its foot ("" none) and the
+    gesture that asked for it."""
+
+    action: str
+    t: float
+    foot: str = ""
+    gesture: str = ""
+
+
 @dataclass(frozen=True, eq=False)
 class Trace:
     """Per-tick record of one run: arrays over ticks (N,)."""
@@ -102,13 +114,20 @@ class Analysis:
     trace: Trace | None = None
     first_lift: float = float("nan")      # reference times (first_lift / last_landing)
     last_landing: float = float("nan")
+    events: tuple = ()                     # (t, gesture, kind) of every gesture event
+    actions: tuple[Played, ...] = ()       # the actions the character played
 
     @property
     def navigated(self) -> bool:
         return bool(self.intervals)
 
+    def played(self, action: str) -> tuple[Played, ...]:
+        """The times the character played `action`."""
+        return tuple(p for p in self.actions if p.action == action)
+
     def to_json(self, with_file: bool = False) -> dict:
-        """The JSON object of the issue: frames, duration_s, landings, intervals, mean_target_speed_mps."""
+        """The JSON object of `wipnav analyze --json`: frames, duration_s, landings, intervals,
+        mean_target_speed_mps, events (every gesture event: gesture, kind, t)."""
         out: dict[str, Any] = {"file": self.file} if with_file else {}
         out.update({
             "frames": int(self.frames),
@@ -117,6 +136,7 @@ class Analysis:
             "intervals": [{"gesture": i.gesture, "start": round(float(i.start), 4), "end": round(float(i.end), 4)}
                           for i in self.intervals],
             "mean_target_speed_mps": round(float(self.mean_target_speed_mps), 4),
+            "events": [{"gesture": g, "kind": k, "t": round(float(t), 4)} for t, g, k in self.events],
         })
         return out
 
@@ -150,36 +170,45 @@ def motion_intervals(t: np.ndarray, speed: np.ndarray, gesture: Sequence[str],
 
 
 def analyze_sequence(seq: FrameSequence, name: str = "recording", config: SimConfig | None = None, *,
-                     keep_trace: bool = False, on_tick: Callable[[Any], None] | None = None) -> Analysis:
+                     keep_trace: bool = False, on_tick: Callable[[Any], None] | None = None,
+                     gestures: Sequence[str] = ()) -> Analysis:
     """Run the whole pipeline (a headless Simulation) over a recording held in memory.
 
     on_tick(sim) is called after every tick (for tests and traces that need more than the Trace).
+    gestures: more gesture systems by name or MODULE:CLASS (game.gestures), besides those the
+    config runs.
     """
+    from components.action import Action
     from components.contact import Contact
     from components.gesture import Gestures
     from components.locomotion import Locomotion
     from components.navigation import Navigation
     from game.sensor.formats import duration
+    from game.gestures import load_gestures
     from game.sensor.replay import ReplaySource
     from game.simulation import Simulation
 
     config = config or SimConfig()
+    plugins = load_gestures(gestures, config.actions.gestures)
     source = ReplaySource(seq, name=f"replay:{name}")
-    ts, speed, target, gest, events, lands = [], [], [], [], [], []
+    ts, speed, target, gest, events, lands, acting, played = [], [], [], [], [], [], [], []
     length = duration(seq)
-    with Simulation(source, config=config) as sim:
+    with Simulation(source, config=config, gestures=plugins) as sim:
         ent = sim.entities[0]
         loc, nav = sim.get(Locomotion, ent), sim.get(Navigation, ent)
-        contact, gestures = sim.get(Contact, ent), sim.get(Gestures, ent)
+        contact, gestures_c, action = sim.get(Contact, ent), sim.get(Gestures, ent), sim.get(Action, ent)
 
         def record(s: Simulation) -> None:
             ts.append(s.t)
             speed.append(loc.speed)
             target.append(nav.target_speed if nav.active else 0.0)
             gest.append(nav.gesture)
+            acting.append(action.weight > 0.0)
+            if action.started_now:
+                played.append(Played(action.name, s.t, action.foot, action.gesture))
             if contact.landed.any():
                 lands.extend(Landing(("left", "right")[f], contact.t) for f in np.flatnonzero(contact.landed))
-            for ev in gestures.events:
+            for ev in gestures_c.events:
                 events.append((ev.t, ev.name, ev.kind, dict(ev.data)))
             if on_tick is not None:
                 on_tick(s)
@@ -190,20 +219,25 @@ def analyze_sequence(seq: FrameSequence, name: str = "recording", config: SimCon
     within = t <= length + 1e-9             # the recording's span (the last tick may pass its end)
     t, sp, target = t[within], sp[within], np.array(target)[within]
     gest = [g for g, w in zip(gest, within, strict=True) if w]
-    intervals = motion_intervals(t, sp, gest)
-    moving = sp > MOVING_SPEED
+    # an action's own root motion (a jump forward) is not forward motion by a locomotion gesture
+    by_gesture = np.where(np.array(acting, dtype=bool)[within], 0.0, sp)
+    intervals = motion_intervals(t, by_gesture, gest)
+    moving = by_gesture > MOVING_SPEED
     mean_target = float(np.mean(target[moving])) if moving.any() else 0.0
     trace = Trace(t, sp, target, tuple(gest), tuple(events)) if keep_trace else None
     return Analysis(name, len(seq), length, tuple(lands), intervals, mean_target, trace,
-                    first_lift(seq), last_landing(seq))
+                    first_lift(seq), last_landing(seq),
+                    tuple((e[0], e[1], e[2]) for e in events if e[0] <= length + 1e-9),
+                    tuple(p for p in played if p.t <= length + 1e-9))
 
 
 def analyze_file(path: str | Path, config: SimConfig | None = None, format: str | None = None,  # noqa: A002
-                 keep_trace: bool = False) -> Analysis:
+                 keep_trace: bool = False, gestures: Sequence[str] = ()) -> Analysis:
     """Read a recording (any known format; `format` forces one) and analyze it."""
     from game.sensor.formats import read_recording
 
-    return analyze_sequence(read_recording(path, format=format), str(path), config, keep_trace=keep_trace)
+    return analyze_sequence(read_recording(path, format=format), str(path), config, keep_trace=keep_trace,
+                            gestures=gestures)
 
 
 # --------------------------------------------------------------------------------------------
@@ -308,6 +342,13 @@ MSR_JOGGING = "msr-a16-jogging"
 CATEGORIES = {"walking": WALKING_ACTIONS, "msr-jog": (MSR_JOGGING,), "still": STILL_ACTIONS, "hard": HARD_ACTIONS,
               "wide-still": WIDE_STILL_ACTIONS, "wide-legs": WIDE_LEG_ACTIONS}
 POSITIVE = ("walking", "msr-jog")           # the categories in which the character should move
+# The recordings of a jump or a kick (the action gestures' positives, docs/actions.md), and of
+# actions that do one in another way (left out of its labels): jumping jacks are jumps, MSR's
+# side kick a kick to the side
+JUMP_ACTIONS = ("Jump", "Jump-as-high-as-you-can")
+KICK_ACTIONS = ("Kick-a-ball", "Kick-a-ball-as-far-as-you-can", "Kick-a-ball-with-the-other-leg",
+                "Kick-a-ball-as-far-as-you-can-with-the-other-leg", "msr-a14-forward-kick")
+ACTION_LEFT_OUT = {"jump": ("Do-two-jumping-jacks",), "kick": ("msr-a15-side-kick",)}
 NEGATIVE = ("still", "hard", "wide-still", "wide-legs", "msr-other")     # ... and those in which it must not
 # the issue's targets (docs/evaluation.md)
 TARGET_DETECTION = 0.98
@@ -319,6 +360,11 @@ TARGET_WIDE_LEGS_FALSE = 0.05
 TARGET_FALSE_START_S = 0.5
 TARGET_MSR_DETECTION = 0.80
 TARGET_MSR_FALSE = 0.02
+# issue 22's (docs/actions.md)
+TARGET_JUMP = 0.90              # Jump / Jump-as-high recordings with a jump action
+TARGET_KICK = 0.80              # Kick-a-ball recordings with a kick action
+TARGET_KICK_LEG = 0.80          # ... with the leg the file name says, of those whose name says one
+TARGET_ACTION_WALKS = 0.05      # jump and kick recordings that also walk
 
 _KG_NAME = re.compile(r"^POSE-(?P<participant>p\d+)_(?P<take>\d+)-(?P<action>.+)-(?P<stamp>\d+)\.csv$", re.I)
 _MSR_NAME = re.compile(r"^a(?P<action>\d\d)_s(?P<subject>\d\d)_e(?P<take>\d\d)_skeleton3D\.txt$", re.I)
@@ -354,6 +400,20 @@ def category(action: str) -> str:
         if action in actions:
             return name
     return "msr-other" if action.startswith("msr-") else "other"
+
+
+def performed_action(action: str) -> str | None:
+    """"jump" or "kick" for a recording of that action (JUMP_ACTIONS, KICK_ACTIONS), else None."""
+    return "jump" if action in JUMP_ACTIONS else "kick" if action in KICK_ACTIONS else None
+
+
+def kicking_foot(action: str) -> str | None:
+    """The leg a Kinder-Gator kick recording's name says: "with the other leg" is the left (the dev
+    participants are right-handed: the dataset's README), the others the right; None where the name
+    does not say (MSR's forward kick) or it is no kick."""
+    if action not in KICK_ACTIONS or action.startswith("msr-"):
+        return None
+    return "left" if action.endswith("with-the-other-leg") else "right"
 
 
 @dataclass(frozen=True, eq=False)
@@ -398,6 +458,26 @@ class Outcome:
         return float(max((i.end - i.start for i in self.analysis.intervals), default=0.0))
 
     @property
+    def performed(self) -> str | None:
+        """"jump" or "kick" for a recording of that action (performed_action), else None."""
+        return performed_action(self.action)
+
+    @property
+    def acted(self) -> bool:
+        """The character played any action."""
+        return bool(self.analysis.actions)
+
+    def did(self, action: str) -> bool:
+        """The character played `action`."""
+        return bool(self.analysis.played(action))
+
+    @property
+    def kick_foot(self) -> str | None:
+        """The foot of the character's first kick, or None."""
+        kicks = self.analysis.played("kick")
+        return kicks[0].foot if kicks else None
+
+    @property
     def run_fraction(self) -> float:
         """Fraction of the moving time driven by run_in_place."""
         total = self.moving_s
@@ -405,9 +485,9 @@ class Outcome:
         return run / total if total > 0 else float("nan")
 
 
-def _analyze_job(job: tuple[str, dict]) -> Analysis:
-    path, table = job
-    return analyze_file(path, config_for(table))
+def _analyze_job(job: tuple) -> Analysis:
+    path, table, *more = job
+    return analyze_file(path, config_for(table), gestures=more[0] if more else ())
 
 
 def run_jobs(fn: Callable[[Any], Any], work: Sequence[Any], jobs: int = 1,
@@ -437,17 +517,24 @@ def run_jobs(fn: Callable[[Any], Any], work: Sequence[Any], jobs: int = 1,
 def evaluate(paths: Iterable[str | Path], mode: str | dict = "adaptive", jobs: int = 1,
              labeller: Callable[[str | Path], tuple[str, str] | None] = label_recording,
              verifiers: dict[str, str] | None = None,
-             progress: Callable[[int, int], None] | None = None) -> list[Outcome]:
+             progress: Callable[[int, int], None] | None = None, action_models: dict[str, str] | None = None,
+             gestures: Sequence[str] = ()) -> list[Outcome]:
     """Analyze every labelled recording (files the labeller does not recognise are skipped), in
     input order. verifiers: {participant: verifier file}: each participant's recordings run with
-    their own (walk.verifier), e.g. one fitted without them (cross-validation)."""
+    their own (walk.verifier), e.g. one fitted without them (cross-validation); action_models the
+    same for the jump and kick models (actions.model). gestures: more gesture systems by name or
+    MODULE:CLASS (game.gestures)."""
     labelled = [(str(p), lab) for p in paths if (lab := labeller(p)) is not None]
     table = MODES[mode] if isinstance(mode, str) else mode
+    specs = tuple(gestures)
 
-    def job(path: str, participant: str) -> tuple[str, dict]:
-        if verifiers is None:
-            return path, table
-        return path, _merge(table, {"walk": {"verifier": str(verifiers[participant])}})
+    def job(path: str, participant: str) -> tuple[str, dict, tuple]:
+        own = table
+        if verifiers is not None:
+            own = _merge(own, {"walk": {"verifier": str(verifiers[participant])}})
+        if action_models is not None:
+            own = _merge(own, {"actions": {"model": str(action_models[participant])}})
+        return path, own, specs
 
     analyses = run_jobs(_analyze_job, [job(p, lab[0]) for p, lab in labelled], jobs, progress)
     return [Outcome(p, lab[0], lab[1], category(lab[1]), a) for (p, lab), a in zip(labelled, analyses, strict=True)]
@@ -474,6 +561,7 @@ class ActionRow:
     mean_speed: float
     run_fraction: float
     participants: tuple[str, ...] = field(default=())
+    acted: dict = field(default_factory=dict)     # {action: recordings in which the character played it}
 
     @property
     def rate(self) -> float:
@@ -503,7 +591,9 @@ def action_rows(outcomes: Sequence[Outcome]) -> list[ActionRow]:
             stop_median=_nanmedian([o.stop_latency for o in moved]),
             mean_speed=float(np.mean([o.analysis.mean_target_speed_mps for o in moved])) if moved else float("nan"),
             run_fraction=_nanmedian([o.run_fraction for o in moved]),
-            participants=tuple(sorted(o.participant for o in moved))))
+            participants=tuple(sorted(o.participant for o in moved)),
+            acted={k: n for k in sorted({p.action for o in group for p in o.analysis.actions})
+                   if (n := sum(o.did(k) for o in group))}))
     return rows
 
 
@@ -543,6 +633,16 @@ class Summary:
     faster: int                              # participant-gait pairs where "as fast as you can" asked for more
     pairs: int
     faster_participants: tuple[str, ...]     # participants for whom it did in every gait
+    # the action gestures' (docs/actions.md)
+    jumps: Count = Count(0, 0)               # Kinder-Gator Jump / Jump-as-high recordings with a jump
+    kicks: Count = Count(0, 0)               # Kinder-Gator Kick-a-ball recordings with a kick
+    kick_leg: Count = Count(0, 0)            # ... of those kicked whose name says the leg: with that leg
+    walking_acted: Count = Count(0, 0)       # walking / running / jogging in place with any action
+    still_acted: Count = Count(0, 0)         # no-motion (Kinder-Gator's, the wide set's) with any action
+    action_walked: Count = Count(0, 0)       # Kinder-Gator jump and kick recordings that also walk
+    msr_kicks: Count = Count(0, 0)           # MSR forward kicks with a kick
+    other_acted: Count = Count(0, 0)         # every other negative with any action (jumping jacks aside)
+    jacks_jumped: Count = Count(0, 0)        # jumping jacks with a jump (they are jumps)
 
     @property
     def participants(self) -> int:
@@ -575,7 +675,27 @@ def summarize(outcomes: Sequence[Outcome]) -> Summary:
     negatives = [o for o in outcomes if o.category in NEGATIVE]
     per = {p: Count(sum(o.navigated for o in walking if o.participant == p),
                     sum(1 for o in walking if o.participant == p)) for p in sorted({o.participant for o in walking})}
+    kg_acts = [o for o in outcomes if o.performed and not o.action.startswith("msr-")]
+    kg_kicks = [o for o in kg_acts if o.performed == "kick"]
+    said = [o for o in kg_kicks if o.did("kick") and kicking_foot(o.action)]
+    left_out = {a for v in ACTION_LEFT_OUT.values() for a in v}
+    others = [o for o in negatives if not o.performed and o.action not in left_out and o.category not in
+              ("still", "wide-still")]
     return Summary(
+        jumps=Count(sum(o.did("jump") for o in kg_acts if o.performed == "jump"),
+                    sum(o.performed == "jump" for o in kg_acts)),
+        kicks=Count(sum(o.did("kick") for o in kg_kicks), len(kg_kicks)),
+        kick_leg=Count(sum(o.kick_foot == kicking_foot(o.action) for o in said), len(said)),
+        walking_acted=Count(sum(o.acted for o in outcomes if o.category in POSITIVE),
+                            sum(o.category in POSITIVE for o in outcomes)),
+        still_acted=Count(sum(o.acted for o in outcomes if o.category in ("still", "wide-still")),
+                          sum(o.category in ("still", "wide-still") for o in outcomes)),
+        action_walked=Count(sum(o.navigated for o in kg_acts), len(kg_acts)),
+        msr_kicks=Count(sum(o.did("kick") for o in outcomes if o.action == "msr-a14-forward-kick"),
+                        sum(o.action == "msr-a14-forward-kick" for o in outcomes)),
+        other_acted=Count(sum(o.acted for o in others), len(others)),
+        jacks_jumped=Count(sum(o.did("jump") for o in outcomes if o.action == "Do-two-jumping-jacks"),
+                           sum(o.action == "Do-two-jumping-jacks" for o in outcomes)),
         detected=_count(outcomes, "walking"), per_participant=per, msr_detected=_count(outcomes, "msr-jog"),
         still=_count(outcomes, "still"), hard=_count(outcomes, "hard"), wide_still=_count(outcomes, "wide-still"),
         wide_legs=_count(outcomes, "wide-legs"), msr_other=_count(outcomes, "msr-other"),
@@ -614,7 +734,7 @@ _KIND = {"walking": "walk", "msr-jog": "jog (MSR)", "still": "no motion", "hard"
 def action_table(outcomes: Sequence[Outcome], markdown: bool = False) -> str:
     """The per-action table (detection rate / false starts, latencies, mean speed)."""
     headers = ["action", "kind", "navigated", "start latency s (median / max)", "stop latency s",
-               "mean target speed m/s", "run share"]
+               "mean target speed m/s", "run share", "actions played"]
     rows = []
     for r in action_rows(outcomes):
         nav = f"{r.navigated}/{r.n}"
@@ -624,8 +744,9 @@ def action_table(outcomes: Sequence[Outcome], markdown: bool = False) -> str:
         elif r.navigated:
             nav += " (" + ", ".join(r.participants) + ")"
         lat = f"{_f(r.latency_median)} / {_f(r.latency_max)}" if positive else "-"
+        acted = ", ".join(f"{k} {n}/{r.n}" for k, n in r.acted.items()) or "-"
         rows.append([r.action, _KIND[r.category], nav, lat, _f(r.stop_median) if positive else "-", _f(r.mean_speed),
-                     _f(r.run_fraction, ".0%") if positive else "-"])
+                     _f(r.run_fraction, ".0%") if positive else "-", acted])
     return table(headers, rows, markdown)
 
 
@@ -661,12 +782,34 @@ def target_rows(s: Summary) -> list[tuple[str, str, str, bool]]:
         rows.append(("faster stepping asks for more speed", f"{len(s.faster_participants)} of {s.participants} "
                      f"participants ({s.faster}/{s.pairs} participant-gait pairs)", "every participant",
                      len(s.faster_participants) == s.participants))
+    return rows + action_target_rows(s)
+
+
+def action_target_rows(s: Summary) -> list[tuple[str, str, str, bool]]:
+    """(measure, measured, target, met) of issue 22's action targets the outcomes have recordings for
+    (docs/actions.md); the rows without a target ("-") are reported as measured."""
+    rows: list[tuple[str, str, str, bool]] = []
+    for name, c, limit in (("Jump recordings with a jump action", s.jumps, TARGET_JUMP),
+                           ("Kick-a-ball recordings with a kick action", s.kicks, TARGET_KICK),
+                           ("... kicked with the leg the name says", s.kick_leg, TARGET_KICK_LEG)):
+        if c.n:
+            rows.append((name, str(c), f">= {100 * limit:.0f}%", c.rate >= limit - 1e-12))
+    for name, c, limit in (("walking/running in place with any action", s.walking_acted, 0.0),
+                           ("no-motion recordings with any action", s.still_acted, 0.0),
+                           ("jump or kick recordings that also walk", s.action_walked, TARGET_ACTION_WALKS)):
+        if c.n:
+            rows.append((name, str(c), "0" if limit == 0 else f"<= {100 * limit:.0f}%", c.rate <= limit + 1e-12))
+    for name, c in (("MSR forward kicks with a kick action", s.msr_kicks), ("jumping jacks with a jump action",
+                                                                              s.jacks_jumped),
+                    ("other actions (legs, arms, MSR) with any action", s.other_acted)):
+        if c.n:
+            rows.append((name, str(c), "-", True))
     return rows
 
 
 def summary_lines(s: Summary) -> list[str]:
     ok = lambda b: "yes" if b else "NO"   # noqa: E731
-    return [f"{m}: {v} (target {t}: {ok(met)})" for m, v, t, met in target_rows(s)]
+    return [f"{m}: {v} (target {t}: {ok(met)})" if t != "-" else f"{m}: {v}" for m, v, t, met in target_rows(s)]
 
 
 def speed_table(outcomes: Sequence[Outcome], markdown: bool = False) -> str:
@@ -694,6 +837,7 @@ def outcomes_json(outcomes: Sequence[Outcome]) -> list[dict]:
              "stop_latency_s": None if not np.isfinite(o.stop_latency) else round(o.stop_latency, 4),
              "first_lift_s": None if not np.isfinite(o.analysis.first_lift) else round(o.analysis.first_lift, 4),
              "last_landing_s": None if not np.isfinite(o.analysis.last_landing) else round(o.analysis.last_landing, 4),
+             "actions": [{"action": p.action, "t": round(p.t, 4), "foot": p.foot or None} for p in o.analysis.actions],
              **o.analysis.to_json()} for o in outcomes]
 
 

@@ -28,6 +28,26 @@ The procedure (`fit_verifier`), every step a fixed rule, nothing set by looking 
    minus the first lift), is kept.
 
 `cross_validate` refits it once per participant on everybody else's DPs.
+
+The same harvest keeps the action gestures' decision points (game.motion.actions: every frame of a
+flight, every frame of a swing), and `fit_actions` fits the jump and kick models from them by one
+fixed procedure per kind (docs/actions.md):
+
+1. *Labels*: in a recording of that action (analysis.performed_action: Kinder-Gator's Jump and
+   Jump-as-high-as-you-can; its Kick-a-ball recordings and MSR's forward kick) the largest episode
+   (the flight of the highest lift, the swing of the farthest reach) is the action: its DPs from
+   the first that reaches its size are positives, its earlier ones and the recording's other
+   episodes are left out; every DP of every other recording is a negative, but for those that do
+   the action in another way (ACTION_LEFT_OUT: jumping jacks are jumps, MSR's side kick a kick).
+2. *Envelope*: per ENVELOPE_UPPER / ENVELOPE_LOWER feature (game.motion.actions), Tukey's far-out
+   fence of the positives' values (q3 + ACTION_FENCE IQR above, q1 - ACTION_FENCE IQR below): a
+   DP beyond a fence is not the action. The positives are few (12 jumps, 29 kicks): a quantile of
+   them is their extreme, which a new person passes.
+3. *Model*: a logistic regression (C = LR_C, classes balanced) over the standardised transformed
+   vectors of the labelled DPs inside the envelope.
+4. *Threshold*: just above the highest probability of any negative DP, and at least MIN_THRESHOLD.
+
+`cross_validate_actions` refits both per participant.
 """
 
 from __future__ import annotations
@@ -40,6 +60,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from game import analysis as an
+from game.motion import actions as ac
 from game.motion import gesture as gs
 from game.motion import verifier as vf
 from typing import TYPE_CHECKING
@@ -61,6 +82,10 @@ LR_C = 0.3
 # boundary), however far below it every negative of the training data lies: input unlike any of
 # it (a synthetic performer's sway) is not walking by default
 MIN_THRESHOLD = 0.5
+# Tukey's far-out fence (3 IQR) of the positives' own values bounds the action models' envelopes;
+# the inner fence (1.5 IQR) was measured too: cross-validated by participant it detected 15 of the
+# 20 Kinder-Gator kicks against 17 (jumps 11/12 either way, no other difference)
+ACTION_FENCE = 3.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -78,6 +103,8 @@ class Harvest:
     kind: np.ndarray        # (N,) "lift" | "land"
     confirm: np.ndarray     # (N,) s (0 for "land")
     X: np.ndarray           # (N, F) raw DP vectors (verifier.FEATURE_NAMES)
+    # the action gestures' DPs per kind: (t, foot, episode, size, X) arrays (game.motion.actions)
+    actions: dict = dataclasses.field(default_factory=dict)
 
     def labels(self) -> np.ndarray:
         """(N,) 1 positive, 0 negative, -1 left out (module docstring, step 2)."""
@@ -89,30 +116,58 @@ class Harvest:
         hi = self.last_landing + REF_AFTER if np.isfinite(self.last_landing) else np.inf
         return np.where((self.t >= lo) & (self.t <= hi), 1, -1)
 
+    def action_labels(self, kind: str) -> np.ndarray:
+        """(N_kind,) 1 positive, 0 negative, -1 left out of the action DPs (module docstring, actions 1)."""
+        t, _, episode, size, _ = self.actions.get(kind, _NO_ACTION_DPS)
+        if an.performed_action(self.action) == kind:
+            if not len(t):
+                return np.zeros(0, dtype=int)
+            best = episode[int(np.argmax(size))]
+            mine = episode == best
+            first = int(np.flatnonzero(mine & (size >= size[mine].max() - 1e-12))[0])
+            return np.where(mine & (np.arange(len(t)) >= first), 1, -1)
+        if self.action in an.ACTION_LEFT_OUT.get(kind, ()):
+            return np.full(len(t), -1, dtype=int)
+        return np.zeros(len(t), dtype=int)
+
+
+_NO_ACTION_DPS = (np.zeros(0), np.zeros(0, dtype=int), np.zeros(0, dtype=int), np.zeros(0), np.zeros((0, 0)))
+
 
 def _harvest_job(job: tuple[str, dict]) -> Harvest:
     path, table = job
     rows: list[tuple] = []
+    acts: dict[str, list] = {k: [] for k in ac.KINDS}
 
     def collect(sim) -> None:
         from components.gesture import GestureState
 
-        w = sim.get(GestureState).states.get("walk_in_place")
+        states = sim.get(GestureState).states
+        w = states.get("walk_in_place")
         if w is not None:
             rows.extend((sim.t, kind, c, x) for kind, c, x, _ in w.dps)
+        for k in ac.KINDS:
+            st = states.get(k)
+            if st is not None and st["dps"]:
+                acts[k].extend((sim.t, *d) for d in st["dps"])      # (t, kind, foot, episode, size, X, start)
+                st["dps"] = ()          # (kept by the gesture for the tick it measured them)
 
-    config = an.config_for(table).with_overrides({"walk": {"start_rule": "verified", "verifier": gs.NO_VERIFIER}},
-                                                  "<harvest>")
+    config = an.config_for(table).with_overrides({"walk": {"start_rule": "verified", "verifier": gs.NO_VERIFIER},
+                                                  "actions": {"model": ac.NO_MODEL}}, "<harvest>")
     from game.sensor.formats import read_recording
 
     seq = read_recording(path)
     a = an.analyze_sequence(seq, path, config, on_tick=collect)
     participant, action = an.label_recording(path)
     F = len(vf.FEATURE_NAMES)
+    actions = {k: (np.array([d[0] for d in v], dtype=float), np.array([d[2] for d in v], dtype=int),
+                   np.array([d[3] for d in v], dtype=int), np.array([d[4] for d in v], dtype=float),
+                   np.array([d[5] for d in v], dtype=float).reshape(len(v), len(ac.FEATURES[k])))
+               for k, v in acts.items()}
     return Harvest(path, participant, action, an.category(action), a.first_lift, a.last_landing, a.duration_s,
                    np.array([r[0] for r in rows], dtype=float), np.array([r[1] for r in rows], dtype=str),
                    np.array([r[2] for r in rows], dtype=float),
-                   np.array([r[3] for r in rows], dtype=float).reshape(len(rows), F))
+                   np.array([r[3] for r in rows], dtype=float).reshape(len(rows), F), actions)
 
 
 def harvest(paths: Iterable[str | Path], mode: str | dict = "adaptive", jobs: int = 1,
@@ -230,4 +285,67 @@ def fit_verifier(harvests: Sequence[Harvest], command: str = "") -> vf.Verifier:
 def cross_validate(harvests: Sequence[Harvest]) -> dict[str, vf.Verifier]:
     """One verifier per participant, each fitted on every other participant's recordings."""
     return {p: fit_verifier([h for h in harvests if h.participant != p])
+            for p in sorted({h.participant for h in harvests})}
+
+
+# ------------------------------------------------------------------------------------ actions
+
+
+def _logistic(Z: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """(mean, scale, coef, intercept) of the balanced logistic regression (C = LR_C) of labels y on
+    the standardised rows of Z."""
+    from sklearn.linear_model import LogisticRegression
+
+    mean, scale = Z.mean(axis=0), Z.std(axis=0)
+    scale = np.where(scale > 1e-9, scale, 1.0)
+    lr = LogisticRegression(C=LR_C, class_weight="balanced", max_iter=5000)
+    lr.fit((Z - mean) / scale, y)
+    return mean, scale, lr.coef_[0].copy(), float(lr.intercept_[0])
+
+
+def _action_pool(harvests: Sequence[Harvest], kind: str) -> tuple[np.ndarray, np.ndarray]:
+    """(X, y) of one kind's DPs over the harvests (module docstring, actions 1)."""
+    n = len(ac.FEATURES[kind])
+    parts = [(h.actions[kind][4].reshape(-1, n), h.action_labels(kind)) for h in harvests if kind in h.actions]
+    if not parts:
+        return np.zeros((0, n)), np.zeros(0, dtype=int)
+    return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+
+
+def fit_action(harvests: Sequence[Harvest], kind: str, command: str = "") -> ac.ActionModel:
+    """One kind's model by the procedure of the module docstring (actions 2-4)."""
+    import sklearn
+
+    X, y = _action_pool(harvests, kind)
+    if not (y == 1).any() or not (y == 0).any():
+        raise ValueError(f"cannot fit the {kind} model: the recordings need {kind}s and other actions")
+    names = list(ac.FEATURES[kind])
+    q1, q3 = np.quantile(X[y == 1], 0.25, axis=0), np.quantile(X[y == 1], 0.75, axis=0)
+    fence = ACTION_FENCE * (q3 - q1)
+    envelope: dict[str, tuple[float | None, float | None]] = {}
+    for k in ac.ENVELOPE_UPPER[kind]:
+        envelope[k] = (None, float(q3[names.index(k)] + fence[names.index(k)]))
+    for k in ac.ENVELOPE_LOWER[kind]:
+        envelope[k] = (float(q1[names.index(k)] - fence[names.index(k)]), envelope.get(k, (None, None))[1])
+    zeros = np.zeros(len(names))
+    probe = ac.ActionModel(kind, ac.FEATURES[kind], zeros, np.ones(len(names)), zeros, 0.0, envelope, 1.0)
+    use = (y >= 0) & probe.inside(X)
+    mean, scale, coef, intercept = _logistic(ac.transform(kind, X[use]), y[use])
+    model = dataclasses.replace(probe, mean=mean, scale=scale, coef=coef, intercept=intercept)
+    threshold = min(max(float(model.probability(X[y == 0]).max()) + 1e-3, MIN_THRESHOLD), 1.0)
+    participants = sorted({h.participant for h in harvests})
+    fitted = {"command": command, "date": datetime.date.today().isoformat(), "recordings": len(harvests),
+              "participants": participants, "decision_points": int(len(y)), "positives": int((y == 1).sum()),
+              "negatives": int((y == 0).sum()), "scikit_learn": sklearn.__version__}
+    return dataclasses.replace(model, threshold=threshold, fitted=fitted)
+
+
+def fit_actions(harvests: Sequence[Harvest], command: str = "") -> dict[str, ac.ActionModel]:
+    """{kind: ActionModel} of every action kind (module docstring)."""
+    return {k: fit_action(harvests, k, command) for k in ac.KINDS}
+
+
+def cross_validate_actions(harvests: Sequence[Harvest]) -> dict[str, dict[str, ac.ActionModel]]:
+    """The action models per participant, each fitted on every other participant's recordings."""
+    return {p: fit_actions([h for h in harvests if h.participant != p])
             for p in sorted({h.participant for h in harvests})}

@@ -13,11 +13,14 @@ through the whole pipeline. Per action: how many recordings made the character m
 (detection for walking/running/jogging in place, false starts for the rest), the start latency
 from the first foot lift and the stop latency from the last landing (SPEC §4's reference events,
 taken from the raw foot joints), the mean target speed while moving, and the share of running.
-Then the recognition issue's targets, checked.
+Then the recognition issue's targets, checked, and the action gestures': the jump and kick
+recordings in which the character jumped or kicked (with the leg the file name says), and the
+walking, running and no-motion recordings in which it played any action (docs/actions.md).
 
---cv participant also scores each participant's recordings with a verifier fitted without them
-(the whole fitting procedure of `wipnav fit-recogniser` rerun per participant on everybody
-else's recordings) and reports those cross-validated figures next to the shipped verifier's.
+--cv participant also scores each participant's recordings with a verifier and jump and kick
+models fitted without them (the whole fitting procedure of `wipnav fit-recogniser` rerun per
+participant on everybody else's recordings) and reports those cross-validated figures next to the
+shipped files'.
 --mode both (default) does it for the adaptive recogniser and for the paper's rule (faithful
 contacts + start on the second landing: nothing in it is fitted, so it is measured once).
 
@@ -39,6 +42,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print per-recording results as JSON")
     parser.add_argument("--jobs", type=int, default=0, metavar="N",
                         help="worker processes (default: every core)")
+    add_gesture_argument(parser)
+
+
+def add_gesture_argument(parser: argparse.ArgumentParser) -> None:
+    """--gesture NAME|MODULE:CLASS, repeatable (game.gestures; `wipnav gestures` lists the names)."""
+    parser.add_argument("--gesture", action="append", default=[], metavar="NAME|MODULE:CLASS",
+                        help="also run this gesture system (repeatable): a name `wipnav gestures` lists, or a "
+                             "GestureSystem subclass as MODULE:CLASS")
+
+
+def checked_gestures(specs: list[str]) -> tuple[str, ...]:
+    """--gesture specs, each loaded once now: a bad one is its one-line error (exit 2) before any work."""
+    from game.config import SimConfig
+    from game.gestures import load_gestures
+
+    load_gestures(specs, SimConfig().actions.gestures)
+    return tuple(specs)
 
 
 def labelled_recordings(dirs: list[str]) -> list:
@@ -74,6 +94,7 @@ def run(args: argparse.Namespace) -> int:
     from game import analysis as an
     from game.commands._progress import progress_bar
 
+    gestures = checked_gestures(args.gesture)
     paths = labelled_recordings(args.dirs)
     modes = ("adaptive", "faithful") if args.mode == "both" else (args.mode,)
     jobs = jobs_of(args)
@@ -81,12 +102,13 @@ def run(args: argparse.Namespace) -> int:
     folds: dict = {}
     with progress_bar() as bar:
         for m in modes:
-            results[m] = an.evaluate(paths, m, jobs=jobs, progress=bar(f"{m}: recordings"))
+            results[m] = an.evaluate(paths, m, jobs=jobs, progress=bar(f"{m}: recordings"), gestures=gestures)
             if args.cv == "participant" and an.config_for(m).walk.start_rule == "verified":
-                results[f"{m}, cross-validated"], folds = cross_validated(paths, m, jobs, bar)
+                results[f"{m}, cross-validated"], folds = cross_validated(paths, m, jobs, bar, gestures)
         variants = {}
         if args.markdown and "adaptive" in modes:
-            variants = {name: an.evaluate(paths, table, jobs=jobs, progress=bar(f"{name}: recordings"))
+            variants = {name: an.evaluate(paths, table, jobs=jobs, progress=bar(f"{name}: recordings"),
+                                          gestures=gestures)
                         for name, table in an.LATENCY_VARIANTS.items()}
     if args.json:
         text = json.dumps({m: an.outcomes_json(o) for m, o in results.items()})
@@ -103,22 +125,27 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def cross_validated(paths: list, mode: str, jobs: int, bar) -> tuple[list, dict]:
-    """Each participant's recordings scored by a verifier fitted on everybody else's: the
-    outcomes, and {participant: that verifier}."""
+def cross_validated(paths: list, mode: str, jobs: int, bar, gestures: tuple[str, ...] = ()) -> tuple[list, dict]:
+    """Each participant's recordings scored by a verifier and jump and kick models fitted on
+    everybody else's: the outcomes, and {participant: that verifier}."""
     import tempfile
     from pathlib import Path
 
     from game import analysis as an
     from game import recogniser as rc
+    from game.motion import actions as ac
     from game.motion import verifier as vf
 
     harvests = rc.harvest(paths, mode, jobs=jobs, progress=bar(f"{mode}: decision points"))
     folds = rc.cross_validate(harvests)
+    action_folds = rc.cross_validate_actions(harvests)
     with tempfile.TemporaryDirectory(prefix="wipnav-cv-") as tmp:
-        files = {}
+        files, models = {}, {}
         for participant, v in folds.items():
             files[participant] = str(Path(tmp) / f"{participant}.json")
             vf.write_verifier(v, files[participant])
-        outcomes = an.evaluate(paths, mode, jobs=jobs, verifiers=files, progress=bar(f"{mode}: cross-validated"))
+            models[participant] = str(Path(tmp) / f"{participant}-actions.json")
+            ac.write_models(action_folds[participant], models[participant])
+        outcomes = an.evaluate(paths, mode, jobs=jobs, verifiers=files, action_models=models,
+                               progress=bar(f"{mode}: cross-validated"), gestures=gestures)
     return outcomes, folds
