@@ -60,7 +60,8 @@ AVOID_MAX_DEG = 90.0       # and at most this far either side of the target's
 METRIC_KEYS = ("reached_goal", "collisions", "skating_ratio", "skating_ratio_planted", "stance_drift_cm",
                "speed_rmse_mps", "speed_rmse_steady_mps", "upper_body_max_error_deg", "phase_error_frames",
                "phase_error_detected_frames", "seam_ratio", "transition_ratio", "start_latency_s",
-               "stop_latency_s", "path_length_m", "ticks", "wall_s")
+               "stop_latency_s", "path_length_m", "ticks", "wall_s", "actions", "action_seam_ratio")
+TABLE_METRICS = ("actions",)   # metrics that are tables {name: value}: [expect] gives one per name
 
 
 # ----------------------------------------------------------------------------------- the format
@@ -102,6 +103,7 @@ class Scenario:
     expect:          metric name -> a value it must equal, or (min, max) bounds (None: open)
     character:       "default", "default:CLIPS" or "bandai:CLIPS" (game.character.resolve_character),
                      the clip pattern absolute
+    gestures:        more gesture systems it runs, by name or MODULE:CLASS (game.gestures), checked
     """
 
     name: str
@@ -120,6 +122,7 @@ class Scenario:
     expect: dict[str, Any] = field(default_factory=dict)
     path: Path | None = None
     character: str = "default"
+    gestures: tuple[str, ...] = ()
 
     def open_source(self) -> SensorSource:
         """A fresh source as the scenario describes it (each run needs its own)."""
@@ -131,12 +134,15 @@ class Scenario:
         return open_source(self.source, **options)
 
     def simulation(self, gestures: Iterable[Any] = (), source: SensorSource | None = None) -> Simulation:
-        """A Simulation of this scenario's level, source, settings and start (not yet ticked)."""
+        """A Simulation of this scenario's level, source, settings, start and gestures (its own, then
+        `gestures`), not yet ticked."""
+        from game.gestures import load_gestures
         from game.simulation import Simulation
 
+        own = load_gestures(self.gestures, self.config.actions.gestures)
         src = self.open_source() if source is None else source
         return Simulation(src, character=self.character_spec(), level=self.level, config=self.config,
-                          gestures=gestures, position=self.start_position, heading=self.start_heading)
+                          gestures=[*own, *gestures], position=self.start_position, heading=self.start_heading)
 
     def character_spec(self) -> CharacterSpec | None:
         """The CharacterSpec this scenario walks (None: the default character), built once per
@@ -213,7 +219,7 @@ def _short(v: Any, limit: int = 40) -> str:
 
 
 _TOP = {"format", "name", "description", "level", "character", "duration", "dt", "end_at_goal", "source",
-        "pilot", "settings", "start", "expect"}
+        "pilot", "settings", "start", "expect", "gestures"}
 
 
 class _Parser:
@@ -327,9 +333,25 @@ class _Parser:
         position, heading = self.start(data, level, config)
         end_at_goal = self.boolean(data, "end_at_goal", "end_at_goal", True)
         expect = self.expect(data)
+        gestures = self.gestures(data)
         path = Path(self.source) if self.source != "<dict>" else None
         return Scenario(name, level, spec, options, duration, dt, config, description, settings, pilot, position,
-                        heading, end_at_goal, expect, path, character)
+                        heading, end_at_goal, expect, path, character, gestures)
+
+    def gestures(self, data: dict) -> tuple[str, ...]:
+        """`gestures = ["name", "pkg.mod:Class", ...]`, each loaded once now (game.gestures)."""
+        from game.errors import GestureError
+        from game.gestures import gesture_class
+
+        specs = data.get("gestures", [])
+        if not isinstance(specs, list) or not all(isinstance(g, str) for g in specs):
+            raise self.fail("gestures", f"must be a list of gesture names or MODULE:CLASS strings, not {_short(specs)}")
+        for g in specs:
+            try:
+                gesture_class(g)
+            except GestureError as e:
+                raise self.fail("gestures", f"{g}: {e.reason}") from None
+        return tuple(specs)
 
     def character(self, data: dict) -> str:
         """The scenario's character spec, checked (its clips exist; they are read at run time), a
@@ -477,22 +499,30 @@ class _Parser:
             where = f"expect.{k}"
             if k not in METRIC_KEYS:
                 raise self.fail(where, f"unknown metric (known: {', '.join(METRIC_KEYS)})")
-            if isinstance(v, dict):
-                self.known(v, {"min", "max"}, where)
-                if not v:
-                    raise self.fail(where, "give min, max or both")
-                lo = self.number(v, "min", where, -math.inf)
-                hi = self.number(v, "max", where, math.inf) if "max" in v else math.inf
-                if lo > hi:
-                    raise self.fail(where, f"min {lo:g} is above max {hi:g}")
-                out[k] = (lo, hi)
-            elif isinstance(v, bool):
-                out[k] = v
-            elif finite(v) is not None:
-                out[k] = int(v) if isinstance(v, int) else float(v)
-            else:
-                raise self.fail(where, f"must be a value or a {{min, max}} table, not {_short(v)}")
+            if k in TABLE_METRICS:
+                if not isinstance(v, dict) or not v:
+                    raise self.fail(where, "give a value or a {min, max} table per name: {jump = 1, kick = {min = 1}}")
+                out[k] = {name: self.expectation(x, f"{where}.{name}") for name, x in v.items()}
+                continue
+            out[k] = self.expectation(v, where)
         return out
+
+    def expectation(self, v: Any, where: str) -> Any:
+        """One expectation: a value the metric must equal, or (min, max) bounds."""
+        if isinstance(v, dict):
+            self.known(v, {"min", "max"}, where)
+            if not v:
+                raise self.fail(where, "give min, max or both")
+            lo = self.number(v, "min", where, -math.inf)
+            hi = self.number(v, "max", where, math.inf) if "max" in v else math.inf
+            if lo > hi:
+                raise self.fail(where, f"min {lo:g} is above max {hi:g}")
+            return (lo, hi)
+        if isinstance(v, bool):
+            return v
+        if finite(v) is not None:
+            return int(v) if isinstance(v, int) else float(v)
+        raise self.fail(where, f"must be a value or a {{min, max}} table, not {_short(v)}")
 
 
 def check_expectations(metrics: dict[str, Any], expect: dict[str, Any]) -> list[str]:
@@ -500,6 +530,10 @@ def check_expectations(metrics: dict[str, Any], expect: dict[str, Any]) -> list[
     failures = []
     for k, want in expect.items():
         got = metrics.get(k)
+        if isinstance(want, dict):           # a table metric (actions): one expectation per name
+            failures += check_expectations({f"{k}.{n}": (got or {}).get(n, 0) for n in want},
+                                           {f"{k}.{n}": w for n, w in want.items()})
+            continue
         if isinstance(want, tuple):
             lo, hi = want
             if got is None or not (lo <= got <= hi):

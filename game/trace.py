@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from components.action import Action
 from components.character import Character
 from components.contact import Contact
 from components.gesture import Gestures, Stepping
@@ -68,6 +69,11 @@ class Trace:
     there is none (puppetry). blend (F, Jl + 1, 4): the same before the inertialization offsets
     (the clips' own blend); blend_continues (F,) bool: that blend continues the tick before's (the
     same cycle and weights), so its change is the clips' own motion (metrics.own_speeds).
+    action (F,) str the action playing ("" none); action_weight (F,) its blend weight;
+    action_started (F,) bool it started on that tick; action_under, action_pose (F, J, 4) the pose it
+    was blended over and the clip's own (locals, the root's world rotation; NaN without one);
+    action_reference (F, J) the clip's own 99th-percentile joint speeds (rad/s, NaN without one);
+    action_mask (F, J) bool the joints it posed.
     """
 
     dt: float
@@ -110,6 +116,13 @@ class Trace:
     blend: np.ndarray | None = None
     blend_continues: np.ndarray | None = None
     crossfade: np.ndarray | None = None
+    action: np.ndarray | None = None
+    action_weight: np.ndarray | None = None
+    action_started: np.ndarray | None = None
+    action_under: np.ndarray | None = None
+    action_pose: np.ndarray | None = None
+    action_reference: np.ndarray | None = None
+    action_mask: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.t)
@@ -159,7 +172,9 @@ class TraceRecorder:
         self.rows: dict[str, list] = {k: [] for k in (
             "t", "positions", "rotations", "root_position", "heading", "root_speed", "target_speed", "state",
             "collided", "in_contact", "mocap_contacts", "weight", "weights", "cadence", "p_max", "v_max",
-            "puppet", "sensor", "confidence", "gait", "rate", "mocap", "blend", "blend_continues", "crossfade")}
+            "puppet", "sensor", "confidence", "gait", "rate", "mocap", "blend", "blend_continues", "crossfade",
+            "action", "action_weight", "action_started", "action_under", "action_pose", "action_reference",
+            "action_mask")}
         self.events: list[tuple[float, str, str, dict]] = []
         self.avatar_landings: list[tuple[float, int]] = []
         self.user_landings: list[tuple[float, int]] = []
@@ -201,11 +216,29 @@ class TraceRecorder:
         r["mocap"].append(mocap_source(state, gait, loc.heading, len(self.blend_joints)))
         r["blend"].append(blend_source(state, loc.heading, len(self.blend_joints)))
         r["blend_continues"].append(bool(state.active and state.blend_continues))
+        self._record_action(get(Action), len(r["t"]) - 1)
         self.events += [(e.t, e.name, e.kind, dict(e.data)) for e in get(Gestures).events]
         if gait.landed >= 0:
             self.avatar_landings.append((float(gait.landed_t), int(gait.landed)))
         if nav.landed >= 0:
             self.user_landings.append((float(stepping.last_landing[nav.landed]), int(nav.landed)))
+
+    def _record_action(self, action: Action, _tick: int) -> None:
+        r, j = self.rows, len(self.skeleton)
+        playing = action.pose is not None
+        r["action"].append(action.name if action.playing else "")
+        r["action_weight"].append(action.weight if action.playing else 0.0)
+        r["action_started"].append(bool(action.started_now))
+        nan = np.full((j, 4), np.nan)
+        r["action_under"].append(np.array(action.under, dtype=float) if playing else nan)
+        r["action_pose"].append(np.array(action.pose, dtype=float) if playing else nan)
+        ref = np.full(j, np.nan)
+        mask = np.zeros(j, dtype=bool)
+        if playing:
+            ref = np.asarray(action.reference, dtype=float)
+            mask[action.rows] = True
+        r["action_reference"].append(ref)
+        r["action_mask"].append(mask)
 
     def finish(self) -> Trace:
         r = self.rows
@@ -244,7 +277,13 @@ class TraceRecorder:
             mocap=np.array(r["mocap"], dtype=float).reshape(f, len(self.blend_joints) + 1, 4),
             blend=np.array(r["blend"], dtype=float).reshape(f, len(self.blend_joints) + 1, 4),
             blend_continues=np.array(r["blend_continues"], dtype=bool).reshape(f),
-            crossfade=np.array(r["crossfade"], dtype=str).reshape(f))
+            crossfade=np.array(r["crossfade"], dtype=str).reshape(f),
+            action=np.array(r["action"], dtype=str).reshape(f), action_weight=np.array(r["action_weight"], dtype=float),
+            action_started=np.array(r["action_started"], dtype=bool).reshape(f),
+            action_under=np.array(r["action_under"], dtype=float).reshape(f, j, 4),
+            action_pose=np.array(r["action_pose"], dtype=float).reshape(f, j, 4),
+            action_reference=np.array(r["action_reference"], dtype=float).reshape(f, j),
+            action_mask=np.array(r["action_mask"], dtype=bool).reshape(f, j))
 
 
 # ------------------------------------------------------------------------------------ metrics
@@ -365,6 +404,45 @@ def continuity(trace: Trace, local: np.ndarray | None = None) -> tuple[float | N
     return seam, transition
 
 
+def actions_played(trace: Trace) -> dict[str, int]:
+    """{action: times it started} over a run."""
+    if trace.action is None:
+        return {}
+    out: dict[str, int] = {}
+    for name in trace.action[trace.action_started]:
+        out[str(name)] = out.get(str(name), 0) + 1
+    return dict(sorted(out.items()))
+
+
+def action_seams(trace: Trace, local: np.ndarray | None = None) -> float | None:
+    """The largest continuity ratio of the joints an action posed over its blends in and out (the
+    ticks its weight is strictly between 0 and 1, and metrics.TRANSITION_PAD either side): each
+    joint's angular speed in the pose shown (locals; the root's world rotation) over the clip's own
+    99th-percentile speed of it, or, where larger, the speed of the pose it was blended over or of
+    the clip itself on that tick (a blend cannot outrun both its sources: the metric the splice's
+    transitions are held to). None without a blend."""
+    if trace.action_weight is None or not len(trace):
+        return None
+    w = trace.action_weight
+    mask = trace.action_mask
+    ticks = metrics.transition_ticks(w) & mask.any(axis=1)
+    if not ticks.any():
+        return None
+    local = trace.local_rotations if local is None else local
+    shown = np.array(local, dtype=float)
+    shown[:, 0] = trace.rotations[:, 0]
+    speed = metrics.angular_speeds(shown, trace.dt)
+    # the sources' own speeds: the pose blended over, the clip, the live puppet (the pose before the
+    # action's first tick is the pipeline's: the puppet's, or walking's)
+    floor = np.fmax(np.fmax(metrics.angular_speeds(trace.action_under, trace.dt),
+                            metrics.angular_speeds(trace.action_pose, trace.dt)),
+                    metrics.angular_speeds(trace.puppet, trace.dt))
+    ratio = metrics.continuity_ratio(speed, np.nan_to_num(trace.action_reference, nan=np.inf), np.ones(len(w)),
+                                     np.nan_to_num(floor))
+    sel = ratio[ticks][mask[ticks]]
+    return float(np.max(sel)) if sel.size else None
+
+
 def compute_metrics(trace: Trace, level: Level | None, truth: Any = None, *, wall_s: float = math.nan,
                     radius: float = 0.25) -> dict[str, Any]:
     """metrics.json (docs/scenarios.md defines each key)."""
@@ -405,5 +483,7 @@ def compute_metrics(trace: Trace, level: Level | None, truth: Any = None, *, wal
         "path_length_m": path_length(trace.root_position),
         "ticks": len(trace),
         "wall_s": float(wall_s),
+        "actions": actions_played(trace),
+        "action_seam_ratio": action_seams(trace, local),
     }
     return {k: (round(v, 4) if isinstance(v, float) else v) for k, v in out.items()}
