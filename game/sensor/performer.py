@@ -21,14 +21,14 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
 from game.errors import ScenarioError
 from game.motion import quat
-from game.sensor import body, gait
+from game.sensor import body, gait, moves
 from game.sensor.frame import NUM_JOINTS, FrameSequence, SensorFrame
 from game.sensor.noise import KINDS, Noise, SensorNoise
 
@@ -83,6 +83,8 @@ class GroundTruth:
     leaving or coming back); positions (F, 15, 3) clean sensor-frame joints before any noise;
     faults (F,) comma-separated noise kinds acting on the frame.
     landings / liftoffs: lists of Landing (exact times, not frame-rounded) in the window.
+    moves: (start, end, kind, foot) of every jump and kick (game.sensor.moves) begun in the window;
+    gait is "jump" or "kick" while one is under way.
     """
 
     t: np.ndarray
@@ -102,6 +104,7 @@ class GroundTruth:
     faults: np.ndarray
     landings: list[Landing]
     liftoffs: list[Landing]
+    moves: list = field(default_factory=list)
 
     def __len__(self) -> int:
         return len(self.t)
@@ -150,6 +153,8 @@ ACTIONS: dict[str, dict[str, Any]] = {
     "leave": {"side": ("left", "right"), "speed": (0.2, 2.5)},
     "return": {"speed": (0.2, 2.5)},
     "fault": {"kind": KINDS[1:], "duration": (0.03, 60.0), "joints": list},
+    "jump": {"height": (0.03, 0.6)},
+    "kick": {"foot": ("right", "left"), "reach": (0.2, 1.0), "lift": (0.05, 0.8)},
 }
 
 
@@ -312,6 +317,9 @@ class VirtualPerformer:
         self._last: SensorFrame | None = None
         self.landings: deque[Landing] = deque(maxlen=20000)
         self.liftoffs: deque[Landing] = deque(maxlen=20000)
+        self._pending_move: moves.Move | None = None     # asked for, waiting for both feet to be down
+        self._move: moves.Move | None = None             # under way
+        self.moves: deque[tuple] = deque(maxlen=2000)
         self._truth = _TruthRing(int(truth_window * self.fps) + 1)
         self.state: dict[str, Any] = {}
 
@@ -353,7 +361,7 @@ class VirtualPerformer:
         t0 = a["t"][0] if len(a["t"]) else 0.0
         lands = [x for x in self.landings if x.t >= t0 - 1e-9]
         offs = [x for x in self.liftoffs if x.t >= t0 - 1e-9]
-        return GroundTruth(landings=lands, liftoffs=offs, **a)
+        return GroundTruth(landings=lands, liftoffs=offs, moves=[m for m in self.moves if m[0] >= t0 - 1e-9], **a)
 
     # ------------------------------------------------------------------------------ commands
 
@@ -363,7 +371,8 @@ class VirtualPerformer:
         walk / run [cadence=, lift=], stop / stand, turn(+1 | -1 | 0) (torso 15 degrees left /
         right / back to the front), turn_body(+1 | -1) (the whole body 30 degrees, re-stepping),
         wave [side=, duration=], arms(pose) [side=], leave [side=], return, faster / slower
-        (cadence +-0.2 steps/s), higher / lower (lift +-2 cm), fault(kind) [duration=, joints=].
+        (cadence +-0.2 steps/s), higher / lower (lift +-2 cm), fault(kind) [duration=, joints=],
+        jump [height=] (stops stepping, then jumps in place), kick [foot=, reach=, lift=].
         """
         if args and name not in ("turn", "turn_body", "arms", "fault"):
             raise ScenarioError("performer command", f"{name} takes no positional argument")
@@ -393,7 +402,8 @@ class VirtualPerformer:
                    "turn": self._do_turn, "turn_body": self._do_turn_body, "wave": self._do_wave,
                    "arms": self._do_arms, "leave": self._do_leave, "return": self._do_return,
                    "faster": self._do_adjust, "slower": self._do_adjust, "higher": self._do_adjust,
-                   "lower": self._do_adjust, "fault": self._do_fault}.get(action)
+                   "lower": self._do_adjust, "fault": self._do_fault, "jump": self._do_move,
+                   "kick": self._do_move}.get(action)
         if handler is None:
             raise ScenarioError("performer command", f"unknown command {action!r}")
         handler(t, action, p)
@@ -459,6 +469,46 @@ class VirtualPerformer:
     def _do_fault(self, t: float, action: str, p: dict[str, Any]) -> None:  # noqa: ARG002
         self.noise.inject(p.get("kind", p.get("_arg")), p.get("duration", 0.3), p.get("joints"))
 
+    def _do_move(self, t: float, action: str, p: dict[str, Any]) -> None:
+        """A jump or a kick (game.sensor.moves): the performer stops stepping and does it once both
+        feet are down (a move under way is not interrupted: a new one waits for it)."""
+        self.mode = "stand"
+        if action == "jump":
+            self._pending_move = moves.Move("jump", t, jump=float(p.get("height", 0.12)))
+        else:
+            self._pending_move = moves.Move("kick", t, foot=0 if p.get("foot", "right") == "left" else 1,
+                                            reach=float(p.get("reach", 0.65)), lift=float(p.get("lift", 0.4)))
+
+    def _update_move(self, t: float) -> None:
+        """Start a pending move when no step is under way and none is; end the one whose time is up."""
+        if self._move is not None and t - self._move.t0 >= self._move.duration:
+            self._move = None
+        if self._pending_move is not None and self._move is None and not any(s.started for s in self._planner.steps):
+            m = self._pending_move
+            self._move = moves.Move(m.kind, t, m.foot, m.jump, m.reach, m.lift)
+            self._pending_move = None
+            foot = ("left", "right")[m.foot] if m.kind == "kick" else ""
+            self.moves.append((t, t + self._move.duration, m.kind, foot))
+
+    def _apply_move(self, t: float, feet: np.ndarray, pelvis: np.ndarray, in_swing: np.ndarray) -> None:
+        """The move under way's offsets added to the feet and the pelvis (in place: the frame's own arrays)."""
+        m = self._move
+        if m is None:
+            return
+        s = t - m.t0
+        if m.kind == "jump":
+            dp, df, air = moves.jump_offsets(m, s, self.height)
+            pelvis[1] += dp
+            feet[:, 1] += df
+            in_swing[:] = in_swing | air
+            return
+        (ahead, up), _, up_now = moves.kick_offsets(m, s, self.height)
+        h = float(self._heading[0])
+        forward = np.array([math.sin(h), math.cos(h)])
+        feet[m.foot, [0, 2]] += forward * ahead
+        feet[m.foot, 1] += up
+        in_swing[m.foot] = in_swing[m.foot] or up_now
+
     # ------------------------------------------------------------------------------ one frame
 
     def _make_frame(self, k: int) -> SensorFrame:
@@ -473,8 +523,10 @@ class VirtualPerformer:
 
         self._update_continuous(t, dt)
         self._update_steps(t)
+        self._update_move(t)
         feet, foot_yaw, foot_pitch, lift_now, in_swing = self._feet(t)
         pelvis_pos, pelvis_q, yaw_osc, roll = self._pelvis(t, feet, in_swing)
+        self._apply_move(t, feet, pelvis_pos, in_swing)
         local = self._upper_body(t, yaw_osc, roll, lift_now)
         local[0] = pelvis_q
         g_rot, g_pos = body.pose(self.skeleton, pelvis_pos, local, feet, foot_yaw, foot_pitch)
@@ -542,14 +594,15 @@ class VirtualPerformer:
         travelling = self._travel is not None or float(np.linalg.norm(self._setpoint - self._origin)) > 0.03
         def target(foot: int, t_land: float) -> tuple[np.ndarray, float]:
             return self._landing_target(foot, t_land, t)
+        moving = self._move is not None or self._pending_move is not None     # a jump or kick: no stepping
         if travelling:
             pl.plan(t, kind="walk", cadence=1.9, lift=0.08, target=target, lead=self._lead)
-        elif self.mode in ("walk", "run"):
+        elif self.mode in ("walk", "run") and not moving:
             cfg = self._walk if self.mode == "walk" else self._run
             pl.plan(t, kind=self.mode, cadence=cfg["cadence"], lift=cfg["lift"], target=target, lead=self._lead)
         else:
             pl.cancel_future(t)
-            if not pl.steps:
+            if not pl.steps and not moving:
                 # feet left apart or turned (after a turn on the spot, or a bout): re-plant the worse one
                 err = []
                 for f in (0, 1):
@@ -704,6 +757,8 @@ class VirtualPerformer:
             s0 = active[0] if active else steps[0]
             label = s0.kind
             cadence = 1.0 / s0.period
+        if self._move is not None:
+            label = self._move.kind
         mode_cfg = self._walk if self.mode == "walk" else self._run if self.mode == "run" else None
         waving = bool(np.any(self._wave_until > t))
         self._truth.add(
@@ -724,6 +779,8 @@ def _slice_truth(truth: GroundTruth, keep: np.ndarray, t0: float) -> GroundTruth
         v = getattr(truth, name)
         if name in ("landings", "liftoffs"):
             kw[name] = [x for x in v if x.t >= t0 - 1e-9]
+        elif name == "moves":
+            kw[name] = [x for x in v if x[0] >= t0 - 1e-9]
         else:
             kw[name] = v[keep]
     return GroundTruth(**kw)
