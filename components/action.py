@@ -38,8 +38,9 @@ class Action:
     fading:      the blend out is under way
     heading:     the character's heading when it started (rad): the clip's start frame is turned onto it
     quiet_from, quiet_to: simulation times (s): a locomotion gesture that started between them began
-                 with the action (a jump's take-off or a kick's swing can look like a step) and drives
-                 nothing until it ends; quiet_to is inf while the action plays
+                 with the action (a jump's take-off or landing, a kick's swing can look like a step) and
+                 drives nothing until it ends (systems.actions.QUIET_BEFORE, QUIET_AFTER); none drives
+                 while the action plays
     last, last_t, last_foot: the last action started, when (s), its foot ("" none)
     counts:      {name: actions started}
     prior:       while a new action crossfades from the one it replaced: (clip, its time, its weight,

@@ -330,6 +330,8 @@ def fit_action(harvests: Sequence[Harvest], kind: str, command: str = "") -> ac.
     zeros = np.zeros(len(names))
     probe = ac.ActionModel(kind, ac.FEATURES[kind], zeros, np.ones(len(names)), zeros, 0.0, envelope, 1.0)
     use = (y >= 0) & probe.inside(X)
+    if len(set(y[use].tolist())) < 2:          # the envelope alone separates them: the model sees all
+        use = y >= 0
     mean, scale, coef, intercept = _logistic(ac.transform(kind, X[use]), y[use])
     model = dataclasses.replace(probe, mean=mean, scale=scale, coef=coef, intercept=intercept)
     threshold = min(max(float(model.probability(X[y == 0]).max()) + 1e-3, MIN_THRESHOLD), 1.0)
@@ -341,8 +343,16 @@ def fit_action(harvests: Sequence[Harvest], kind: str, command: str = "") -> ac.
 
 
 def fit_actions(harvests: Sequence[Harvest], command: str = "") -> dict[str, ac.ActionModel]:
-    """{kind: ActionModel} of every action kind (module docstring)."""
-    return {k: fit_action(harvests, k, command) for k in ac.KINDS}
+    """{kind: ActionModel} of every action kind the recordings have positives and negatives of
+    (module docstring); ValueError if they have none."""
+    out = {}
+    for k in ac.KINDS:
+        _, y = _action_pool(harvests, k)
+        if (y == 1).any() and (y == 0).any():
+            out[k] = fit_action(harvests, k, command)
+    if not out:
+        raise ValueError("cannot fit the action models: the recordings need jumps or kicks and other actions")
+    return out
 
 
 def cross_validate_actions(harvests: Sequence[Harvest]) -> dict[str, dict[str, ac.ActionModel]]:

@@ -389,19 +389,30 @@ def continuity(trace: Trace, local: np.ndarray | None = None) -> tuple[float | N
     local = trace.local_rotations if local is None else local
     args = (local, trace.rotations[:, 0], trace.heading, trace.puppet, trace.rate, trace.gait, trace.t, trace.dt,
             landings, trace.blend_joints, trace.references)
-    seams = metrics.ticks_near(trace.t, landings, range(metrics.SEAM_TICKS + 1))
-    trans = metrics.transition_ticks(trace.weight)
+    # the ticks an action plays over the legs show its clip, not the splice (action_seams measures them)
+    own = ~acting(trace)
+    seams = metrics.ticks_near(trace.t, landings, range(metrics.SEAM_TICKS + 1)) & own
+    trans = metrics.transition_ticks(trace.weight) & own
     # a seam is bounded by the clips' own speed in the blend shown too (their toe-off a few ticks
     # after a landing is theirs, not the seam's)
-    own = (metrics.own_speeds(trace.blend, trace.blend_continues, trace.dt)
+    own_speed = (metrics.own_speeds(trace.blend, trace.blend_continues, trace.dt)
            if trace.blend is not None and trace.blend_continues is not None else None)
-    seam = (float(np.max(metrics.splice_continuity_ratio(*args, own=own, crossfade=trace.crossfade)[seams]))
+    seam = (float(np.max(metrics.splice_continuity_ratio(*args, own=own_speed, crossfade=trace.crossfade)[seams]))
             if seams.any() else None)
     # a transition blends two sources: it is bounded by the faster of them (as the governor holds it)
     transition = (float(np.max(metrics.splice_continuity_ratio(*args, mocap=trace.mocap,
                                                                crossfade=trace.crossfade)[trans]))
                   if trans.any() else None)
     return seam, transition
+
+
+def acting(trace: Trace) -> np.ndarray:
+    """(F,) bool: the ticks an action is blended over the pose (its weight > 0), and the tick after
+    each (whose speed is measured from one)."""
+    if trace.action_weight is None:
+        return np.zeros(len(trace), dtype=bool)
+    on = trace.action_weight > 0.0
+    return on | np.concatenate([[False], on[:-1]])
 
 
 def actions_played(trace: Trace) -> dict[str, int]:
@@ -452,6 +463,8 @@ def compute_metrics(trace: Trace, level: Level | None, truth: Any = None, *, wal
     stepping = asked & steady_walking(trace)
     steady = stepping & ~trace.collided
     upper = ~trace.lower_body
+    # the ticks an action poses the upper body too (a whole-body jump) show the clip's, by design
+    live = ~(trace.action_mask[:, upper].any(axis=1)) if trace.action_mask is not None else np.ones(len(trace), bool)
     drift = metrics.stance_drift(trace.feet, dt)
     starts, stops = latencies(trace, truth)
     scored = trace.t[stepping]            # the phase is scored on the landings at these ticks
@@ -473,7 +486,7 @@ def compute_metrics(trace: Trace, level: Level | None, truth: Any = None, *, wal
         "stance_drift_cm": float(np.mean(drift)) if len(drift) else 0.0,
         "speed_rmse_mps": metrics.speed_rmse(trace.root_speed[asked], trace.target_speed[asked]),
         "speed_rmse_steady_mps": metrics.speed_rmse(trace.root_speed[steady], trace.target_speed[steady]),
-        "upper_body_max_error_deg": metrics.upper_body_error(local, trace.puppet, upper),
+        "upper_body_max_error_deg": metrics.upper_body_error(local[live], trace.puppet[live], upper),
         "phase_error_frames": phase if math.isfinite(phase) else None,
         "phase_error_detected_frames": phase_detected if math.isfinite(phase_detected) else None,
         "seam_ratio": seam,

@@ -19,7 +19,10 @@ ActionSystem plays what is asked, in two stages:
   splice's governor (sp.governed_weight) where a blended joint would turn faster than the clip's
   own 99th percentile and both sources' own speeds: the bounds walking's transitions keep; its root
   motion turned onto the character's heading at the start and moved through the level (collisions
-  kept); then back to whatever the pipeline shows (puppetry, or walking if the user walks again).
+  kept), the lower sole kept at the height between the two poses' lowest soles the blend weight
+  gives (a blend of a straight leg and a bent one otherwise put a sole in the floor, and the foot
+  lock's ground contact bent the knee at 10-25 rad/s to lift it); then back to whatever the
+  pipeline shows (puppetry, or walking if the user walks again).
 
 Reads: Puppet, Contact, SensorInput, Character, Skeleton, Gestures (gestures); Gestures, ActionClips,
 Locomotion (director); Pose, Locomotion, Character, Skeleton, ActionClips, Gait (performer).
@@ -45,7 +48,7 @@ from components.skeleton import Skeleton
 from components.splice import Gait
 from game.motion import actions as ac
 from game.motion import contact as ct
-from game.motion import quat
+from game.motion import kinematics, quat
 from game.motion import splice as sp
 from systems.gesture import GestureSystem, GestureView
 
@@ -74,7 +77,7 @@ def action_frame(view: GestureView) -> ac.ActionFrame | None:
     c = view.contact
     return ac.ActionFrame(view.t, np.asarray(c.in_contact, dtype=bool), np.asarray(c.height, dtype=float),
                           float(view.puppet.airborne), legs[0], legs[1], legs[2], pos[0], pos[top], raw,
-                          float(view.puppet.ratio))
+                          float(view.puppet.ratio), float(view.puppet.facing_yaw))
 
 
 def shared_cues(view: GestureView, settings: ac.ActionSettings, gate: float) -> tuple:
@@ -159,6 +162,10 @@ class KickGesture(ActionGesture):
 # Playing them
 
 QUIET_BEFORE = ac.JUMP_BEFORE     # s before an action's episode began from which a locomotion start is its own
+# ... and after it was asked for: a jump's landing comes within 0.5 s of its decision, a kick's within
+# 0.6 s, and a step the walking recogniser takes them for within another 0.4 s. A walk that starts
+# later is the user's own: it drives once the action is over
+QUIET_AFTER = 1.0
 
 
 def find_clip(clips: dict, name: str, foot: str = ""):
@@ -180,7 +187,7 @@ def start_action(action: Action, clip, gesture: str, foot: str, t: float, since:
     action.held_s, action.last_rows = 0.0, None
     action.heading = heading
     action.quiet_from = min(since, t) - QUIET_BEFORE if math.isfinite(since) else t - QUIET_BEFORE
-    action.quiet_to = math.inf
+    action.quiet_to = t + QUIET_AFTER
     action.last, action.last_t, action.last_foot = clip.name, t, clip.foot
     action.counts[clip.name] = action.counts.get(clip.name, 0) + 1
     action.started_now = True
@@ -217,6 +224,15 @@ def _body_rows(char: Character, body: str) -> np.ndarray:
     return np.flatnonzero(mask)
 
 
+def lowest_sole(sk: Skeleton, char: Character, rotations: np.ndarray, root: np.ndarray) -> float:
+    """The lower sole's height (m) of a pose (locals, the root's world rotation; the root's world
+    position), by forward kinematics."""
+    pos = np.array(sk.offsets, dtype=float)
+    pos[0] = root
+    _, g = kinematics.forward(rotations, pos, sk.parents, sk.levels)
+    return float(np.min(g[char.feet, 1] - np.asarray(char.sole_height, dtype=float)))
+
+
 def clip_rows(clip, t: float, rows: np.ndarray, heading: float) -> tuple[np.ndarray, np.ndarray]:
     """(rows (R, 4), root track (3,)) of a clip at time t: the posed joints' locals, the root's world
     rotation (the clip's start frame turned onto `heading`) first."""
@@ -237,23 +253,26 @@ class ActionPerformer(esper.Processor):
         self.radius = radius
 
     def process(self, dt: float) -> None:
-        for ent, (action, pose, loc, char) in esper.get_components(Action, Pose, Locomotion, Character):
+        for ent, (action, pose, loc, char, sk) in esper.get_components(Action, Pose, Locomotion, Character,
+                                                                       Skeleton):
             action.under = action.pose = action.rows = action.reference = None     # (kept for the tick they were made)
             if action.playing:
-                self.update(action, pose, loc, char, dt)
+                self.update(action, pose, loc, char, dt, sk)
                 if action.weight > 0.0:
                     gait = esper.try_component(ent, Gait)
                     if gait is not None:
                         gait.contacts = np.zeros(2, dtype=bool)
             action.previous_position = np.array(loc.position, dtype=float)
 
-    def update(self, action: Action, pose: Pose, loc: Locomotion, char: Character, dt: float) -> None:
+    def update(self, action: Action, pose: Pose, loc: Locomotion, char: Character, dt: float,
+               sk: Skeleton | None = None) -> None:
         s = self.settings
         clip = action.clip
         rows = _body_rows(char, clip.body)
         t_prev = action.t
         if not action.started_now:
             action.t = min(action.t + dt, clip.duration)
+        before = (np.array(pose.rotations, dtype=float), np.array(pose.root_position, dtype=float))
         pipe = np.array(pose.rotations, dtype=float)[rows]            # the pipeline's pose (root: world)
         prior = action.prior
         if prior is not None:                                          # crossfading from the action it replaced
@@ -287,12 +306,18 @@ class ActionPerformer(esper.Processor):
         rot[rows] = out
         pose.rotations = rot
         self._move(action, pose, loc, clip, t_prev, root, w, dt)
+        if sk is not None and 0.0 < w < 1.0:
+            full = np.array(before[0])
+            full[rows] = target
+            placed = np.array([loc.position[0], root[1], loc.position[2]])
+            low = (1.0 - w) * lowest_sole(sk, char, *before) + w * lowest_sole(sk, char, full, placed)
+            shift = low - lowest_sole(sk, char, rot, pose.root_position)
+            pose.root_position = np.asarray(pose.root_position) + np.array([0.0, shift, 0.0])
         action.last_rows = (pipe, target, out)
         if prior is not None and action.ramp >= 1.0:
             action.prior = None
         if action.fading and action.ramp <= 0.0:
             action.name, action.clip, action.foot, action.weight = "", None, "", 0.0
-            action.quiet_to = action.started + action.t
             action.prior, action.last_rows = None, None
 
     def _governed(self, action: Action, w_prev: float, w: float, last: tuple, pipe: np.ndarray, target: np.ndarray,

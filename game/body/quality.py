@@ -171,9 +171,18 @@ def skin_metrics(trace, body=None, *, dual_quaternion: bool = False) -> dict[str
 def planted_feet(trace) -> np.ndarray:
     """(F, 2) bool: the feet planted on each frame: the mocap's contacts while the mocap drives the
     legs (splice weight > 0.5, where foot locking holds them), the user's (the puppet's supporting
-    foot is put on the ground) otherwise."""
+    foot is put on the ground) otherwise; while an action plays over the legs (docs/actions.md),
+    the shown feet that stand: soles under 5 cm that move slower than 0.5 m/s (SPEC §4's stance)."""
+    from game.motion import metrics
+
     mocap = trace.weight > 0.5
-    return np.where(mocap[:, None], trace.mocap_contacts, trace.in_contact)
+    out = np.where(mocap[:, None], trace.mocap_contacts, trace.in_contact)
+    acting = getattr(trace, "action_weight", None)
+    if acting is not None and np.any(acting > 0.0):
+        standing = (trace.feet[..., 1] < metrics.SKATE_HEIGHT) & \
+            (metrics.horizontal_speed(trace.feet, trace.dt, metrics.SKATE_WINDOW) < metrics.SKATE_SPEED)
+        out = np.where((acting > 0.0)[:, None], standing, out)
+    return out
 
 
 def fitted_for(trace, body: str = "default"):

@@ -4,6 +4,11 @@ skeleton, mirrored for the other foot, sampled as the character plays them.
 Glossary:
     start frame   the clip's first frame: its ground point (the root's projection on y = 0) and its
                   yaw (the root rotation's) make the frame the whole clip is expressed in
+    turn          the root's yaw from the start to the last frame, taken out of the clip evenly over
+                  its frames (`facing_tables`): an action plays facing the way the character faces
+                  and ends so (the shipped kick turns the pelvis 150 degrees by its end: kept, the
+                  character ended turned away from the user, and the blend back to the user's pose
+                  crossed nearly opposite rotations)
     root track    (F, 3) the root's position in that frame: x to the clip's left, y its height, z
                   ahead; its ground part (x, z) is the action's root motion, turned onto the
                   character's heading and moved through the level by the ActionSystem
@@ -88,6 +93,22 @@ def start_frame_tables(clip: Clip) -> tuple[np.ndarray, np.ndarray]:
     return rot, quat.rotate(inv, root - ground)
 
 
+def facing_tables(rotations: np.ndarray, root: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The tables (start frame) with the clip's turn taken out (module glossary): frame f's root
+    rotation and each step of its ground track turned back by f / (F - 1) of the root's net yaw
+    (unwrapped over the frames), so the last frame faces as the first and the twists in between
+    stay."""
+    yaw = np.unwrap(np.array([float(quat.yaw(q)) for q in rotations[:, 0]]))
+    back = -(yaw[-1] - yaw[0]) * np.linspace(0.0, 1.0, len(yaw))
+    rot = np.array(rotations, dtype=float)
+    rot[:, 0] = quat.mul(quat.from_yaw(back), rot[:, 0])
+    steps = np.diff(root * np.array([1.0, 0.0, 1.0]), axis=0)
+    turned = quat.rotate(quat.from_yaw(0.5 * (back[1:] + back[:-1])), steps)
+    out = np.array(root, dtype=float)
+    out[1:, [0, 2]] = np.cumsum(turned, axis=0)[:, [0, 2]] + root[0, [0, 2]]
+    return rot, out
+
+
 def mirror_tables(rotations: np.ndarray, root: np.ndarray, skeleton: Skeleton) -> tuple[np.ndarray, np.ndarray]:
     """The same motion mirrored across the character's sagittal plane (x -> -x, its left and right
     swapped): every joint takes its mirror joint's rotation reflected, (w, x, y, z) -> (w, x, -y, -z),
@@ -128,7 +149,7 @@ def action_from_clip(clip: Clip, entry: dict, source: str, feet: tuple[int, int]
     if not 0 <= lo < hi - 1 <= clip.num_frames - 1:
         raise ClipError(source, f"action {entry['name']!r}: start / end outside the clip ({clip.duration:.2f} s)")
     part = clip.slice(lo, hi)
-    rot, root = start_frame_tables(part)
+    rot, root = facing_tables(*start_frame_tables(part))
     if feet is not None and sole_height is not None:
         root[:, 1] += blend.ground_offset(part, feet, sole_height)
     return ActionClip(str(entry["name"]), str(entry.get("body", "whole")), bool(entry.get("interruptible", False)),

@@ -50,8 +50,11 @@ FOOT_NAMES = ("left", "right")
 # crouch before it (the hips' largest drop below standing in the JUMP_BEFORE s before it began: a
 # jump's counter-movement); the retargeting's airborne height; the trunk's largest tilt; the higher
 # puppet foot's largest height (both feet near the ground in the character: together); the feet's
-# largest sideways distance apart (a jumping jack spreads them)
-JUMP_FEATURES = ("lift", "hip_rise", "feet_rise", "asym", "dur", "crouch", "air", "tilt", "foot_h", "spread")
+# largest sideways distance apart (a jumping jack spreads them); the body's largest angle from the
+# user's own neutral facing (Puppet.facing_yaw: the jumps and kicks of the recordings face the sensor,
+# and a user walking across the room, turned away, throws a foot ahead at every step)
+JUMP_FEATURES = ("lift", "hip_rise", "feet_rise", "asym", "dur", "crouch", "air", "tilt", "foot_h", "spread",
+                 "facing")
 # A kick DP's features (over the swing so far): how far the foot went ahead of the standing foot
 # along the pelvis' facing; its largest height; the thigh's and the shank's largest forward
 # elevation from straight down (a kick raises both: the leg extends; a knee raise lifts the thigh
@@ -61,9 +64,9 @@ JUMP_FEATURES = ("lift", "hip_rise", "feet_rise", "asym", "dur", "crouch", "air"
 # the lift that ended a swing of min_swing or more (a stepping rhythm; the contacts' one-frame flicker
 # is none); the trunk's tilt; the hips' drop (a lunge, a squat); the standing
 # foot's height; the foot's fastest forward speed (a kick is thrown); the knee's bend at the
-# farthest reach (thigh minus shank elevation)
+# farthest reach (thigh minus shank elevation); the body's largest angle from the neutral facing
 KICK_FEATURES = ("ahead", "height", "thigh", "shank", "shank_at", "side", "lat", "dur", "support", "air", "steps",
-                 "tilt", "drop", "other_h", "speed", "bend")
+                 "tilt", "drop", "other_h", "speed", "bend", "facing")
 FEATURES = {"jump": JUMP_FEATURES, "kick": KICK_FEATURES}
 # the features that enter the model as log(x + 1 cm): distances (a 2 cm and a 4 cm lift differ as
 # much as 20 and 40 cm)
@@ -74,8 +77,8 @@ LOG_OFFSET = 0.01
 # reach, beyond the fences of the positives' own values. A jump lifts the body at least as a jump
 # does and keeps the feet together and the trunk up; a kick throws the foot ahead and up with the
 # thigh and shank raised while the other foot carries, and neither squats, bows nor hops much.
-ENVELOPE_UPPER = {"jump": ("asym", "tilt", "foot_h", "spread"),
-                  "kick": ("shank", "side", "lat", "air", "tilt", "drop", "other_h")}
+ENVELOPE_UPPER = {"jump": ("asym", "tilt", "foot_h", "spread", "facing"),
+                  "kick": ("shank", "side", "lat", "air", "tilt", "drop", "other_h", "facing")}
 ENVELOPE_LOWER = {"jump": ("lift",), "kick": ("ahead", "height", "thigh", "shank", "support")}
 JUMP_BEFORE = 0.6          # s before a flight searched for the crouch (a counter-movement takes 0.2-0.5 s)
 KICK_BEFORE = 1.5          # s before a swing's lift-off whose landings count as a stepping rhythm
@@ -132,6 +135,7 @@ class ActionFrame:
     root, top:   (3,) the puppet's root and spine top
     raw:         (3,) the raw sensor frame's hip centre height and left and right foot heights (m)
     ratio:       the calibrated character / user leg-length ratio
+    facing:      the body's angle from the user's own neutral facing (Puppet.facing_yaw, rad)
     """
 
     t: float
@@ -145,6 +149,7 @@ class ActionFrame:
     top: np.ndarray
     raw: np.ndarray
     ratio: float = 1.0
+    facing: float = 0.0
 
 
 def _facing(hips: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -185,14 +190,15 @@ def frame_cues(frame: ActionFrame) -> np.ndarray:
     out[6:8], out[8:10], out[10:12] = frame.height, ahead, side
     out[12:14], out[14:16], out[16:18] = th_f, sh_f, th_s
     out[18:20] = feet @ fwd                  # each foot along the facing (its forward speed)
+    out[20] = abs(float(frame.facing))
     return out
 
 
-_ROW = 20
+_ROW = 21
 # columns of a frame_cues row
-_RAW, _AIR, _TILT, _ROOT, _H, _AHEAD, _SIDE, _THIGH, _SHANK, _THIGH_S, _FWD = (
+_RAW, _AIR, _TILT, _ROOT, _H, _AHEAD, _SIDE, _THIGH, _SHANK, _THIGH_S, _FWD, _FACING = (
     slice(0, 3), 3, 4, 5, slice(6, 8), slice(8, 10), slice(10, 12), slice(12, 14), slice(14, 16), slice(16, 18),
-    slice(18, 20))
+    slice(18, 20), 20)
 
 
 @dataclass(frozen=True, eq=False)
@@ -289,12 +295,12 @@ def _flight_update(cues: ActionCues, c: np.ndarray, rise: np.ndarray, lift: floa
     if flight is None:
         crouch = max(0.0, -min((x[2] for x in cues.lifts), default=0.0))
         flight = (episodes, t, crouch, dict.fromkeys(("lift", "hip_rise", "feet_rise", "asym", "air", "tilt", "foot_h",
-                                                      "spread"), -math.inf))
+                                                      "spread", "facing"), -math.inf))
         episodes += 1
     ep, start, crouch, peak = flight
     now = {"lift": lift, "hip_rise": float(rise[0]), "feet_rise": float(min(rise[1], rise[2])),
            "asym": abs(float(rise[1] - rise[2])), "air": float(c[_AIR]), "tilt": float(c[_TILT]),
-           "foot_h": float(max(c[_H])), "spread": float(c[_SIDE][0])}
+           "foot_h": float(max(c[_H])), "spread": float(c[_SIDE][0]), "facing": float(c[_FACING])}
     peak = {k: max(peak[k], v) for k, v in now.items()}
     if t > start:                     # (its second frame on: one frame of lift is no flight)
         v = {**peak, "dur": t - start, "crouch": crouch}
@@ -302,7 +308,7 @@ def _flight_update(cues: ActionCues, c: np.ndarray, rise: np.ndarray, lift: floa
     return (ep, start, crouch, peak), episodes
 
 
-_KICK_PEAKS = ("ahead", "height", "thigh", "shank", "side", "lat", "air", "tilt", "drop", "other_h", "speed")
+_KICK_PEAKS = ("ahead", "height", "thigh", "shank", "side", "lat", "air", "tilt", "drop", "other_h", "speed", "facing")
 
 
 def _swings_update(cues: ActionCues, c: np.ndarray, down: np.ndarray, t: float, dt: float, rest_root: float,
@@ -327,7 +333,7 @@ def _swings_update(cues: ActionCues, c: np.ndarray, down: np.ndarray, t: float, 
         now = {"ahead": float(c[_AHEAD][f]), "height": float(c[_H][f]), "thigh": float(c[_THIGH][f]),
                "shank": float(c[_SHANK][f]), "side": float(c[_THIGH_S][f]), "lat": float(c[_SIDE][f]),
                "air": float(c[_AIR]), "tilt": float(c[_TILT]), "drop": max(0.0, rest_root - float(c[_ROOT])),
-               "other_h": float(c[_H][1 - f]), "speed": speed}
+               "other_h": float(c[_H][1 - f]), "speed": speed, "facing": float(c[_FACING])}
         farther = now["ahead"] > peak["ahead"]
         peak = {k: max(peak[k], now[k]) for k in _KICK_PEAKS} | {
             "shank_at": now["shank"] if farther else peak["shank_at"],
