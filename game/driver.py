@@ -18,11 +18,14 @@ it as a user in front of the sensor would move (performer.command):
 | C                | turns the torso back to the front               |
 | UP / DOWN        | steps faster / slower (cadence +-0.2 steps/s)   |
 | V / shift+V      | waves the right / left hand (3 s)               |
+| J                | jumps (the character jumps: docs/actions.md)    |
+| K / shift+K      | kicks with the right / left leg                 |
 | A                | autopilot on/off: walks and steers the torso toward the level's waypoints (game.scenario.Pilot) |
 
 The app's own keys (pause, single step, restart, switch level, quit) are handled by game.app;
 restart and switching level start a new simulation with a fresh source. The HUD shows the state,
-target and achieved speed, cadence, the contact thresholds, the source and the last gesture event.
+target and achieved speed, cadence, the contact thresholds, the source, the last gesture event and
+the last action the character played.
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from components.action import Action
 from components.character import Character
 from components.contact import Contact
 from components.gesture import Stepping
@@ -54,7 +58,7 @@ if TYPE_CHECKING:
 
 TRAIL_STEP = 0.1           # m between trail points
 TRAIL_CAPACITY = 2000      # points kept (the renderer draws the last 2000)
-KEY_HELP = "W walk  F run  S stop  LEFT/RIGHT torso  C centre  UP/DOWN cadence  V wave  A autopilot"
+KEY_HELP = "W walk  F run  S stop  LEFT/RIGHT torso  C centre  UP/DOWN cadence  V wave  J jump  K kick  A autopilot"
 
 # key name (game.render.keys.key_name) -> performer command (name, args, params)
 PERFORMER_KEYS: dict[str, tuple[str, tuple, dict]] = {
@@ -66,7 +70,15 @@ PERFORMER_KEYS: dict[str, tuple[str, tuple, dict]] = {
     "down": ("slower", (), {}),
     "v": ("wave", (), {"side": "right", "duration": 3.0}),
     "shift+v": ("wave", (), {"side": "left", "duration": 3.0}),
+    "j": ("jump", (), {}),
+    "k": ("kick", (), {"foot": "right"}),
+    "shift+k": ("kick", (), {"foot": "left"}),
 }
+
+
+def action_line(name: str, foot: str, t: float, playing: bool) -> str:
+    """The HUD's line for the last action the character played (docs/actions.md)."""
+    return f"last action: {name}{f' ({foot})' if foot else ''} at {t:.1f} s" + ("   [playing]" if playing else "")
 
 
 def hud_cadence(nav: Navigation, stepping: Stepping) -> float:
@@ -87,13 +99,16 @@ class SimDriver:
     character: the CharacterSpec to walk (None: the default character)
     setup:     called with every new Simulation before it ticks (e.g. game.commands.run.vmc_setup:
                stream the character over VMC)
+    gestures:  more gesture systems by name or MODULE:CLASS (game.gestures), built afresh on every restart
     options:   keyword options of the source (e.g. the performer's timeline, noise)
     """
 
     def __init__(self, level: Level, source: str = "performer", *, config: SimConfig | None = None,
                  autopilot: bool = False, character: CharacterSpec | None = None,
-                 setup: Callable[[Simulation], None] | None = None, **options: Any) -> None:
+                 setup: Callable[[Simulation], None] | None = None, gestures: tuple[str, ...] = (),
+                 **options: Any) -> None:
         self.setup = setup
+        self.gestures = tuple(gestures)
         self.source_spec = source
         self.character = character
         self.options = options
@@ -106,12 +121,14 @@ class SimDriver:
     # -- driver contract -----------------------------------------------------------------------
     def restart(self) -> None:
         """A new simulation of the level with a freshly opened source."""
+        from game.gestures import load_gestures
         from game.sensor.sources import open_source
         from game.simulation import Simulation
 
         self.close()
         self.source = open_source(self.source_spec, **self.options)
-        self.sim = Simulation(self.source, character=self.character, level=self.level, config=self.config)
+        self.sim = Simulation(self.source, character=self.character, level=self.level, config=self.config,
+                              gestures=load_gestures(self.gestures, self.config.actions.gestures))
         if self.setup is not None:
             self.setup(self.sim)
         self.rig = self.character or default_character()      # what the skinned body is fitted to
@@ -219,6 +236,9 @@ class SimDriver:
             lines.append(f"source {getattr(src, 'name', self.source_spec)}{ended}")
         if self.last_event:
             lines.append(f"last gesture event: {self.last_event}")
+        action = self.sim.get(Action)
+        if action.last:
+            lines.append(action_line(action.last, action.last_foot, action.last_t, action.playing))
         return "\n".join(lines)
 
     def close(self) -> None:

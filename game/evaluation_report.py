@@ -96,6 +96,13 @@ def markdown_report(folders: Sequence[str], results: dict[str, Sequence[an.Outco
         "split into those that move the legs (knee bend, leg lift, kicks, a jump, the letters made with the "
         "body, throws, leaning) and those that do not; *other* (the imaginary ladder, alternating knee lifts) "
         "is in no list and is only reported.",
+        "- **Actions** (docs/actions.md): the jump and kick gestures run in every mode, with the shipped models "
+        "(*shipped*) or, cross-validated, with models fitted without the participant, like the verifier. *Jump "
+        "recordings* are Kinder-Gator's Jump and Jump-as-high-as-you-can, *Kick-a-ball* its four kick actions "
+        "(\"with the other leg\": the left; the participants are right-handed); an action *played* is one the "
+        "character played; a jump or kick recording that *also walks* has forward motion by a locomotion gesture "
+        "(an action's own root motion is not forward motion). Column *actions played*: per action, the recordings "
+        "in which the character played each.",
         "- **Mean target speed**: the speed Navigation asked for, averaged over the moving ticks; per "
         "action the mean over the recordings that moved. **Run share**: median share of the moving time "
         "driven by run_in_place.",

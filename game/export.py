@@ -69,8 +69,13 @@ def snapshot_at(trace: Trace, i: int, trail_frames: np.ndarray | None = None, te
                 planted: np.ndarray | None = None, rig=None) -> RenderSnapshot:
     """The RenderSnapshot of frame i of a trace (what the window showed then); `planted` (F, 2):
     game.body.quality.planted_feet(trace), `rig`: what the skinned body is fitted to."""
+    from game.driver import action_line
     from game.render.snapshot import HudInfo, RenderSnapshot, SensorView
 
+    if trace.action_started is not None and trace.action_started[: i + 1].any():
+        k = int(np.flatnonzero(trace.action_started[: i + 1])[-1])         # the HUD's last action, as play shows it
+        text = "\n".join(x for x in (text, action_line(str(trace.action[k]), "", float(trace.t[k]),
+                                                          bool(trace.action[i]))) if x)
     hud = HudInfo(state=str(trace.state[i]), target_speed=float(trace.target_speed[i]),
                   speed=float(trace.root_speed[i]), cadence=float(trace.cadence[i]), p_max=trace.p_max[i].copy(),
                   v_max=trace.v_max[i].copy(), time=float(trace.t[i]), collided=bool(trace.collided[i]), text=text)

@@ -121,8 +121,10 @@ def load_gestures(specs: Iterable[str], running: Iterable[str] = ()) -> list:
 
 
 def _description(cls: type) -> str:
-    doc = inspect.getdoc(cls) or ""
-    return doc.strip().splitlines()[0] if doc.strip() else ""
+    """A gesture class's one-line description: the first sentence of its docstring."""
+    doc = (inspect.getdoc(cls) or "").strip()
+    first = " ".join(doc.split("\n\n")[0].split())
+    return first.split(". ")[0].rstrip(".") if first else ""
 
 
 def installed() -> list[GestureInfo]:

@@ -57,10 +57,34 @@ def _bars(ax: Axes, t: np.ndarray, mask: np.ndarray, y: float, height: float, dt
         ax.broken_barh(spans, (y - height / 2, height), **kw)
 
 
+ACTION_COLOUR = "#8e24aa"       # the actions the character played (docs/actions.md)
+
+
 def _shade_states(ax: Axes, trace: Trace) -> None:
     for state, colour in STATE_COLOURS.items():
         for a, b in runs(trace.state == state):
             ax.axvspan(trace.t[a] - trace.dt / 2, trace.t[b] + trace.dt / 2, color=colour, zorder=0, lw=0)
+    _mark_actions(ax, trace)
+
+
+def action_spans(trace: Trace) -> list[tuple[str, int, int]]:
+    """(name, first tick, last tick) of every action the character played."""
+    if trace.action is None:
+        return []
+    out = []
+    for a, b in runs(trace.action != ""):
+        starts = [a, *[k for k in np.flatnonzero(trace.action_started[a:b + 1]) + a if k > a], b + 1]
+        out += [(str(trace.action[s]), s, e - 1) for s, e in zip(starts[:-1], starts[1:], strict=True)]
+    return out
+
+
+def _mark_actions(ax: Axes, trace: Trace) -> None:
+    """Each action played: hatched over its span, named at its start."""
+    for name, a, b in action_spans(trace):
+        ax.axvspan(trace.t[a] - trace.dt / 2, trace.t[b] + trace.dt / 2, facecolor="none", edgecolor=ACTION_COLOUR,
+                   hatch="///", lw=0.0, zorder=0.5)
+        ax.annotate(name, (trace.t[a], 1.0), xycoords=("data", "axes fraction"), xytext=(2, -2),
+                    textcoords="offset points", va="top", fontsize=7, color=ACTION_COLOUR)
 
 
 def contact_timeline(trace: Trace, truth: Any = None, title: str = "") -> Figure:
@@ -89,7 +113,7 @@ def contact_timeline(trace: Trace, truth: Any = None, title: str = "") -> Figure
     ax.set_yticks([r[0] for r in rows], [r[1] for r in rows], fontsize=8)
     ax.set_ylim(-0.5, y - 0.3)
     ax.set_xlim(trace.t[0] if len(trace) else 0.0, trace.t[-1] if len(trace) else 1.0)
-    ax.set_xlabel("time (s)   [shaded: walking green, running orange; ▼ contact-run starts]")
+    ax.set_xlabel("time (s)   [shaded: walking green, running orange; hatched: actions; ▼ contact-run starts]")
     ax.set_title(f"{title}  foot contacts (constraint frames, paper Fig. 3)".strip())
     return fig
 
@@ -148,6 +172,10 @@ def path(trace: Trace, level: Level | None, title: str = "", radius: float = 0.2
         m = trace.state == state
         ax.plot(np.where(m, p[:, 0], np.nan), np.where(m, p[:, 2], np.nan), color=colour, lw=2.0, zorder=4,
                 label=state)
+    for k, (name, a, _) in enumerate(action_spans(trace)):
+        ax.plot(p[a, 0], p[a, 2], "*", color=ACTION_COLOUR, ms=11, zorder=7, label="action" if k == 0 else None)
+        ax.annotate(name, (p[a, 0], p[a, 2]), xytext=(4, 4), textcoords="offset points", fontsize=7,
+                    color=ACTION_COLOUR, zorder=7)
     for side in (0, 1):
         planted = trace.mocap_contacts[:, side] & (trace.state != "puppetry")
         f = trace.feet[planted, side]
@@ -176,7 +204,7 @@ def speed(trace: Trace, title: str = "") -> Figure:
     _shade_states(ax, trace)
     ax.plot(trace.t, trace.target_speed, color="#1565c0", lw=1.4, label="target")
     ax.plot(trace.t, trace.root_speed, color="#c62828", lw=1.0, label="achieved (root)")
-    ax.set_xlabel("time (s)   [shaded: walking green, running orange]")
+    ax.set_xlabel("time (s)   [shaded: walking green, running orange; hatched: actions]")
     ax.set_ylabel("speed (m/s)")
     ax.set_ylim(bottom=0.0)
     ax.set_title(f"{title}  target vs achieved speed".strip())

@@ -17,11 +17,17 @@ are seconds from the recording's first frame.
   wipnav analyze --mode faithful A.csv       # the paper's contact rule and start rule
   wipnav analyze vmc:39539 --seconds 30      # a VMC tracker's stream (docs/vmc.md): recorded until
                                              # 30 s of it have come or it is silent for 2 s
+  wipnav analyze A.csv --gesture my_pkg.moves:Wave    # and a gesture of your own (repeatable)
+
+The actions the character played (a jump, a kick: docs/actions.md) are listed after the intervals;
+their own root motion is not an interval.
 
 JSON (one file: one object; several: an array, each object with "file" first):
   {"frames": int, "duration_s": float, "landings": [{"foot": "left"|"right", "t": float}, ...],
    "intervals": [{"gesture": "walk_in_place"|"run_in_place", "start": float, "end": float}, ...],
-   "mean_target_speed_mps": float}
+   "mean_target_speed_mps": float,
+   "events": [{"gesture": str, "kind": str, "t": float}, ...]}      every gesture event, in time order
+                                                                   (an action asked for: kind "action")
 """
 
 
@@ -36,6 +42,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print JSON (see above)")
     parser.add_argument("--mode", choices=("adaptive", "faithful"), default="adaptive",
                         help="contact and start rules: adaptive (default) or the paper's (faithful)")
+    from game.commands._gestures import add_gesture_argument
+
+    add_gesture_argument(parser)
 
 
 def format_analysis(a) -> str:
@@ -46,6 +55,9 @@ def format_analysis(a) -> str:
         lines.append(f"  {i.gesture:<14} {i.start:7.2f} - {i.end:7.2f} s  ({i.end - i.start:.2f} s)")
     if a.intervals:
         lines.append(f"  mean target speed while moving: {a.mean_target_speed_mps:.2f} m/s")
+    for p in a.actions:
+        name = p.action + (f" ({p.foot})" if p.foot else "")
+        lines.append(f"  action {name:<14} {p.t:7.2f} s  (asked by {p.gesture})")
     return "\n".join(lines)
 
 
@@ -53,11 +65,13 @@ def run(args: argparse.Namespace) -> int:
     import json
 
     from game.analysis import analyze_sequence, config_for
+    from game.commands._gestures import checked_gestures
     from game.errors import InputError
     from game.sensor.formats import read_recording
 
     if args.seconds is not None and not args.seconds > 0:
         raise InputError("--seconds", f"must be a positive number of seconds, not {args.seconds}")
+    gestures = checked_gestures(args.gesture)
     streams = [p for p in args.recordings if p.startswith("vmc:")]
     if args.seconds is not None and not streams:
         raise InputError("--seconds", "is for vmc:[HOST:]PORT streams (a recording is analysed whole)")
@@ -65,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
     files = {p: read_recording(p, format=args.format) for p in args.recordings if p not in streams}
     seqs = [(p, files[p] if p in files else record_stream(p, args.seconds)) for p in args.recordings]
     config = config_for(args.mode)
-    results = [analyze_sequence(seq, str(path), config) for path, seq in seqs]
+    results = [analyze_sequence(seq, str(path), config, gestures=gestures) for path, seq in seqs]
     if args.json:
         if len(results) == 1:
             out = results[0].to_json()

@@ -31,6 +31,8 @@ contacts + start on the second landing: nothing in it is fitted, so it is measur
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from game.commands._gestures import add_gesture_argument
+
     parser.add_argument("dirs", nargs="+", metavar="DIR", help="folders of labelled recordings (searched recursively)")
     parser.add_argument("--mode", choices=("adaptive", "faithful", "both"), default="both",
                         help="contact and start rules to evaluate (default both)")
@@ -44,21 +46,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="worker processes (default: every core)")
     add_gesture_argument(parser)
 
-
-def add_gesture_argument(parser: argparse.ArgumentParser) -> None:
-    """--gesture NAME|MODULE:CLASS, repeatable (game.gestures; `wipnav gestures` lists the names)."""
-    parser.add_argument("--gesture", action="append", default=[], metavar="NAME|MODULE:CLASS",
-                        help="also run this gesture system (repeatable): a name `wipnav gestures` lists, or a "
-                             "GestureSystem subclass as MODULE:CLASS")
-
-
-def checked_gestures(specs: list[str]) -> tuple[str, ...]:
-    """--gesture specs, each loaded once now: a bad one is its one-line error (exit 2) before any work."""
-    from game.config import SimConfig
-    from game.gestures import load_gestures
-
-    load_gestures(specs, SimConfig().actions.gestures)
-    return tuple(specs)
 
 
 def labelled_recordings(dirs: list[str]) -> list:
@@ -93,6 +80,8 @@ def run(args: argparse.Namespace) -> int:
 
     from game import analysis as an
     from game.commands._progress import progress_bar
+
+    from game.commands._gestures import checked_gestures
 
     gestures = checked_gestures(args.gesture)
     paths = labelled_recordings(args.dirs)

@@ -23,7 +23,9 @@ DESCRIPTION = """Play a level: the character walks where you walk in place.
   wipnav play --body capsules                  the debug figure (capsules) instead of the skinned body
 
 Keys (performer): W walk in place / stop, F run in place, S stop, LEFT/RIGHT turn the torso,
-C torso to the front, UP/DOWN cadence, V / shift+V wave right / left, A autopilot.
+C torso to the front, UP/DOWN cadence, V / shift+V wave right / left, J jump, K / shift+K kick
+with the right / left leg, A autopilot. --gesture NAME|MODULE:CLASS (repeatable) runs a gesture
+system of your own too (`wipnav gestures` lists the installed ones).
 Window: P or space pause, . single step, R restart, N or 1-9 switch level, Esc quit.
 
 With no display (DISPLAY and WAYLAND_DISPLAY unset) and no --headless, play runs the demo
@@ -51,6 +53,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--body", choices=BODY_CHOICES, default="skinned", help=BODY_HELP)
     parser.add_argument("--out", metavar="DIR",
                         help="with no display: the headless demo run's folder (default runs/demo)")
+    from game.commands._gestures import add_gesture_argument
+
+    add_gesture_argument(parser)
 
 
 def has_screen() -> bool:
@@ -85,6 +90,7 @@ def _play(args: argparse.Namespace, size: tuple[int, int], setup) -> int:
 
     from game.app import AppOptions
     from game.app import run as run_app
+    from game.commands._gestures import checked_gestures
     from game.commands.run import character_arg, compile_notice
     from game.config import SimConfig
     from game.driver import SimDriver
@@ -97,7 +103,7 @@ def _play(args: argparse.Namespace, size: tuple[int, int], setup) -> int:
     if compile_notice("play"):
         _warm_up(character)                  # before the window opens, not frozen inside it
     driver = SimDriver(level, args.source, config=config, autopilot=args.autopilot,    # opens the source
-                       character=character, setup=setup)
+                       character=character, setup=setup, gestures=checked_gestures(args.gesture))
     headless = True if args.headless else (None if args.frames is not None else False)
     if args.frames is not None and not args.headless and not os.environ.get("DISPLAY"):
         print("wipnav play: no display: rendering the frames through EGL")  # noqa: T201
@@ -128,7 +134,7 @@ def _headless_demo(args: argparse.Namespace) -> int:
     """No screen: the demo scenario (on --level, from --source) through the scenario runner."""
     from pathlib import Path
 
-    from game.commands.run import compile_notice, run_with_progress, summary, with_character
+    from game.commands.run import compile_notice, run_with_progress, summary, with_character, with_gestures
     from game.errors import WipnavError
     from game.scenario import load_scenario, save_result
 
@@ -151,6 +157,7 @@ def _headless_demo(args: argparse.Namespace) -> int:
             scenario = scenario.replace(source=spec, options={}, pilot=None, expect={})
     if args.character is not None:
         scenario = with_character(scenario, args.character)
+    scenario = with_gestures(scenario, args.gesture)
     out = Path(args.out) if args.out else Path("runs") / scenario.name
     print(f"wipnav play: no display (DISPLAY and WAYLAND_DISPLAY are unset), so the {scenario.level.name} level "  # noqa: T201
           f"runs headless (the '{scenario.name}' scenario); its metrics, trace and plots go to {out}/", flush=True)

@@ -18,8 +18,10 @@ trace.npz, contact_timeline.png, blend_weights.png, path.png, speed.png.
   wipnav run straight --character 'bandai:../shared/data/mocap/bandai/dataset-2/dataset-2_walk_*.bvh'
                                             another character and clip set (into runs/straight-bandai)
   wipnav run straight --vmc 39539 --realtime    also stream the character to a VMC app on this machine
+  wipnav run straight --gesture hand_raise  also run a gesture (a name `wipnav gestures` lists, or MODULE:CLASS)
 
-Shipped scenarios: straight, curve, slalom, stop_and_go, wave_while_walking, walk_into_wall, demo.
+Shipped scenarios: straight, curve, slalom, stop_and_go, wave_while_walking, walk_into_wall, demo,
+jump_and_kick.
 Exit status: 0 when the scenario's [expect]ations are met, 1 when one is not, 2 on bad input."""
 
 
@@ -38,6 +40,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="tick on the wall clock (to watch a --vmc stream in an avatar app), not as fast as "
                              "it goes")
     parser.add_argument("--quiet", action="store_true", help="no progress bar and no summary")
+    from game.commands._gestures import add_gesture_argument
+
+    add_gesture_argument(parser)
 
 
 VMC_HELP = ("also stream the character to a VMC Marionette (VSeeFace, EVMC4U, VMC4UE, VMC4B, ...), one OSC bundle "
@@ -90,6 +95,13 @@ def with_character(scenario, spec: str):
     its default folder is runs/NAME-bandai, beside the scenario's own)."""
     character = character_arg(spec)
     return scenario.replace(character=character, name=f"{scenario.name}-{character.partition(':')[0]}")
+
+
+def with_gestures(scenario, specs: list[str]):
+    """The scenario running the --gesture specs too (each checked now: game.commands._gestures)."""
+    from game.commands._gestures import checked_gestures
+
+    return scenario.replace(gestures=(*scenario.gestures, *checked_gestures(specs))) if specs else scenario
 
 
 def compile_notice(prog: str) -> bool:
@@ -159,6 +171,7 @@ def run(args: argparse.Namespace) -> int:
         scenario = scenario.replace(duration=float(args.duration))
     if args.character is not None:
         scenario = with_character(scenario, args.character)
+    scenario = with_gestures(scenario, args.gesture)
     size = parse_size(args.video_size, "--video-size")
     if args.video:
         from game.export import check_video_path
