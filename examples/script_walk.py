@@ -11,6 +11,8 @@
 from __future__ import annotations
 
 import dataclasses
+import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -18,31 +20,13 @@ from components.gesture import Stepping
 from components.locomotion import Locomotion
 from game.config import SimConfig
 from game.scenario import load_scenario, run_scenario
-from game.sensor.frame import JOINTS
 from game.sensor.sources import open_source
 from game.simulation import Simulation
-from systems.gesture import GestureSystem, GestureView
 
-HEAD, RIGHT_HAND = JOINTS.index("head"), JOINTS.index("right_hand")
-
-
-class HandRaise(GestureSystem):
-    """A plug-in gesture: "raise" when the right hand goes above the head, "lower" when it comes down.
-
-    It reads the sensor frame the tick received (sensor frame: +Y up) and keeps its one bit of
-    memory in the character's GestureState (self.state / self.set_state), not in the system.
-    """
-
-    name = "hand_raise"
-
-    def update(self, view: GestureView) -> None:
-        frame = view.sensor.frame
-        if frame is None or not view.fresh:
-            return
-        up = bool(frame.positions[RIGHT_HAND, 1] > frame.positions[HEAD, 1])
-        if up != self.state(view, False):
-            self.emit(view, "raise" if up else "lower", hand="right")
-            self.set_state(view, up)
+# the plug-in gesture of the installable example package examples/hand_raise (docs/gestures.md);
+# importable from this folder without installing it
+sys.path.insert(0, str(Path(__file__).resolve().parent / "hand_raise"))
+from wipnav_hand_raise import HandRaise  # noqa: E402
 
 
 def from_parts() -> None:
