@@ -105,7 +105,10 @@ def test_analysis_json_shape():
     a = an.Analysis("x.csv", 10, 0.3, (an.Landing("left", 0.1),), (an.Interval("walk_in_place", 0.1, 0.3),), 1.234567)
     assert a.to_json() == {"frames": 10, "duration_s": 0.3, "landings": [{"foot": "left", "t": 0.1}],
                            "intervals": [{"gesture": "walk_in_place", "start": 0.1, "end": 0.3}],
-                           "mean_target_speed_mps": 1.2346}
+                           "mean_target_speed_mps": 1.2346, "events": []}
+    b = dataclasses.replace(a, events=((0.1234567, "walk_in_place", "start"), (0.2, "jump", "action")))
+    assert b.to_json()["events"] == [{"gesture": "walk_in_place", "kind": "start", "t": 0.1235},
+                                     {"gesture": "jump", "kind": "action", "t": 0.2}]
     assert list(a.to_json(with_file=True))[0] == "file"
 
 
@@ -116,7 +119,10 @@ def test_analyze_json_one_file(capsys):
     path = kg("p565_17-Walk-in-place")
     assert main(["analyze", "--json", str(path)]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert set(out) == {"frames", "duration_s", "landings", "intervals", "mean_target_speed_mps"}
+    assert set(out) == {"frames", "duration_s", "landings", "intervals", "mean_target_speed_mps", "events"}
+    assert {(e["gesture"], e["kind"]) for e in out["events"]} >= {("walk_in_place", "start"), ("walk_in_place", "step")}
+    assert all(set(e) == {"gesture", "kind", "t"} for e in out["events"])
+    assert [e["t"] for e in out["events"]] == sorted(e["t"] for e in out["events"])
     assert out["frames"] == 252
     assert out["duration_s"] == pytest.approx(8.375, abs=0.01)
     assert out["intervals"]

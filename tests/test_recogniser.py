@@ -16,9 +16,10 @@ import pytest
 
 from game import analysis as an
 from game import recogniser as rc
+from game.motion import actions as ac
 from game.motion import gesture as gs
 from game.motion import verifier as vf
-from game.paths import VERIFIER
+from game.paths import ACTION_MODELS, VERIFIER
 from tests.conftest import shared
 
 F = len(vf.FEATURE_NAMES)
@@ -118,14 +119,18 @@ def dev_harvests():
 
 @pytest.fixture(scope="module")
 def cross_validated(dev_harvests, tmp_path_factory):
+    """Each participant scored with a verifier and jump and kick models fitted without them."""
     paths, hs = dev_harvests
     folds = rc.cross_validate(hs)
+    action_folds = rc.cross_validate_actions(hs)
     tmp = tmp_path_factory.mktemp("folds")
-    files = {}
+    files, models = {}, {}
     for p, v in folds.items():
         files[p] = str(tmp / f"{p}.json")
         vf.write_verifier(v, files[p])
-    return an.evaluate(paths, "adaptive", jobs=2, verifiers=files)
+        models[p] = str(tmp / f"{p}-actions.json")
+        ac.write_models(action_folds[p], models[p])
+    return an.evaluate(paths, "adaptive", jobs=2, verifiers=files, action_models=models)
 
 
 @pytest.mark.realdata
@@ -193,3 +198,94 @@ def test_cross_validated_msr_action3d(cross_validated):
     assert s.msr_detected.n == 8
     assert s.msr_detected.k >= 5
     assert s.msr_other.rate <= an.TARGET_MSR_FALSE
+
+
+# ------------------------------------------------------------------------------ the action models
+
+
+def _action_harvest(participant, action, kind, episodes):
+    """A harvest of one recording whose action DPs are `episodes`: [(episode, [feature vectors])]."""
+    n = len(ac.FEATURES[kind])
+    rows = [(ep, x) for ep, xs in episodes for x in xs]
+    X = np.array([x for _, x in rows], dtype=float).reshape(len(rows), n)
+    size = X[:, 0]
+    dps = (np.arange(len(rows)) / 30.0, np.ones(len(rows), dtype=int), np.array([ep for ep, _ in rows]), size, X)
+    return rc.Harvest(f"{participant}-{action}.csv", participant, action, an.category(action), 1.0, 9.0, 10.0,
+                      np.zeros(0), np.zeros(0, dtype=str), np.zeros(0), np.zeros((0, F)), {kind: dps})
+
+
+def _kick(ahead, n=4, speed=3.0):
+    v = np.zeros(len(ac.KICK_FEATURES))
+    v[ac.KICK_FEATURES.index("support")] = 1.0
+    v[ac.KICK_FEATURES.index("speed")] = speed
+    return [v + np.eye(len(v))[0] * ahead * (k + 1) / n for k in range(n)]
+
+
+def test_action_labels_the_largest_episode_of_a_kick_recording_from_the_dp_that_reaches_its_size():
+    h = _action_harvest("p1", "Kick-a-ball", "kick", [(0, _kick(0.2)), (1, _kick(0.7)), (2, _kick(0.3))])
+    # the second swing (ahead 0.7) from its last DP (where its reach is largest) is the kick
+    assert list(h.action_labels("kick")) == [-1] * 4 + [-1, -1, -1, 1] + [-1] * 4
+    bow = _action_harvest("p1", "Bow", "kick", [(0, _kick(0.7))])
+    assert list(bow.action_labels("kick")) == [0] * 4
+    side = _action_harvest("msr-s01", "msr-a15-side-kick", "kick", [(0, _kick(0.7))])
+    assert list(side.action_labels("kick")) == [-1] * 4       # a kick of another kind: left out
+
+
+def test_a_fitted_action_model_fires_on_no_negative_and_its_envelope_comes_from_the_positives_fences():
+    hs = [_action_harvest(p, "Kick-a-ball", "kick", [(0, _kick(0.6 + 0.05 * i))]) for i, p in enumerate("abc")]
+    # walking swings as far ahead but slow: inside the envelope, the model tells them apart
+    hs += [_action_harvest(p, "Walk-in-place", "kick", [(0, _kick(0.65, speed=0.4))]) for p in "abc"]
+    m = rc.fit_action(hs, "kick", command="test")
+    X = np.concatenate([h.actions["kick"][4] for h in hs])
+    y = np.concatenate([h.action_labels("kick") for h in hs])
+    assert m.probability(X[y == 0]).max() < m.threshold <= 1.0
+    assert (m.probability(X[y == 1]) >= m.threshold).all()
+    q1, q3 = np.quantile(X[y == 1, 0], [0.25, 0.75])
+    assert m.envelope["ahead"][0] == pytest.approx(q1 - rc.ACTION_FENCE * (q3 - q1))
+    assert m.fitted["participants"] == ["a", "b", "c"]
+    folds = rc.cross_validate_actions(hs)
+    assert sorted(folds) == ["a", "b", "c"]
+    assert all(p not in folds[p]["kick"].fitted["participants"] for p in folds)
+
+
+@pytest.mark.realdata
+@pytest.mark.slow
+def test_the_shipped_action_models_are_what_fit_recogniser_fits_from_the_dev_folders(dev_harvests):
+    _, hs = dev_harvests
+    refit = rc.fit_actions(hs)
+    shipped = ac.load_models(ACTION_MODELS)
+    assert set(shipped) == set(refit) == set(ac.KINDS)
+    for kind, m in refit.items():
+        s = shipped[kind]
+        assert m.threshold == pytest.approx(s.threshold, abs=1e-9)
+        np.testing.assert_allclose(m.coef, s.coef, atol=1e-6)
+        np.testing.assert_allclose(m.mean, s.mean, atol=1e-9)
+        assert m.envelope.keys() == s.envelope.keys()
+        for k, (lo, hi) in m.envelope.items():
+            assert (lo is None) == (s.envelope[k][0] is None)
+            assert (hi is None) == (s.envelope[k][1] is None)
+            assert lo is None or lo == pytest.approx(s.envelope[k][0], abs=1e-9)
+            assert hi is None or hi == pytest.approx(s.envelope[k][1], abs=1e-9)
+        assert s.fitted["recordings"] == len(hs)
+
+
+@pytest.mark.realdata
+@pytest.mark.slow
+def test_cross_validated_jumps_and_kicks_meet_the_issues_targets(cross_validated):
+    """Every participant scored by jump and kick models (and a verifier) fitted without them.
+    Measured: jumps 11/12 (p290's "Jump": a child's 4 cm bounce), kicks 17/20 with the leg the name
+    says in 15/17, no action in the 40 walking and running recordings nor the 140 no-motion ones,
+    one jump or kick recording that also walks (p290's Jump, 1/32)."""
+    s = an.summarize(cross_validated)
+    assert s.jumps.n == 12
+    assert s.jumps.rate >= an.TARGET_JUMP
+    assert s.kicks.n == 20
+    assert s.kicks.rate >= an.TARGET_KICK
+    assert s.kick_leg.rate >= an.TARGET_KICK_LEG
+    assert s.walking_acted.n == 40
+    assert s.walking_acted.k == 0
+    assert s.still_acted.n == 140
+    assert s.still_acted.k == 0
+    assert s.action_walked.n == 32
+    assert s.action_walked.rate <= an.TARGET_ACTION_WALKS
+    assert s.other_acted.rate <= 0.02

@@ -24,7 +24,8 @@ from game.trace import NPZ_KEYS, compute_metrics, start_latency, stepping_bouts,
 from tests.conftest import shared
 
 ROOT = Path(__file__).resolve().parents[1]
-SHIPPED = ("curve", "demo", "slalom", "stop_and_go", "straight", "walk_into_wall", "wave_while_walking")
+SHIPPED = ("curve", "demo", "jump_and_kick", "slalom", "stop_and_go", "straight", "walk_into_wall",
+           "wave_while_walking")
 BASE = """
 level = "corridor"
 duration = 3.0
@@ -394,7 +395,8 @@ def test_shipped_scenario_meets_its_expectations(name):
     assert np.all(level.penetration_many(res.trace.root_position) == 0.0)
 
 
-WALKING = tuple(n for n in SHIPPED if n != "demo")      # the demo runs: Bandai's walks have no run
+# the demo runs: Bandai's walks have no run; jump_and_kick jumps and kicks: its clip set has no actions
+WALKING = tuple(n for n in SHIPPED if n not in ("demo", "jump_and_kick"))
 
 
 @pytest.mark.slow
@@ -565,6 +567,33 @@ def test_a_real_kinect_walk_in_place_recording_drives_the_character_down_the_cor
 
 
 # -- outputs -------------------------------------------------------------------------------------------
+
+@pytest.mark.slow
+def test_jump_and_kick_plays_each_action_once_between_the_walks_and_its_plots_mark_them(tmp_path):
+    from game.plots import action_spans
+
+    res = result_of("jump_and_kick")
+    tr = res.trace
+    spans = action_spans(tr)
+    assert [s[0] for s in spans] == ["jump", "kick", "kick"]
+    moves = res.truth.moves
+    assert [m[2] for m in moves] == ["jump", "kick", "kick"]
+    for (name, a, b), (t0, t1, kind, _) in zip(spans, moves, strict=True):
+        assert name == kind
+        assert t0 < tr.t[a] < t1                                 # asked for during the performer's own
+        assert not np.any(tr.state[a:b + 1] == "walking") or tr.weight[b] == 0.0   # walking waits
+    asked = [e for e in tr.events if e[2] == "action"]
+    assert [(e[3]["action"], e[3].get("foot")) for e in asked] == [("jump", None), ("kick", "right"),
+                                                                    ("kick", "left")]
+    paths = save_result(res, tmp_path / "out")
+    from PIL import Image
+
+    with Image.open(tmp_path / "out" / "speed.png") as im:
+        rgb = np.asarray(im.convert("RGB")).reshape(-1, 3).astype(int)
+    purple = np.abs(rgb - [0x8e, 0x24, 0xaa]).sum(axis=1) < 60            # the hatching and the labels
+    assert purple.sum() > 200
+    assert len(paths) == 6
+
 
 def test_outputs_are_exactly_the_documented_files_and_keys(tmp_path):
     res = result_of("walk_into_wall")

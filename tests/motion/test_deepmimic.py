@@ -209,6 +209,7 @@ def test_the_convert_tool_reproduces_the_shipped_files_byte_for_byte(tmp_path):
     tool = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(tool)
     assert tool.main(["--source", str(source), "--out", str(tmp_path)]) == 0
-    for name in [*DEFAULT_CLIPS, "clips.json", "LICENSE.txt"]:
+    actions = ["actions/humanoid3d_jump.bvh", "actions/humanoid3d_kick.bvh"]
+    for name in [*DEFAULT_CLIPS, *actions, "clips.json", "LICENSE.txt"]:
         assert (tmp_path / name).read_bytes() == paths.asset("motions", *name.split("/")).read_bytes(), name
     assert (tmp_path / "LICENSE.txt").read_bytes() == (source / "LICENSE.txt").read_bytes()
