@@ -328,7 +328,8 @@ def fit_action(harvests: Sequence[Harvest], kind: str, command: str = "") -> ac.
     for k in ac.ENVELOPE_LOWER[kind]:
         envelope[k] = (float(q1[names.index(k)] - fence[names.index(k)]), envelope.get(k, (None, None))[1])
     zeros = np.zeros(len(names))
-    probe = ac.ActionModel(kind, ac.FEATURES[kind], zeros, np.ones(len(names)), zeros, 0.0, envelope, 1.0)
+    probe = ac.ActionModel(ac.FEATURES[kind], zeros, np.ones(len(names)), zeros, 0.0, envelope, kind=kind,
+                           threshold=1.0)
     use = (y >= 0) & probe.inside(X)
     if len(set(y[use].tolist())) < 2:          # the envelope alone separates them: the model sees all
         use = y >= 0

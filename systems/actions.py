@@ -117,13 +117,21 @@ class ActionGesture(GestureSystem):
         self.settings = config.actions
         self.gate = config.contact.flight_height
 
+    def _models(self) -> dict | None:
+        """The models of the settings, read once for this system (ac.models_of reads the file's
+        modification time per call: ~20 us a frame)."""
+        key = self.settings.model
+        if getattr(self, "_models_for", None) != key:
+            self._models_for, self._loaded = key, ac.models_of(self.settings)
+        return self._loaded
+
     def update(self, view: GestureView) -> None:
         if not view.fresh:
             return
         mine = tuple(d for d in shared_cues(view, self.settings, self.gate) if d[0] == self.kind)
         st = self.state(view) or {"dps": (), "last": -math.inf}
         st["dps"] = mine
-        models = ac.models_of(self.settings) if mine else None
+        models = self._models() if mine else None
         if models is not None and self.kind in models and view.t - st["last"] >= self.settings.refractory:
             model = models[self.kind]
             p = model.probability(np.array([d[4] for d in mine]))

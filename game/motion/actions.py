@@ -39,6 +39,8 @@ from pathlib import Path
 
 import numpy as np
 
+from game.motion import verifier as vf
+
 FORMAT = "wipnav-action-models"
 VERSION = 1
 KINDS = ("jump", "kick")
@@ -152,46 +154,40 @@ class ActionFrame:
     facing: float = 0.0
 
 
-def _facing(hips: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(forward, left) unit ground-plane vectors of the pelvis from the hips (left, right) (2, 3)."""
-    left = np.array([hips[0, 0] - hips[1, 0], 0.0, hips[0, 2] - hips[1, 2]])
-    n = math.hypot(left[0], left[2])
-    left = left / n if n > 1e-9 else np.array([1.0, 0.0, 0.0])
-    return np.array([-left[2], 0.0, left[0]]), left
-
-
-def _elevation(bone: np.ndarray, fwd: np.ndarray, left: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(forward, sideways) angles of bones (2, 3) (rad): the forward elevation in the sagittal plane
-    from straight down (0 hanging, pi/2 horizontal ahead), and the angle out of that plane (0 in
-    it, pi/2 straight out to the side: an abduction, measured so that a thigh raised ahead with a
-    little outward lean is not one)."""
-    n = np.maximum(np.linalg.norm(bone, axis=1), 1e-9)
-    return np.arctan2(bone @ fwd, -bone[:, 1]), np.arcsin(np.minimum(np.abs(bone @ left) / n, 1.0))
+# A bone's angles (frame_cues): its forward elevation in the sagittal plane from straight down (0
+# hanging, pi/2 horizontal ahead), and its angle out of that plane (0 in it, pi/2 straight out to the
+# side: an abduction, measured so that a thigh raised ahead with a little outward lean is not one).
 
 
 def frame_cues(frame: ActionFrame) -> np.ndarray:
     """This frame's raw values (the row `ActionCues` smooths): the raw heights (3), the airborne
-    height, the trunk tilt, per foot its height, forward reach and sideways distance from the other
-    foot, its thigh's and shank's forward and the thigh's sideways elevation, and the root's height
-    (CUE_ROW). The puppet's facing comes from its hips."""
-    fwd, left = _facing(frame.hips)
-    feet = frame.feet
-    d = feet[0] - feet[1]
-    ahead = np.array([d @ fwd, -(d @ fwd)])
-    side = np.full(2, abs(float(d @ left)))
-    th_f, th_s = _elevation(frame.knees - frame.hips, fwd, left)
-    sh_f, _ = _elevation(feet - frame.knees, fwd, left)
-    v = frame.top - frame.root
-    r = float(np.linalg.norm(v))
-    tilt = math.acos(min(max(v[1] / r, -1.0), 1.0)) if r > 1e-9 else 0.0
-    out = np.empty(_ROW)
-    out[:3] = frame.raw
-    out[3], out[4], out[5] = frame.airborne, tilt, frame.root[1]
-    out[6:8], out[8:10], out[10:12] = frame.height, ahead, side
-    out[12:14], out[14:16], out[16:18] = th_f, sh_f, th_s
-    out[18:20] = feet @ fwd                  # each foot along the facing (its forward speed)
-    out[20] = abs(float(frame.facing))
-    return out
+    height, the trunk tilt, the root's height, per foot its height, its reach ahead of and its
+    sideways distance from the other foot, its thigh's and shank's forward and the thigh's sideways
+    angles (`_elevation`), its distance along the facing (for its forward speed), and the body's
+    angle from the neutral facing. The puppet's facing comes from its hips. On floats: the NumPy
+    form of the same arithmetic on (2, 3) arrays cost about four times as long per frame."""
+    (hl, hr), (kl, kr), (fl, fr) = frame.hips.tolist(), frame.knees.tolist(), frame.feet.tolist()
+    lx, lz = hl[0] - hr[0], hl[2] - hr[2]
+    n = math.hypot(lx, lz)
+    lx, lz = (lx / n, lz / n) if n > 1e-9 else (1.0, 0.0)
+    fx, fz = -lz, lx                                          # forward: the left turned a quarter right
+    dx, dz = fl[0] - fr[0], fl[2] - fr[2]
+    ahead = dx * fx + dz * fz
+    side = abs(dx * lx + dz * lz)
+    angles = []
+    for (ax, ay, az), (bx, by, bz) in ((hl, kl), (hr, kr), (kl, fl), (kr, fr)):
+        vx, vy, vz = bx - ax, by - ay, bz - az
+        norm = max(math.sqrt(vx * vx + vy * vy + vz * vz), 1e-9)
+        angles.append((math.atan2(vx * fx + vz * fz, -vy), math.asin(min(abs(vx * lx + vz * lz) / norm, 1.0))))
+    (tx, ty, tz), (rx, ry, rz) = frame.top.tolist(), frame.root.tolist()
+    vx, vy, vz = tx - rx, ty - ry, tz - rz
+    r = math.sqrt(vx * vx + vy * vy + vz * vz)
+    tilt = math.acos(min(max(vy / r, -1.0), 1.0)) if r > 1e-9 else 0.0
+    h = frame.height.tolist()
+    raw = frame.raw.tolist()
+    return np.array([*raw, frame.airborne, tilt, ry, h[0], h[1], ahead, -ahead, side, side,
+                     angles[0][0], angles[1][0], angles[2][0], angles[3][0], angles[0][1], angles[1][1],
+                     fl[0] * fx + fl[2] * fz, fr[0] * fx + fr[2] * fz, abs(float(frame.facing))])
 
 
 _ROW = 21
@@ -232,15 +228,23 @@ class ActionCues:
 
 
 def _median(rows: tuple) -> np.ndarray:
+    """The elementwise median of the last three rows (median(a, b, c) = max(min(a, b), min(max(a,
+    b), c)): np.median of a stack costs ~15 us a frame), the newest row while there are fewer."""
     if len(rows) < SMOOTH:
         return rows[-1]
-    return np.median(np.stack(rows), axis=0)
+    a, b, c = rows
+    return np.maximum(np.minimum(a, b), np.minimum(np.maximum(a, b), c))
 
 
-def _halflife_step(level: np.ndarray, value: np.ndarray, dt: float, halflife: float) -> np.ndarray:
-    """A level moved toward `value` by dt of an exponential with the halflife (NaN levels take it)."""
-    a = 1.0 - 2.0 ** (-dt / halflife)
-    return np.where(np.isfinite(level), level + a * (value - level), value)
+def _recent(events: tuple, t: float, window: float) -> tuple:
+    """The time-ordered events (each a time or a tuple that starts with one) of the last `window` s
+    before t: the old ones drop off the front."""
+    k = 0
+    for e in events:
+        if t - (e[0] if isinstance(e, tuple) else e) <= window:
+            break
+        k += 1
+    return events[k:]
 
 
 def cues_update(cues: ActionCues, frame: ActionFrame, settings: ActionSettings, gate: float
@@ -254,30 +258,42 @@ def cues_update(cues: ActionCues, frame: ActionFrame, settings: ActionSettings, 
     across the other, and the tracker's crossing test holds a kick's farthest frames (leaving them
     out, 11 of the 20 Kinder-Gator kicks were detected cross-validated by participant, 17 with them).
     """
+    # per frame on floats where the values are a handful (NumPy's per-call cost dominated here)
     t = float(frame.t)
     dt = t - cues.t if math.isfinite(cues.t) and t > cues.t else 0.0
     row = frame_cues(frame)
     recent = (*cues.recent, row)[-SMOOTH:]
     c = _median(recent)
-    raw = c[_RAW]
-    seen = bool(np.all(np.isfinite(raw)))
-    standing = cues.standing if np.all(np.isfinite(cues.standing)) or not seen else raw.copy()
-    rise = (raw - standing) * frame.ratio
+    raw = c[_RAW].tolist()
+    seen = all(math.isfinite(x) for x in raw)
+    standing = cues.standing.tolist()
+    if not all(math.isfinite(x) for x in standing):
+        standing = raw if seen else standing
+    known = seen and all(math.isfinite(x) for x in standing)
+    ratio = float(frame.ratio)
+    rise = [(a - b) * ratio for a, b in zip(raw, standing, strict=True)]
     # (a missing hip or foot joint: no lift can be measured, so none is a flight)
-    lift = float(min(rise[0], rise[1], rise[2])) if seen and np.all(np.isfinite(standing)) else -math.inf
-    rest_root = cues.rest_root if math.isfinite(cues.rest_root) else float(c[_ROOT])
-    down = np.asarray(frame.in_contact, dtype=bool)
-    if down.all() and lift < gate and dt > 0 and seen:
+    lift = min(rise) if known else -math.inf
+    root_y = float(c[_ROOT])
+    rest_root = cues.rest_root if math.isfinite(cues.rest_root) else root_y
+    down_l, down_r = bool(frame.in_contact[0]), bool(frame.in_contact[1])
+    if down_l and down_r and lift < gate and dt > 0 and known:
         # standing on both feet, the body not lifted: the levels follow the user (who may shift,
-        # or be tracked a little higher or lower as they move about)
-        standing = _halflife_step(standing, raw, dt, settings.standing_halflife)
-        rest_root = float(_halflife_step(np.array([rest_root]), np.array([c[_ROOT]]), dt,
-                                         settings.standing_halflife)[0])
-    lifts = tuple(x for x in cues.lifts if t - x[0] <= JUMP_BEFORE) + (((t, lift, float(rise[0])),) if seen else ())
-    landed = down & ~cues.was_down
-    stepped = landed & (t - cues.up_since >= settings.min_swing - 1e-9)
-    landings = tuple(x for x in cues.landings if t - x <= KICK_BEFORE) + (t,) * int(stepped.sum())
-    up_since = np.where(~down & cues.was_down, t, np.where(down, np.nan, cues.up_since))
+        # or be tracked a little higher or lower as they move about), by dt of an exponential
+        a = 1.0 - 2.0 ** (-dt / settings.standing_halflife)
+        standing = [s + a * (x - s) for s, x in zip(standing, raw, strict=True)]
+        rest_root += a * (root_y - rest_root)
+    lifts = _recent(cues.lifts, t, JUMP_BEFORE) + (((t, lift, rise[0]),) if known else ())
+    was_l, was_r = cues.was_down.tolist()
+    up_l, up_r = cues.up_since.tolist()
+    stepped = sum(1 for now, was, up in ((down_l, was_l, up_l), (down_r, was_r, up_r))
+                  if now and not was and t - up >= settings.min_swing - 1e-9)
+    landings = _recent(cues.landings, t, KICK_BEFORE) + (t,) * stepped
+    up_since = np.array([t if not now and was else (math.nan if now else up)
+                         for now, was, up in ((down_l, was_l, up_l), (down_r, was_r, up_r))])
+    down = np.array([down_l, down_r])
+    standing = np.array(standing)
+    rise = np.array(rise)
     episodes = cues.episodes
     dps: list[tuple] = []
     flight, episodes = _flight_update(cues, c, rise, lift, gate, t, episodes, dps)
@@ -365,7 +381,7 @@ def _log_columns(kind: str) -> np.ndarray:
 
 
 @dataclass(frozen=True, eq=False)
-class ActionModel:
+class ActionModel(vf.LogisticModel):
     """A fitted decision for one kind of action (docs/actions.md): an envelope, a logistic model
     over the standardised transformed vector, a threshold.
 
@@ -378,12 +394,6 @@ class ActionModel:
     """
 
     kind: str
-    features: tuple[str, ...]
-    mean: np.ndarray
-    scale: np.ndarray
-    coef: np.ndarray
-    intercept: float
-    envelope: dict[str, tuple[float | None, float | None]]
     threshold: float
     fitted: dict = field(default_factory=dict)
 
@@ -393,48 +403,33 @@ class ActionModel:
         if tuple(self.features) != FEATURES[self.kind]:
             raise ValueError(f"the {self.kind} model's features are not this version's (refit it: "
                              "wipnav fit-recogniser)")
-        names = list(self.features)
-        idx = np.array([names.index(k) for k in self.envelope], dtype=int)
-        bounds = np.array([[-np.inf if lo is None else lo, np.inf if hi is None else hi]
-                           for lo, hi in self.envelope.values()], dtype=float).reshape(len(idx), 2)
-        object.__setattr__(self, "_env_idx", idx)
-        object.__setattr__(self, "_env_lo", bounds[:, 0])
-        object.__setattr__(self, "_env_hi", bounds[:, 1])
+        object.__setattr__(self, "_envelope", vf.Envelope.of(self.features, self.envelope))
 
     def inside(self, x: np.ndarray) -> np.ndarray:
         """Whether raw DP vectors (..., F) lie within the envelope (NaN counts as inside)."""
-        v = np.asarray(x, dtype=float)[..., self._env_idx]
-        return ~np.any((v > self._env_hi) | (v < self._env_lo), axis=-1)
+        return self._envelope.inside(x)
 
     def probability(self, x: np.ndarray) -> np.ndarray:
         """P(action) of raw DP vectors (..., F); 0 outside the envelope."""
-        z = (transform(self.kind, x) - self.mean) / self.scale
-        p = 1.0 / (1.0 + np.exp(-(z @ self.coef + self.intercept)))
+        p = vf.logistic(transform(self.kind, x), self.mean, self.scale, self.coef, self.intercept)
         return np.where(self.inside(x), p, 0.0)
 
     def to_json(self) -> dict:
-        return {"kind": self.kind, "features": list(self.features), "mean": _floats(self.mean),
-                "scale": _floats(self.scale), "coef": _floats(self.coef), "intercept": float(self.intercept),
-                "envelope": {k: [_bound(lo), _bound(hi)] for k, (lo, hi) in self.envelope.items()},
+        return {"kind": self.kind, "features": list(self.features), "mean": vf.json_floats(self.mean),
+                "scale": vf.json_floats(self.scale), "coef": vf.json_floats(self.coef),
+                "intercept": float(self.intercept),
+                "envelope": {k: [vf.json_bound(lo), vf.json_bound(hi)] for k, (lo, hi) in self.envelope.items()},
                 "threshold": float(self.threshold), "fitted": self.fitted}
 
     @classmethod
     def from_json(cls, data: dict, source: str = "model") -> ActionModel:
         try:
-            return cls(str(data["kind"]), tuple(data["features"]), np.array(data["mean"], dtype=float),
+            return cls(tuple(data["features"]), np.array(data["mean"], dtype=float),
                        np.array(data["scale"], dtype=float), np.array(data["coef"], dtype=float),
                        float(data["intercept"]), {k: (v[0], v[1]) for k, v in data["envelope"].items()},
-                       float(data["threshold"]), dict(data.get("fitted", {})))
+                       kind=str(data["kind"]), threshold=float(data["threshold"]), fitted=dict(data.get("fitted", {})))
         except (KeyError, TypeError, IndexError) as exc:
             raise ValueError(f"{source}: malformed action model ({exc})") from None
-
-
-def _bound(x: float | None) -> float | None:
-    return None if x is None or not np.isfinite(x) else float(x)
-
-
-def _floats(a: np.ndarray) -> list[float]:
-    return [float(v) for v in np.asarray(a).ravel()]
 
 
 def write_models(models: dict[str, ActionModel], path: str | Path) -> None:
@@ -444,11 +439,8 @@ def write_models(models: dict[str, ActionModel], path: str | Path) -> None:
 
 
 @lru_cache(maxsize=16)
-def _load(path: str, mtime: float) -> dict[str, ActionModel]:  # noqa: ARG001 (the cache key)
-    try:
-        doc = json.loads(Path(path).read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise ValueError(f"{path}: cannot read the action models ({exc})") from None
+def _models(path: str, data_id: int) -> dict[str, ActionModel]:  # noqa: ARG001 (the cache key: the JSON read)
+    doc = vf.read_json(path, "action models")
     fmt = doc.get("format") if isinstance(doc, dict) else None
     if fmt != FORMAT:
         raise ValueError(f"{path}: not an action model file (format {fmt!r})")
@@ -462,12 +454,7 @@ def _load(path: str, mtime: float) -> dict[str, ActionModel]:  # noqa: ARG001 (t
 
 def load_models(path: str | Path) -> dict[str, ActionModel]:
     """An action model file, read once per path and modification time."""
-    p = Path(path)
-    try:
-        mtime = p.stat().st_mtime
-    except OSError as exc:
-        raise ValueError(f"{path}: cannot read the action models ({exc.strerror})") from None
-    return _load(str(p), mtime)
+    return _models(str(path), id(vf.read_json(path, "action models")))
 
 
 def models_of(settings: ActionSettings) -> dict[str, ActionModel] | None:

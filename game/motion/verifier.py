@@ -201,7 +201,21 @@ def transform(X: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True, eq=False)
-class Verifier:
+class LogisticModel:
+    """What a fitted decision of this kind holds (the walk verifier; the action models,
+    game.motion.actions): the features it reads, the standardisation of their transformed values,
+    the logistic regression's coefficients, and the envelope of raw values beyond which it scores 0."""
+
+    features: tuple[str, ...]
+    mean: np.ndarray
+    scale: np.ndarray
+    coef: np.ndarray
+    intercept: float
+    envelope: dict[str, tuple[float | None, float | None]]
+
+
+@dataclass(frozen=True, eq=False)
+class Verifier(LogisticModel):
     """A fitted verifier (docs/recogniser.md): the envelope, the logistic model, the thresholds.
 
     features:   FEATURE_NAMES it was fitted with (a file of other features is refused)
@@ -216,12 +230,6 @@ class Verifier:
     fitted:     provenance (command, data, participants, library versions)
     """
 
-    features: tuple[str, ...]
-    mean: np.ndarray
-    scale: np.ndarray
-    coef: np.ndarray
-    intercept: float
-    envelope: dict[str, tuple[float | None, float | None]]
     threshold: dict[str, float]
     confirm: float
     min_swing: float = 0.0
@@ -230,26 +238,18 @@ class Verifier:
     def __post_init__(self) -> None:
         if tuple(self.features) != FEATURE_NAMES:
             raise ValueError("the verifier's features are not this version's (refit it: wipnav fit-recogniser)")
-        idx = np.array([FEATURE_NAMES.index(k) for k in self.envelope], dtype=int)
-        bounds = np.array([[-np.inf if lo is None else lo, np.inf if hi is None else hi]
-                           for lo, hi in self.envelope.values()], dtype=float).reshape(len(idx), 2)
-        object.__setattr__(self, "_env_idx", idx)
-        object.__setattr__(self, "_env_lo", bounds[:, 0])
-        object.__setattr__(self, "_env_hi", bounds[:, 1])
+        object.__setattr__(self, "_envelope", Envelope.of(FEATURE_NAMES, self.envelope))
 
     def inside(self, x: np.ndarray) -> np.ndarray:
         """Whether raw DP vectors (..., F) lie within the envelope and their finished swings last
         min_swing (NaN counts as inside)."""
         x = np.asarray(x, dtype=float)
-        v = x[..., self._env_idx]
         short = (x[..., _A_DUR] < self.min_swing) | ((x[..., _IS_LIFT] < 0.5) & (x[..., _B_DUR] < self.min_swing))
-        return ~(np.any((v > self._env_hi) | (v < self._env_lo), axis=-1) | short)
+        return self._envelope.inside(x) & ~short
 
     def probability(self, x: np.ndarray) -> np.ndarray:
         """P(walking) of raw DP vectors (..., F); 0 outside the envelope."""
-        z = (transform(x) - self.mean) / self.scale
-        p = 1.0 / (1.0 + np.exp(-(z @ self.coef + self.intercept)))
-        return np.where(self.inside(x), p, 0.0)
+        return np.where(self.inside(x), logistic(transform(x), self.mean, self.scale, self.coef, self.intercept), 0.0)
 
     def starts(self, kind: str, x: np.ndarray) -> tuple[bool, float]:
         """(start?, probability) of one DP."""
@@ -258,9 +258,9 @@ class Verifier:
 
     def to_json(self) -> dict:
         return {"format": FORMAT, "version": VERSION, "features": list(self.features),
-                "mean": _floats(self.mean), "scale": _floats(self.scale), "coef": _floats(self.coef),
+                "mean": json_floats(self.mean), "scale": json_floats(self.scale), "coef": json_floats(self.coef),
                 "intercept": float(self.intercept),
-                "envelope": {k: [_bound(lo), _bound(hi)] for k, (lo, hi) in self.envelope.items()},
+                "envelope": {k: [json_bound(lo), json_bound(hi)] for k, (lo, hi) in self.envelope.items()},
                 "threshold": {k: float(v) for k, v in self.threshold.items()}, "confirm_s": float(self.confirm),
                 "min_swing_s": float(self.min_swing),
                 "fitted": self.fitted}
@@ -281,11 +281,38 @@ class Verifier:
             raise ValueError(f"{source}: malformed verifier ({exc})") from None
 
 
-def _bound(x: float | None) -> float | None:
+@dataclass(frozen=True, eq=False)
+class Envelope:
+    """Bounds of some of a vector's features: their columns and (lower, upper) bounds (inf: open)."""
+
+    columns: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+
+    @classmethod
+    def of(cls, features: tuple[str, ...], bounds: dict[str, tuple[float | None, float | None]]) -> Envelope:
+        idx = np.array([list(features).index(k) for k in bounds], dtype=int)
+        b = np.array([[-np.inf if lo is None else lo, np.inf if hi is None else hi] for lo, hi in bounds.values()],
+                     dtype=float).reshape(len(idx), 2)
+        return cls(idx, b[:, 0], b[:, 1])
+
+    def inside(self, x: np.ndarray) -> np.ndarray:
+        """Whether raw vectors (..., F) lie within every bound (NaN counts as inside)."""
+        v = np.asarray(x, dtype=float)[..., self.columns]
+        return ~np.any((v > self.upper) | (v < self.lower), axis=-1)
+
+
+def logistic(z: np.ndarray, mean: np.ndarray, scale: np.ndarray, coef: np.ndarray, intercept: float) -> np.ndarray:
+    """The logistic model's probability of transformed vectors z (..., F), standardised by mean and scale."""
+    return 1.0 / (1.0 + np.exp(-(((z - mean) / scale) @ coef + intercept)))
+
+
+def json_bound(x: float | None) -> float | None:
+    """A bound as JSON holds it: None for an open one."""
     return None if x is None or not np.isfinite(x) else float(x)
 
 
-def _floats(a: np.ndarray) -> list[float]:
+def json_floats(a: np.ndarray) -> list[float]:
     return [float(v) for v in np.asarray(a).ravel()]
 
 
@@ -293,20 +320,30 @@ def write_verifier(v: Verifier, path: str | Path) -> None:
     Path(path).write_text(json.dumps(v.to_json(), indent=1) + "\n", encoding="utf-8")
 
 
-@lru_cache(maxsize=16)
-def _load(path: str, mtime: float) -> Verifier:  # noqa: ARG001 (the cache key: a changed file is read again)
+@lru_cache(maxsize=32)
+def _read(path: str, mtime: float, what: str) -> object:  # noqa: ARG001 (the cache key: a changed file is read again)
     try:
-        data = json.loads(Path(path).read_text(encoding="utf-8"))
+        return json.loads(Path(path).read_text(encoding="utf-8"))
     except (OSError, ValueError) as exc:
-        raise ValueError(f"{path}: cannot read the verifier ({exc})") from None
-    return Verifier.from_json(data, path)
+        raise ValueError(f"{path}: cannot read the {what} ({exc})") from None
 
 
-def load_verifier(path: str | Path) -> Verifier:
-    """A verifier file, read once per path and modification time."""
+def read_json(path: str | Path, what: str) -> object:
+    """A model file's JSON, read once per path and modification time (ValueError naming the file
+    and `what` it should hold)."""
     p = Path(path)
     try:
         mtime = p.stat().st_mtime
     except OSError as exc:
-        raise ValueError(f"{path}: cannot read the verifier ({exc.strerror})") from None
-    return _load(str(p), mtime)
+        raise ValueError(f"{path}: cannot read the {what} ({exc.strerror})") from None
+    return _read(str(p), mtime, what)
+
+
+@lru_cache(maxsize=16)
+def _verifier(path: str, data_id: int) -> Verifier:  # noqa: ARG001 (the cache key: the JSON read)
+    return Verifier.from_json(read_json(path, "verifier"), path)
+
+
+def load_verifier(path: str | Path) -> Verifier:
+    """A verifier file, read once per path and modification time."""
+    return _verifier(str(path), id(read_json(path, "verifier")))
