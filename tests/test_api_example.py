@@ -34,4 +34,7 @@ def test_the_example_is_the_one_docs_api_md_shows():
     doc = (ROOT / "docs" / "api.md").read_text()
     assert "examples/script_walk.py" in doc
     assert "class HandRaise(GestureSystem)" in doc
-    assert "class HandRaise(GestureSystem)" in (ROOT / "examples" / "script_walk.py").read_text()
+    # the gesture is the installable example package's, which the script imports
+    assert "class HandRaise(GestureSystem)" in (ROOT / "examples" / "hand_raise" / "wipnav_hand_raise" /
+                                               "__init__.py").read_text()
+    assert "from wipnav_hand_raise import HandRaise" in (ROOT / "examples" / "script_walk.py").read_text()
