@@ -5,6 +5,7 @@ examples/hand_raise installed into a temporary environment and played by name.""
 import json
 import os
 import re
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -128,9 +129,11 @@ def installed_example(tmp_path_factory):
         pytest.skip(f"setuptools {setuptools.__version__} cannot build a wheel alone: the test extra asks >= 70.1 "
                     "(./dev reinstalls it)")
     site = tmp_path_factory.mktemp("site")
+    source = tmp_path_factory.mktemp("src") / "hand_raise"       # (a build writes beside its sources)
+    shutil.copytree(EXAMPLE, source, ignore=shutil.ignore_patterns("build", "*.egg-info", "__pycache__"))
     r = subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-index",
-                        "--no-build-isolation", "--disable-pip-version-check", "--target", str(site), str(EXAMPLE)],
-                       capture_output=True, text=True, timeout=180, cwd=tmp_path_factory.mktemp("build"))
+                        "--no-build-isolation", "--disable-pip-version-check", "--target", str(site), str(source)],
+                       capture_output=True, text=True, timeout=180, cwd=source.parent)
     assert r.returncode == 0, r.stderr
     assert (site / "wipnav_hand_raise" / "__init__.py").is_file()
     return {**os.environ, "PYTHONPATH": os.pathsep.join([str(site), str(ROOT)])}
