@@ -61,12 +61,13 @@ METRIC_KEYS = ("reached_goal", "collisions", "skating_ratio", "skating_ratio_pla
                "foot_sliding_mps", "clip_foot_sliding_mps", "puppetry_foot_slide_cmps", "speed_rmse_mps",
                "speed_rmse_steady_mps", "upper_body_max_error_deg", "phase_error_frames",
                "phase_error_detected_frames", "seam_ratio", "transition_ratio", "start_latency_s",
-               "stop_latency_s", "path_length_m", "ticks", "wall_s")
+               "stop_latency_s", "path_length_m", "ticks", "wall_s", "actions", "action_seam_ratio")
 # the metrics that are tables of figures, and their parts: an [expect] names a part as
-# `foot_sliding_mps.walking = { max = ... }` (TOML's dotted key: a table of parts)
-METRIC_PARTS = {"foot_sliding_mps": ("all", "puppetry", "walking", "running"),
-                "clip_foot_sliding_mps": ("walking", "running"),
-                "puppetry_foot_slide_cmps": ("median", "p95")}
+# `foot_sliding_mps.walking = { max = ... }` (TOML's dotted key: a table of parts); None: any name
+# (the actions played, `actions.jump = 1`: one not played counts 0)
+METRIC_PARTS: dict[str, tuple[str, ...] | None] = {
+    "foot_sliding_mps": ("all", "puppetry", "walking", "running"), "clip_foot_sliding_mps": ("walking", "running"),
+    "puppetry_foot_slide_cmps": ("median", "p95"), "actions": None}
 
 
 # ----------------------------------------------------------------------------------- the format
@@ -108,6 +109,7 @@ class Scenario:
     expect:          metric name -> a value it must equal, or (min, max) bounds (None: open)
     character:       "default", "default:CLIPS" or "bandai:CLIPS" (game.character.resolve_character),
                      the clip pattern absolute
+    gestures:        more gesture systems it runs, by name or MODULE:CLASS (game.gestures), checked
     """
 
     name: str
@@ -126,6 +128,7 @@ class Scenario:
     expect: dict[str, Any] = field(default_factory=dict)
     path: Path | None = None
     character: str = "default"
+    gestures: tuple[str, ...] = ()
 
     def open_source(self) -> SensorSource:
         """A fresh source as the scenario describes it (each run needs its own)."""
@@ -137,12 +140,15 @@ class Scenario:
         return open_source(self.source, **options)
 
     def simulation(self, gestures: Iterable[Any] = (), source: SensorSource | None = None) -> Simulation:
-        """A Simulation of this scenario's level, source, settings and start (not yet ticked)."""
+        """A Simulation of this scenario's level, source, settings, start and gestures (its own, then
+        `gestures`), not yet ticked."""
+        from game.gestures import load_gestures
         from game.simulation import Simulation
 
+        own = load_gestures(self.gestures, self.config.actions.gestures)
         src = self.open_source() if source is None else source
         return Simulation(src, character=self.character_spec(), level=self.level, config=self.config,
-                          gestures=gestures, position=self.start_position, heading=self.start_heading)
+                          gestures=[*own, *gestures], position=self.start_position, heading=self.start_heading)
 
     def character_spec(self) -> CharacterSpec | None:
         """The CharacterSpec this scenario walks (None: the default character), built once per
@@ -219,7 +225,7 @@ def _short(v: Any, limit: int = 40) -> str:
 
 
 _TOP = {"format", "name", "description", "level", "character", "duration", "dt", "end_at_goal", "source",
-        "pilot", "settings", "start", "expect"}
+        "pilot", "settings", "start", "expect", "gestures"}
 
 
 class _Parser:
@@ -333,9 +339,25 @@ class _Parser:
         position, heading = self.start(data, level, config)
         end_at_goal = self.boolean(data, "end_at_goal", "end_at_goal", True)
         expect = self.expect(data)
+        gestures = self.gestures(data)
         path = Path(self.source) if self.source != "<dict>" else None
         return Scenario(name, level, spec, options, duration, dt, config, description, settings, pilot, position,
-                        heading, end_at_goal, expect, path, character)
+                        heading, end_at_goal, expect, path, character, gestures)
+
+    def gestures(self, data: dict) -> tuple[str, ...]:
+        """`gestures = ["name", "pkg.mod:Class", ...]`, each loaded once now (game.gestures)."""
+        from game.errors import GestureError
+        from game.gestures import gesture_class
+
+        specs = data.get("gestures", [])
+        if not isinstance(specs, list) or not all(isinstance(g, str) for g in specs):
+            raise self.fail("gestures", f"must be a list of gesture names or MODULE:CLASS strings, not {_short(specs)}")
+        for g in specs:
+            try:
+                gesture_class(g)
+            except GestureError as e:
+                raise self.fail("gestures", f"{g}: {e.reason}") from None
+        return tuple(specs)
 
     def character(self, data: dict) -> str:
         """The scenario's character spec, checked (its clips exist; they are read at run time), a
@@ -485,16 +507,17 @@ class _Parser:
                 raise self.fail(where, f"unknown metric (known: {', '.join(METRIC_KEYS)})")
             if k in METRIC_PARTS:
                 parts = METRIC_PARTS[k]
-                if not isinstance(v, dict) or not v or not set(v) <= set(parts):
-                    raise self.fail(where, f"a table of its parts ({', '.join(parts)}), e.g. {k}.{parts[0]} = "
+                if not isinstance(v, dict) or not v or (parts is not None and not set(v) <= set(parts)):
+                    named = ", ".join(parts) if parts is not None else "by name"
+                    raise self.fail(where, f"a table of its parts ({named}), e.g. {k}.{(parts or ('jump',))[0]} = "
                                            "{ max = ... }")
                 for part, want in v.items():
-                    out[f"{k}.{part}"] = self._expected(want, f"{where}.{part}")
+                    out[f"{k}.{part}"] = self.expectation(want, f"{where}.{part}")
             else:
-                out[k] = self._expected(v, where)
+                out[k] = self.expectation(v, where)
         return out
 
-    def _expected(self, v: Any, where: str) -> Any:
+    def expectation(self, v: Any, where: str) -> Any:
         """One expectation: a value the metric must equal, or (min, max) bounds."""
         if isinstance(v, dict):
             self.known(v, {"min", "max"}, where)
@@ -519,7 +542,8 @@ def check_expectations(metrics: dict[str, Any], expect: dict[str, Any]) -> list[
         name, _, part = k.partition(".")
         got = metrics.get(name)
         if part:
-            got = got.get(part) if isinstance(got, dict) else None
+            default = 0 if METRIC_PARTS.get(name, ()) is None else None    # an action not played: 0 times
+            got = got.get(part, default) if isinstance(got, dict) else default
         if isinstance(want, tuple):
             lo, hi = want
             if got is None or not (lo <= got <= hi):

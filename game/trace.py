@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from components.action import Action
 from components.character import Character
 from components.contact import Contact
 from components.gesture import Gestures, Stepping
@@ -73,6 +74,11 @@ class Trace:
     there is none (puppetry). blend (F, Jl + 1, 4): the same before the inertialization offsets
     (the clips' own blend); blend_continues (F,) bool: that blend continues the tick before's (the
     same cycle and weights), so its change is the clips' own motion (metrics.own_speeds).
+    action (F,) str the action playing ("" none); action_weight (F,) its blend weight;
+    action_started (F,) bool it started on that tick; action_under, action_pose (F, J, 4) the pose it
+    was blended over and the clip's own (locals, the root's world rotation; NaN without one);
+    action_reference (F, J) the clip's own 99th-percentile joint speeds (rad/s, NaN without one);
+    action_mask (F, J) bool the joints it posed.
     """
 
     dt: float
@@ -117,6 +123,13 @@ class Trace:
     crossfade: np.ndarray | None = None
     feet_animated: np.ndarray | None = None
     clip_sliding: np.ndarray | None = None
+    action: np.ndarray | None = None
+    action_weight: np.ndarray | None = None
+    action_started: np.ndarray | None = None
+    action_under: np.ndarray | None = None
+    action_pose: np.ndarray | None = None
+    action_reference: np.ndarray | None = None
+    action_mask: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.t)
@@ -167,7 +180,8 @@ class TraceRecorder:
             "t", "positions", "rotations", "root_position", "heading", "root_speed", "target_speed", "state",
             "collided", "in_contact", "mocap_contacts", "weight", "weights", "cadence", "p_max", "v_max",
             "puppet", "sensor", "confidence", "gait", "rate", "mocap", "blend", "blend_continues", "crossfade",
-            "animated", "clip_sliding")}
+            "animated", "clip_sliding", "action", "action_weight", "action_started", "action_under", "action_pose",
+            "action_reference", "action_mask")}
         self.events: list[tuple[float, str, str, dict]] = []
         self.avatar_landings: list[tuple[float, int]] = []
         self.user_landings: list[tuple[float, int]] = []
@@ -214,6 +228,7 @@ class TraceRecorder:
         r["blend_continues"].append(bool(state.active and state.blend_continues))
         r["animated"].append(self._ungrounded_feet(g, puppet, ground))
         r["clip_sliding"].append(self._clip_sliding(gait))
+        self._record_action(get(Action), len(r["t"]) - 1)
         self.events += [(e.t, e.name, e.kind, dict(e.data)) for e in get(Gestures).events]
         if gait.landed >= 0:
             self.avatar_landings.append((float(gait.landed_t), int(gait.landed)))
@@ -240,6 +255,22 @@ class TraceRecorder:
         if ex.sliding is None or len(w) != len(ex):
             return math.nan
         return float(w @ ex.sliding)
+    def _record_action(self, action: Action, _tick: int) -> None:
+        r, j = self.rows, len(self.skeleton)
+        playing = action.pose is not None
+        r["action"].append(action.name if action.playing else "")
+        r["action_weight"].append(action.weight if action.playing else 0.0)
+        r["action_started"].append(bool(action.started_now))
+        nan = np.full((j, 4), np.nan)
+        r["action_under"].append(np.array(action.under, dtype=float) if playing else nan)
+        r["action_pose"].append(np.array(action.pose, dtype=float) if playing else nan)
+        ref = np.full(j, np.nan)
+        mask = np.zeros(j, dtype=bool)
+        if playing:
+            ref = np.asarray(action.reference, dtype=float)
+            mask[action.rows] = True
+        r["action_reference"].append(ref)
+        r["action_mask"].append(mask)
 
     def finish(self) -> Trace:
         r = self.rows
@@ -280,7 +311,13 @@ class TraceRecorder:
             blend_continues=np.array(r["blend_continues"], dtype=bool).reshape(f),
             crossfade=np.array(r["crossfade"], dtype=str).reshape(f),
             feet_animated=metrics.sole_points(np.array(r["animated"], dtype=float).reshape(f, 2, 3), char.sole_height),
-            clip_sliding=np.array(r["clip_sliding"], dtype=float).reshape(f))
+            clip_sliding=np.array(r["clip_sliding"], dtype=float).reshape(f),
+            action=np.array(r["action"], dtype=str).reshape(f), action_weight=np.array(r["action_weight"], dtype=float),
+            action_started=np.array(r["action_started"], dtype=bool).reshape(f),
+            action_under=np.array(r["action_under"], dtype=float).reshape(f, j, 4),
+            action_pose=np.array(r["action_pose"], dtype=float).reshape(f, j, 4),
+            action_reference=np.array(r["action_reference"], dtype=float).reshape(f, j),
+            action_mask=np.array(r["action_mask"], dtype=bool).reshape(f, j))
 
 
 # ------------------------------------------------------------------------------------ metrics
@@ -386,13 +423,15 @@ def continuity(trace: Trace, local: np.ndarray | None = None) -> tuple[float | N
     local = trace.local_rotations if local is None else local
     args = (local, trace.rotations[:, 0], trace.heading, trace.puppet, trace.rate, trace.gait, trace.t, trace.dt,
             landings, trace.blend_joints, trace.references)
-    seams = metrics.ticks_near(trace.t, landings, range(metrics.SEAM_TICKS + 1))
-    trans = metrics.transition_ticks(trace.weight)
+    # the ticks an action plays over the legs show its clip, not the splice (action_seams measures them)
+    own = ~acting(trace)
+    seams = metrics.ticks_near(trace.t, landings, range(metrics.SEAM_TICKS + 1)) & own
+    trans = metrics.transition_ticks(trace.weight) & own
     # a seam is bounded by the clips' own speed in the blend shown too (their toe-off a few ticks
     # after a landing is theirs, not the seam's)
-    own = (metrics.own_speeds(trace.blend, trace.blend_continues, trace.dt)
+    own_speed = (metrics.own_speeds(trace.blend, trace.blend_continues, trace.dt)
            if trace.blend is not None and trace.blend_continues is not None else None)
-    seam = (float(np.max(metrics.splice_continuity_ratio(*args, own=own, crossfade=trace.crossfade)[seams]))
+    seam = (float(np.max(metrics.splice_continuity_ratio(*args, own=own_speed, crossfade=trace.crossfade)[seams]))
             if seams.any() else None)
     # a transition blends two sources: it is bounded by the faster of them (as the governor holds it)
     transition = (float(np.max(metrics.splice_continuity_ratio(*args, mocap=trace.mocap,
@@ -442,6 +481,54 @@ def _rounded(v: Any) -> Any:
     return v
 
 
+def acting(trace: Trace) -> np.ndarray:
+    """(F,) bool: the ticks an action is blended over the pose (its weight > 0), and the tick after
+    each (whose speed is measured from one)."""
+    if trace.action_weight is None:
+        return np.zeros(len(trace), dtype=bool)
+    on = trace.action_weight > 0.0
+    return on | np.concatenate([[False], on[:-1]])
+
+
+def actions_played(trace: Trace) -> dict[str, int]:
+    """{action: times it started} over a run."""
+    if trace.action is None:
+        return {}
+    out: dict[str, int] = {}
+    for name in trace.action[trace.action_started]:
+        out[str(name)] = out.get(str(name), 0) + 1
+    return dict(sorted(out.items()))
+
+
+def action_seams(trace: Trace, local: np.ndarray | None = None) -> float | None:
+    """The largest continuity ratio of the joints an action posed over its blends in and out (the
+    ticks its weight is strictly between 0 and 1, and metrics.TRANSITION_PAD either side): each
+    joint's angular speed in the pose shown (locals; the root's world rotation) over the clip's own
+    99th-percentile speed of it, or, where larger, the speed of the pose it was blended over or of
+    the clip itself on that tick (a blend cannot outrun both its sources: the metric the splice's
+    transitions are held to). None without a blend."""
+    if trace.action_weight is None or not len(trace):
+        return None
+    w = trace.action_weight
+    mask = trace.action_mask
+    ticks = metrics.transition_ticks(w) & mask.any(axis=1)
+    if not ticks.any():
+        return None
+    local = trace.local_rotations if local is None else local
+    shown = np.array(local, dtype=float)
+    shown[:, 0] = trace.rotations[:, 0]
+    speed = metrics.angular_speeds(shown, trace.dt)
+    # the sources' own speeds: the pose blended over, the clip, the live puppet (the pose before the
+    # action's first tick is the pipeline's: the puppet's, or walking's)
+    floor = np.fmax(np.fmax(metrics.angular_speeds(trace.action_under, trace.dt),
+                            metrics.angular_speeds(trace.action_pose, trace.dt)),
+                    metrics.angular_speeds(trace.puppet, trace.dt))
+    ratio = metrics.continuity_ratio(speed, np.nan_to_num(trace.action_reference, nan=np.inf), np.ones(len(w)),
+                                     np.nan_to_num(floor))
+    sel = ratio[ticks][mask[ticks]]
+    return float(np.max(sel)) if sel.size else None
+
+
 def compute_metrics(trace: Trace, level: Level | None, truth: Any = None, *, wall_s: float = math.nan,
                     radius: float = 0.25) -> dict[str, Any]:
     """metrics.json (docs/scenarios.md defines each key)."""
@@ -451,6 +538,8 @@ def compute_metrics(trace: Trace, level: Level | None, truth: Any = None, *, wal
     stepping = asked & steady_walking(trace)
     steady = stepping & ~trace.collided
     upper = ~trace.lower_body
+    # the ticks an action poses the upper body too (a whole-body jump) show the clip's, by design
+    live = ~(trace.action_mask[:, upper].any(axis=1)) if trace.action_mask is not None else np.ones(len(trace), bool)
     drift = metrics.stance_drift(trace.feet, dt)
     starts, stops = latencies(trace, truth)
     scored = trace.t[stepping]            # the phase is scored on the landings at these ticks
@@ -475,7 +564,7 @@ def compute_metrics(trace: Trace, level: Level | None, truth: Any = None, *, wal
         "puppetry_foot_slide_cmps": puppetry_foot_slide(trace),
         "speed_rmse_mps": metrics.speed_rmse(trace.root_speed[asked], trace.target_speed[asked]),
         "speed_rmse_steady_mps": metrics.speed_rmse(trace.root_speed[steady], trace.target_speed[steady]),
-        "upper_body_max_error_deg": metrics.upper_body_error(local, trace.puppet, upper),
+        "upper_body_max_error_deg": metrics.upper_body_error(local[live], trace.puppet[live], upper),
         "phase_error_frames": phase if math.isfinite(phase) else None,
         "phase_error_detected_frames": phase_detected if math.isfinite(phase_detected) else None,
         "seam_ratio": seam,
@@ -485,5 +574,7 @@ def compute_metrics(trace: Trace, level: Level | None, truth: Any = None, *, wal
         "path_length_m": path_length(trace.root_position),
         "ticks": len(trace),
         "wall_s": float(wall_s),
+        "actions": actions_played(trace),
+        "action_seam_ratio": action_seams(trace, local),
     }
     return {k: _rounded(v) for k, v in out.items()}
