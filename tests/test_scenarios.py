@@ -615,7 +615,7 @@ def test_jump_and_kick_plays_each_action_once_between_the_walks_and_its_plots_ma
         rgb = np.asarray(im.convert("RGB")).reshape(-1, 3).astype(int)
     purple = np.abs(rgb - [0x8e, 0x24, 0xaa]).sum(axis=1) < 60            # the hatching and the labels
     assert purple.sum() > 200
-    assert len(paths) == 6
+    assert len(paths) == 7                                   # the plots with standing_feet.png
 
 
 def test_outputs_are_exactly_the_documented_files_and_keys(tmp_path):
