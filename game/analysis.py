@@ -410,6 +410,20 @@ def _analyze_job(job: tuple[str, dict]) -> Analysis:
     return analyze_file(path, config_for(table))
 
 
+def _analyze_sequence_job(job: tuple[str, FrameSequence, dict]) -> Analysis:
+    name, seq, table = job
+    return analyze_sequence(seq, name, config_for(table))
+
+
+def analyze_sequences(items: Sequence[tuple[str, FrameSequence]], mode: str | dict = "adaptive", jobs: int = 1,
+                      progress: Callable[[int, int], None] | None = None) -> list[Analysis]:
+    """analyze_sequence of every (name, recording) pair, on `jobs` worker processes, in input order
+    (what `wipnav analyze` runs: the recordings read, and checked, before any is analysed). Each
+    analysis is its own fresh Simulation, so the results do not depend on `jobs`."""
+    table = MODES[mode] if isinstance(mode, str) else mode
+    return run_jobs(_analyze_sequence_job, [(name, seq, table) for name, seq in items], jobs, progress)
+
+
 def run_jobs(fn: Callable[[Any], Any], work: Sequence[Any], jobs: int = 1,
              progress: Callable[[int, int], None] | None = None) -> list:
     """[fn(w) for w in work], on `jobs` worker processes when jobs > 1, in input order whatever
@@ -427,10 +441,16 @@ def run_jobs(fn: Callable[[Any], Any], work: Sequence[Any], jobs: int = 1,
     results: list[Any] = [None] * total
     with ProcessPoolExecutor(max_workers=min(jobs, total)) as pool:
         futures = {pool.submit(fn, w): i for i, w in enumerate(work)}
-        for done, fut in enumerate(as_completed(futures), start=1):
-            results[futures[fut]] = fut.result()
-            if progress is not None:
-                progress(done, total)
+        try:
+            for done, fut in enumerate(as_completed(futures), start=1):
+                results[futures[fut]] = fut.result()
+                if progress is not None:
+                    progress(done, total)
+        except BaseException:
+            # a job failed (a bad file's one-line error) or the user interrupted: the others still
+            # queued are not run for nothing before the error is reported
+            pool.shutdown(wait=True, cancel_futures=True)
+            raise
     return results
 
 

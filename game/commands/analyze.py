@@ -15,6 +15,8 @@ are seconds from the recording's first frame.
   wipnav analyze ../shared/data/kinect/kinder-gator-dev/Adults/POSE-p565_17-Walk-in-place-1469182674379.csv
   wipnav analyze --json A.csv B.csv          # a JSON array, one object per file with its "file"
   wipnav analyze --mode faithful A.csv       # the paper's contact rule and start rule
+  wipnav analyze --jobs 2 DIR/*.csv          # on 2 worker processes (default: every core); the
+                                             # results and their order do not depend on it
   wipnav analyze vmc:39539 --seconds 30      # a VMC tracker's stream (docs/vmc.md): recorded until
                                              # 30 s of it have come or it is silent for 2 s
 
@@ -26,6 +28,7 @@ JSON (one file: one object; several: an array, each object with "file" first):
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from game.commands._progress import add_jobs_argument
     from game.sensor.formats import FORMATS
 
     parser.add_argument("recordings", nargs="+", metavar="RECORDING",
@@ -36,6 +39,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print JSON (see above)")
     parser.add_argument("--mode", choices=("adaptive", "faithful"), default="adaptive",
                         help="contact and start rules: adaptive (default) or the paper's (faithful)")
+    add_jobs_argument(parser)
 
 
 def format_analysis(a) -> str:
@@ -52,7 +56,8 @@ def format_analysis(a) -> str:
 def run(args: argparse.Namespace) -> int:
     import json
 
-    from game.analysis import analyze_sequence, config_for
+    from game.analysis import analyze_sequences
+    from game.commands._progress import jobs_of, progress_bar
     from game.errors import InputError
     from game.sensor.formats import read_recording
 
@@ -61,11 +66,13 @@ def run(args: argparse.Namespace) -> int:
     streams = [p for p in args.recordings if p.startswith("vmc:")]
     if args.seconds is not None and not streams:
         raise InputError("--seconds", "is for vmc:[HOST:]PORT streams (a recording is analysed whole)")
+    jobs = jobs_of(args)
     # read every file first: an unreadable one is reported (one line, exit 2) before any work
     files = {p: read_recording(p, format=args.format) for p in args.recordings if p not in streams}
     seqs = [(p, files[p] if p in files else record_stream(p, args.seconds)) for p in args.recordings]
-    config = config_for(args.mode)
-    results = [analyze_sequence(seq, str(path), config) for path, seq in seqs]
+    with progress_bar() as bar:
+        results = analyze_sequences([(str(path), seq) for path, seq in seqs], args.mode, jobs,
+                                    bar("recordings") if len(seqs) > 1 else None)
     if args.json:
         if len(results) == 1:
             out = results[0].to_json()

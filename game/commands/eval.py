@@ -28,6 +28,8 @@ contacts + start on the second landing: nothing in it is fitted, so it is measur
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from game.commands._progress import add_jobs_argument
+
     parser.add_argument("dirs", nargs="+", metavar="DIR", help="folders of labelled recordings (searched recursively)")
     parser.add_argument("--mode", choices=("adaptive", "faithful", "both"), default="both",
                         help="contact and start rules to evaluate (default both)")
@@ -37,8 +39,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="print the whole docs/evaluation.md (also measures the other start rules)")
     parser.add_argument("--write", metavar="PATH", default=None, help="write the report to PATH instead of stdout")
     parser.add_argument("--json", action="store_true", help="print per-recording results as JSON")
-    parser.add_argument("--jobs", type=int, default=0, metavar="N",
-                        help="worker processes (default: every core)")
+    add_jobs_argument(parser)
 
 
 def labelled_recordings(dirs: list[str]) -> list:
@@ -61,18 +62,12 @@ def labelled_recordings(dirs: list[str]) -> list:
     return paths
 
 
-def jobs_of(args: argparse.Namespace) -> int:
-    import os
-
-    return max(1, int(args.jobs) or os.cpu_count() or 1)
-
-
 def run(args: argparse.Namespace) -> int:
     import json
     from pathlib import Path
 
     from game import analysis as an
-    from game.commands._progress import progress_bar
+    from game.commands._progress import jobs_of, progress_bar
 
     paths = labelled_recordings(args.dirs)
     modes = ("adaptive", "faithful") if args.mode == "both" else (args.mode,)

@@ -25,7 +25,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("dirs", nargs="+", metavar="DIR", help="folders of labelled recordings (searched recursively)")
     parser.add_argument("--out", metavar="PATH", default=None,
                         help="where to write the verifier (default: the shipped assets/recogniser/walk-verifier.json)")
-    parser.add_argument("--jobs", type=int, default=0, metavar="N", help="worker processes (default: every core)")
+    from game.commands._progress import add_jobs_argument
+
+    add_jobs_argument(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -34,8 +36,8 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from game import recogniser as rc
-    from game.commands._progress import progress_bar
-    from game.commands.eval import jobs_of, labelled_recordings
+    from game.commands._progress import jobs_of, progress_bar
+    from game.commands.eval import labelled_recordings
     from game.motion import verifier as vf
     from game.paths import ROOT, VERIFIER
 

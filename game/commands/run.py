@@ -18,14 +18,22 @@ trace.npz, contact_timeline.png, blend_weights.png, path.png, speed.png.
   wipnav run straight --character 'bandai:../shared/data/mocap/bandai/dataset-2/dataset-2_walk_*.bvh'
                                             another character and clip set (into runs/straight-bandai)
   wipnav run straight --vmc 39539 --realtime    also stream the character to a VMC app on this machine
+  wipnav run straight curve slalom --jobs 2     several scenarios on 2 worker processes (default: every
+                                            core), each into runs/NAME (with --out DIR: DIR/NAME)
 
 Shipped scenarios: straight, curve, slalom, stop_and_go, wave_while_walking, walk_into_wall, demo.
-Exit status: 0 when the scenario's [expect]ations are met, 1 when one is not, 2 on bad input."""
+Several scenarios: a progress bar over them, then each one's summary in the order given; their
+results do not depend on --jobs; --bvh, --video and --vmc take one scenario.
+Exit status: 0 when the [expect]ations are met (of every scenario), 1 when one is not, 2 on bad input."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("scenario", metavar="SCENARIO", help="a shipped scenario's name or a scenario file")
-    parser.add_argument("--out", metavar="DIR", help="output folder (default runs/NAME)")
+    from game.commands._progress import add_jobs_argument
+
+    parser.add_argument("scenarios", nargs="+", metavar="SCENARIO",
+                        help="a shipped scenario's name or a scenario file (several: each into its own folder)")
+    parser.add_argument("--out", metavar="DIR",
+                        help="output folder (default runs/NAME; several scenarios: DIR/NAME each)")
     parser.add_argument("--bvh", metavar="FILE", help="also write the synthesized motion as BVH")
     parser.add_argument("--video", metavar="FILE", help="also render the run offscreen into a .gif or .mp4")
     parser.add_argument("--video-size", default="640x360", metavar="WxH", help="video size (default 640x360)")
@@ -38,6 +46,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="tick on the wall clock (to watch a --vmc stream in an avatar app), not as fast as "
                              "it goes")
     parser.add_argument("--quiet", action="store_true", help="no progress bar and no summary")
+    add_jobs_argument(parser)
 
 
 VMC_HELP = ("also stream the character to a VMC Marionette (VSeeFace, EVMC4U, VMC4UE, VMC4B, ...), one OSC bundle "
@@ -149,17 +158,15 @@ def summary(result, paths) -> str:
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from game.errors import InputError
-    from game.scenario import load_scenario, save_result
+    from game.commands._progress import jobs_of
+    from game.scenario import save_result
 
-    scenario = load_scenario(args.scenario)
-    if args.duration is not None:
-        if not args.duration > 0:
-            raise InputError("--duration", f"must be a positive number of seconds, not {args.duration}")
-        scenario = scenario.replace(duration=float(args.duration))
-    if args.character is not None:
-        scenario = with_character(scenario, args.character)
+    jobs = jobs_of(args)
+    scenarios = [prepared(spec, args) for spec in args.scenarios]
     size = parse_size(args.video_size, "--video-size")
+    if len(scenarios) > 1:
+        return run_several(scenarios, args, jobs)
+    scenario = scenarios[0]
     if args.video:
         from game.export import check_video_path
 
@@ -188,3 +195,54 @@ def run(args: argparse.Namespace) -> int:
             print(f"  vmc: {sender.sent} bundles sent to {sender.where}"  # noqa: T201
                   + (f", {sender.failed} could not be ({sender.error})" if sender.failed else ""))
     return 0 if result.ok else 1
+
+
+def prepared(spec: str, args: argparse.Namespace):
+    """The scenario SPEC names with --duration and --character applied (bad input: one line)."""
+    from game.errors import InputError
+    from game.scenario import load_scenario
+
+    scenario = load_scenario(spec)
+    if args.duration is not None:
+        if not args.duration > 0:
+            raise InputError("--duration", f"must be a positive number of seconds, not {args.duration}")
+        scenario = scenario.replace(duration=float(args.duration))
+    if args.character is not None:
+        scenario = with_character(scenario, args.character)
+    return scenario
+
+
+def run_several(scenarios: list, args: argparse.Namespace, jobs: int) -> int:
+    """Several scenarios, each run and saved (into --out/NAME, or runs/NAME) by a worker process
+    (game.analysis.run_jobs, in the order given); then each one's summary in that order."""
+    from pathlib import Path
+
+    from game.analysis import run_jobs
+    from game.commands._progress import progress_bar
+    from game.errors import InputError
+
+    for option in ("bvh", "video", "vmc"):
+        if getattr(args, option):
+            raise InputError(f"--{option}", "takes one scenario; run the others without it")
+    names = [sc.name for sc in scenarios]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise InputError(" ".join(args.scenarios), f"two scenarios would write one folder ({', '.join(twice)}): "
+                                                     "run them apart with --out")
+    root = Path(args.out) if args.out else Path("runs")
+    compile_notice("run")
+    with progress_bar(None if not args.quiet else False) as bar:
+        done = run_jobs(_run_job, [(sc, str(root / sc.name)) for sc in scenarios], jobs, bar("scenarios"))
+    if not args.quiet:
+        print("\n".join(text for text, _ in done))  # noqa: T201
+    return 0 if all(ok for _, ok in done) else 1
+
+
+def _run_job(job: tuple) -> tuple[str, bool]:
+    """One scenario of `run_several` in a worker: run, save, and its summary and whether its
+    expectations were met (what the parent prints; the trace stays in the worker)."""
+    from game.scenario import run_scenario, save_result
+
+    scenario, out = job
+    result = run_scenario(scenario, skin=True)
+    return summary(result, save_result(result, out)), result.ok
