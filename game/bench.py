@@ -22,6 +22,16 @@ figure a user of `Simulation(open_source("performer"))` sees: about 1 ms per fra
 Per-system figures come from a shim around each processor's `process` (a few hundred ns per
 call, counted in the total like any caller's overhead).
 
+Many characters. Generating a performer's frames costs ~1 ms a frame, so 1000 distinct performers
+would take minutes before any tick is timed. Up to DISTINCT_PERFORMERS characters each get their
+own performer; beyond that, character i replays performer i mod DISTINCT_PERFORMERS from
+SHIFT_FRAMES x (i div DISTINCT_PERFORMERS) frames in (`bench_frames`): its steps fall on other
+ticks than its twin's, so no character's work is a repeat of another's on the same tick (the
+per-character caches, keyed by landing times, see different keys), and the warm-up is long
+enough for every one to walk on mocap. Each row also gives its per-character cost as a ratio to
+the smallest N's (N=1 when timed) and the characters one process serves at 30 Hz at that cost
+(`served`: the real-time factor times N, rounded down).
+
 Also: the BVH load of a long file, clip preprocessing (contact detection, cycle cutting) of the
 shipped clip set without the cache, and start-up to the first tick (a fresh interpreter that
 builds a Simulation with the performer in the demo level and ticks once) with warm caches, a
@@ -79,6 +89,40 @@ def performer_frames(n: int, seconds: float, seed: int = 0) -> list[FrameSequenc
     return [performer(seed + i, seconds).generate(seconds)[0] for i in range(n)]
 
 
+DISTINCT_PERFORMERS = 25   # characters beyond this many replay one of them, shifted (module docstring)
+SHIFT_FRAMES = 2           # frames a copy starts later into its performer's recording than the one before
+
+
+def bench_frames(n: int, seconds: float, seed: int = 0) -> list[FrameSequence]:
+    """The recordings n characters replay over `seconds`: n performers up to DISTINCT_PERFORMERS,
+    then shifted copies of them (module docstring); every one `seconds` long."""
+    k = min(n, DISTINCT_PERFORMERS)
+    copies = -(-n // k)
+    lead = (copies - 1) * SHIFT_FRAMES / FPS
+    base = performer_frames(k, seconds + lead + 1.0 / FPS, seed)
+    return [shifted(base[i % k], SHIFT_FRAMES * (i // k)) for i in range(n)]
+
+
+def shifted(seq: FrameSequence, frames: int) -> FrameSequence:
+    """The recording from frame `frames` on (a replay plays it from its new first frame at t = 0)."""
+    import dataclasses
+
+    if frames <= 0:
+        return seq
+    cut = slice(frames, None)
+    return dataclasses.replace(
+        seq, timestamps=seq.timestamps[cut], positions=seq.positions[cut], confidence=seq.confidence[cut],
+        orientations=None if seq.orientations is None else seq.orientations[cut], tracked=seq.tracked[cut],
+        valid=seq.valid[cut], user_ids=seq.user_ids[cut],
+        reference_feet=None if seq.reference_feet is None else seq.reference_feet[cut])
+
+
+def warmup_for(n: int) -> float:
+    """Seconds of ticks before timing n characters: WARMUP_S, and a second more for shifted copies
+    (a copy that starts mid-step may take an extra step or two to be recognised)."""
+    return WARMUP_S + (1.0 if n > DISTINCT_PERFORMERS else 0.0)
+
+
 @dataclass
 class PipelineResult:
     """One `wipnav bench` row: medians over the repeats (`runs` holds each repeat's µs/char-tick)."""
@@ -98,6 +142,32 @@ class PipelineResult:
         """The issue's JSON row."""
         return {"avatars": self.avatars, "ticks": self.ticks, "us_per_avatar_tick": self.us_per_avatar_tick,
                 "realtime_factor": self.realtime_factor}
+
+    @property
+    def served(self) -> int:
+        """Characters one process serves in real time at 30 Hz at this row's cost per character."""
+        return characters_served(self.us_per_avatar_tick)
+
+
+def characters_served(us_per_avatar_tick: float, rate: float = FPS) -> int:
+    """How many characters fit in one tick of a real-time run at `rate` at this cost each: the
+    real-time factor times N, rounded down (1e6 / (cost x rate))."""
+    return int(1e6 / (us_per_avatar_tick * rate)) if us_per_avatar_tick > 0 else 0
+
+
+def scaling(results: Sequence[PipelineResult]) -> dict[str, Any]:
+    """The rows' per-character costs against the smallest N's (N=1 when timed); the characters one
+    process serves in real time on this machine, `served`, at the largest N's cost per character
+    (the cost of a full world: it falls or stays flat with N), and `served_measured`, the largest N
+    timed at 1x real time or more."""
+    if not results:
+        return {"baseline_avatars": None, "ratio": {}, "served": 0, "served_at": None, "served_measured": 0}
+    base = min(results, key=lambda r: r.avatars)
+    top = max(results, key=lambda r: r.avatars)
+    return {"baseline_avatars": base.avatars,
+            "ratio": {str(r.avatars): r.us_per_avatar_tick / base.us_per_avatar_tick for r in results},
+            "served": top.served, "served_at": top.avatars,
+            "served_measured": max((r.avatars for r in results if r.realtime_factor >= 1.0), default=0)}
 
 
 def realtime_factor(us_per_avatar_tick: float, avatars: int, rate: float = FPS) -> float:
@@ -142,14 +212,17 @@ def make_simulation(sources: Sequence[Any], level: str | None = None):
 
 def run_pipeline(n: int, ticks: int, *, repeats: int = 3, level: str | None = None, live: bool = False,
                  seed: int = 0, frames: list[FrameSequence] | None = None,
-                 warmup_s: float = WARMUP_S, setup: Callable[[Any], None] | None = None) -> PipelineResult:
-    """Time `ticks` ticks of n characters (module docstring), median of `repeats` fresh worlds;
-    setup(sim) adds to each world before it ticks (time_vmc_streaming's VmcOutSystem)."""
+                 warmup_s: float | None = None, setup: Callable[[Any], None] | None = None) -> PipelineResult:
+    """Time `ticks` ticks of n characters (module docstring), median of `repeats` fresh worlds,
+    after `warmup_s` of ticks (default `warmup_for(n)`); setup(sim) adds to each world before it
+    ticks (time_vmc_streaming's VmcOutSystem)."""
     from game.sensor.replay import ReplaySource
 
+    if warmup_s is None:
+        warmup_s = warmup_for(n)
     seconds = warmup_s + ticks / FPS + 1.0
     if not live and frames is None:
-        frames = performer_frames(n, seconds, seed)
+        frames = bench_frames(n, seconds, seed)
     runs, per_system, ticks_us = [], [], []
     per_call: dict[str, list[int]] = {}
     for _ in range(max(1, repeats)):

@@ -14,9 +14,12 @@ Builds a world with N characters, each driven by its own virtual performer walki
 turning its torso, and runs T ticks of the whole pipeline headless (tick, sensor, retarget,
 contact, gestures, navigation, splice, locomotion, foot lock). The performers' frames are made
 before timing and replayed (the performer stands in for the sensor; it is not part of the
-pipeline). Prints per N the microseconds per character per tick and the real-time factor at 30 Hz
-(character-ticks per second over N x 30), the median of --repeat fresh worlds; then the figure with
-the performers generating their frames live, the cost per system, and separately: loading a long
+pipeline; beyond 25 characters the 26th on replay the first 25 performers' frames shifted by a
+few frames each). Prints per N the microseconds per character per tick, its ratio to the smallest
+N's (N=1), the real-time factor at 30 Hz (character-ticks per second over N x 30) and the characters
+one process serves in real time at that cost, the median of --repeat fresh worlds; then the figure
+with the performers generating their frames live (up to 100 characters: a live performer costs
+~1 ms a frame), the cost per system, and separately: loading a long
 BVH file (a real clip repeated to 7,000 frames), preprocessing the clip set (no cache),
 start-up to the first tick (fresh interpreters) with warm caches, an empty wipnav cache (clips,
 level footprints), and a cold kernel cache (numba compiling), and the cost of streaming the
@@ -24,11 +27,15 @@ character over VMC (--vmc: one OSC bundle per tick to a loopback port).
 
   wipnav bench                          # 1 and 100 characters, 300 ticks
   wipnav bench --avatars 1 10 100 --ticks 150 --repeat 5
+  wipnav bench --avatars 1 100 1000 --no-live --no-extras
   wipnav bench --avatars 1 --json --no-extras
   wipnav bench --render --json          # drawing: fps of the skinned body and the capsules, 1 and 10 characters
 
-Targets (docs/performance.md): one character <= 300 us per tick (>= 100x real time); 100
-characters >= 1x real time; start-up <= 1.5 s with a warm cache; VMC streaming <= 5% of the tick."""
+Targets (docs/performance.md): one character <= 150 us per tick; the cost per character at N=100
+<= 0.35 x N=1's, at N=1000 <= 1.1 x N=100's; 1000 characters >= 1x real time; start-up <= 1.0 s with
+a warm cache; VMC streaming <= 5% of the tick."""
+
+LIVE_MAX = 100      # characters: beyond it the live performers alone take longer than the ticks (~1 ms a frame each)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -61,7 +68,8 @@ def run(args: argparse.Namespace) -> int:
         return _render(args)
     results = [bench.run_pipeline(n, args.ticks, repeats=args.repeat, level=args.level) for n in args.avatars]
     live = ([bench.run_pipeline(n, args.ticks, repeats=args.repeat, level=args.level, live=True)
-             for n in args.avatars] if args.live else [])
+             for n in args.avatars if n <= LIVE_MAX] if args.live else [])
+    scale = bench.scaling(results)
     extras: dict[str, Any] = {}
     if args.extras:
         import tempfile
@@ -77,6 +85,7 @@ def run(args: argparse.Namespace) -> int:
         extras["vmc_streaming"] = bench.time_vmc_streaming(args.ticks, args.repeat)
     if args.json:
         out: dict[str, Any] = {"results": [r.row() for r in results]}
+        out["scaling"] = {**scale, "served_per_row": {str(r.avatars): r.served for r in results}}
         out["live"] = [r.row() for r in live]
         out["single_ticks_us_per_avatar"] = {str(r.avatars): {"median": r.tick_median_us, "p10": r.tick_p10_us}
                                              for r in results}
@@ -90,15 +99,22 @@ def run(args: argparse.Namespace) -> int:
     lines: list[str] = []
     lines.append(f"machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}, NumPy {m['numpy']}")
     lines.append(f"pipeline, frames replayed (median of {args.repeat} runs of {args.ticks} ticks):")
-    lines.append(f"  {'avatars':>7}  {'us/avatar/tick':>14}  {'realtime x':>10}  {'single ticks: median':>20}"
-                 f"  {'p10':>6}")
+    base = f"vs N={scale['baseline_avatars']}"
+    lines.append(f"  {'avatars':>7}  {'us/avatar/tick':>14}  {base:>8}  {'realtime x':>10}  {'served':>7}  "
+                 f"{'single ticks: median':>20}  {'p10':>6}")
     for r in results:
-        lines.append(f"  {r.avatars:>7}  {r.us_per_avatar_tick:>14.1f}  {r.realtime_factor:>10.2f}  "
-                     f"{r.tick_median_us:>20.1f}  {r.tick_p10_us:>6.1f}")
+        lines.append(f"  {r.avatars:>7}  {r.us_per_avatar_tick:>14.1f}  {scale['ratio'][str(r.avatars)]:>8.3f}  "
+                     f"{r.realtime_factor:>10.2f}  {r.served:>7}  {r.tick_median_us:>20.1f}  {r.tick_p10_us:>6.1f}")
+    lines.append(f"characters served in real time at 30 Hz by one process on this machine: {scale['served']} at "
+                 f"N={scale['served_at']}'s cost per character ('served': the real-time factor x N); timed at 1x "
+                 f"or more: N={scale['served_measured']}")
     if live:
         lines.append("with the performers generating their frames live (performer included):")
         for r in live:
-            lines.append(f"  {r.avatars:>7}  {r.us_per_avatar_tick:>14.1f}  {r.realtime_factor:>10.2f}")
+            lines.append(f"  {r.avatars:>7}  {r.us_per_avatar_tick:>14.1f}  {'':>8}  {r.realtime_factor:>10.2f}  "
+                         f"{r.served:>7}")
+        if any(n > LIVE_MAX for n in args.avatars):
+            lines.append(f"  (not timed live above {LIVE_MAX} characters: the performers alone take ~1 ms a frame each)")
     lines.append("per system, us per avatar per tick (mean of a run; median of single ticks):")
     names = list(results[0].systems)
     lines.append("  " + f"{'system':<20}" + "".join(f"{'N=' + str(r.avatars):>16}" for r in results))

@@ -23,6 +23,13 @@ def test_bench_json_rows_are_the_issue_shape_and_consistent(capsys):
         assert r["us_per_avatar_tick"] > 0
         # character-ticks per second over N x 30 Hz
         assert r["realtime_factor"] == pytest.approx(1e6 / r["us_per_avatar_tick"] / (r["avatars"] * 30.0))
+    scale = out["scaling"]
+    assert scale["baseline_avatars"] == 1
+    assert scale["ratio"]["1"] == 1.0
+    assert scale["ratio"]["2"] == pytest.approx(rows[1]["us_per_avatar_tick"] / rows[0]["us_per_avatar_tick"])
+    for r in rows:      # the characters served: the real-time factor x N, rounded down
+        assert scale["served_per_row"][str(r["avatars"])] == int(r["realtime_factor"] * r["avatars"] + 1e-9)
+    assert scale["served"] == scale["served_per_row"]["2"] and scale["served_at"] == 2
     systems = out["systems_us_per_avatar_tick"]["1"]
     assert {"RetargetSystem", "ContactSystem", "WalkInPlaceSystem", "SpliceSystem", "LocomotionSystem",
             "FootLockSystem"} <= set(systems)
@@ -60,6 +67,37 @@ def test_bench_characters_walk_on_mocap_after_the_warmup():
         assert all(sim.get(Gait, e).weight == 1.0 for e in sim.entities)
         xs = [sim.locomotion.position, sim.get(type(sim.locomotion), sim.entities[1]).position]
         assert abs(xs[0][0] - xs[1][0]) > 1.0                  # side by side, not on top of each other
+    finally:
+        sim.close()
+
+
+def test_characters_beyond_the_distinct_performers_replay_them_shifted(monkeypatch):
+    monkeypatch.setattr(bench, "DISTINCT_PERFORMERS", 2)
+    frames = bench.bench_frames(5, 1.0, seed=4)
+    assert len(frames) == 5
+    k = bench.SHIFT_FRAMES
+    np.testing.assert_array_equal(frames[2].positions, frames[0].positions[k:])         # copy 1 of performer 0
+    np.testing.assert_array_equal(frames[4].positions, frames[0].positions[2 * k:])     # copy 2
+    np.testing.assert_array_equal(frames[3].positions, frames[1].positions[k:])
+    assert not np.array_equal(frames[0].positions[:10], frames[1].positions[:10])       # two performers
+    for f in frames:                                     # each long enough for the run it is made for
+        assert f.timestamps[-1] - f.timestamps[0] >= 1.0 - 1e-9
+        assert len(f.positions) == len(f.timestamps) == len(f.confidence)
+
+
+def test_shifted_copies_walk_on_mocap_after_their_warmup(monkeypatch):
+    """The timed ticks of a large N are the full per-tick path too: the copies, which start mid-walk
+    at different points, all walk on mocap by the end of the warm-up."""
+    from components.splice import Gait
+    from game.sensor.replay import ReplaySource
+
+    monkeypatch.setattr(bench, "DISTINCT_PERFORMERS", 1)
+    warmup = bench.warmup_for(4)
+    assert warmup > bench.WARMUP_S
+    sim = bench.make_simulation([ReplaySource(f) for f in bench.bench_frames(4, warmup + 0.5, seed=3)])
+    try:
+        sim.run(warmup)
+        assert [sim.get(Gait, e).weight for e in sim.entities] == [1.0] * 4
     finally:
         sim.close()
 
