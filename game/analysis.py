@@ -405,9 +405,37 @@ class Outcome:
         return run / total if total > 0 else float("nan")
 
 
-def _analyze_job(job: tuple[str, dict]) -> Analysis:
-    path, table = job
+def _analyze_job(job: tuple) -> Analysis:
+    """(path, settings table) or (path, table, verifier): the verifier as its JSON object (a
+    fitted one shipped to the worker, which may be on another machine: game.sweep on Ray) goes
+    into walk.verifier as a file of this process's."""
+    path, table, *verifier = job
+    if verifier and verifier[0] is not None:
+        table = _merge(table, {"walk": {"verifier": verifier_file(verifier[0])}})
     return analyze_file(path, config_for(table))
+
+
+_VERIFIER_DIR: list[str] = []
+
+
+def verifier_file(data: dict) -> str:
+    """A verifier's JSON object as a file of this process (named by its content, so the same
+    verifier is one file and one load: verifier.load_verifier caches by path), in a temporary
+    folder removed when the process exits."""
+    import atexit
+    import hashlib
+    import json
+    import shutil
+    import tempfile
+
+    text = json.dumps(data, indent=1) + "\n"
+    if not _VERIFIER_DIR:
+        _VERIFIER_DIR.append(tempfile.mkdtemp(prefix="wipnav-verifiers-"))
+        atexit.register(shutil.rmtree, _VERIFIER_DIR[0], ignore_errors=True)
+    path = Path(_VERIFIER_DIR[0]) / f"{hashlib.sha1(text.encode()).hexdigest()[:20]}.json"
+    if not path.is_file():
+        path.write_text(text, encoding="utf-8")
+    return str(path)
 
 
 def _analyze_sequence_job(job: tuple[str, FrameSequence, dict]) -> Analysis:
@@ -461,7 +489,7 @@ def evaluate(paths: Iterable[str | Path], mode: str | dict = "adaptive", jobs: i
     """Analyze every labelled recording (files the labeller does not recognise are skipped), in
     input order. verifiers: {participant: verifier file}: each participant's recordings run with
     their own (walk.verifier), e.g. one fitted without them (cross-validation)."""
-    labelled = [(str(p), lab) for p in paths if (lab := labeller(p)) is not None]
+    labelled = labelled_paths(paths, labeller)
     table = MODES[mode] if isinstance(mode, str) else mode
 
     def job(path: str, participant: str) -> tuple[str, dict]:
@@ -470,6 +498,17 @@ def evaluate(paths: Iterable[str | Path], mode: str | dict = "adaptive", jobs: i
         return path, _merge(table, {"walk": {"verifier": str(verifiers[participant])}})
 
     analyses = run_jobs(_analyze_job, [job(p, lab[0]) for p, lab in labelled], jobs, progress)
+    return outcomes_of(labelled, analyses)
+
+
+def labelled_paths(paths: Iterable[str | Path],
+                   labeller: Callable[[str | Path], tuple[str, str] | None] = label_recording) -> list[tuple[str, tuple]]:
+    """[(path, (participant, action))] of the recordings the labeller knows, in input order."""
+    return [(str(p), lab) for p in paths if (lab := labeller(p)) is not None]
+
+
+def outcomes_of(labelled: Sequence[tuple[str, tuple]], analyses: Sequence[Analysis]) -> list[Outcome]:
+    """The Outcomes of labelled recordings (labelled_paths) and their analyses, in that order."""
     return [Outcome(p, lab[0], lab[1], category(lab[1]), a) for (p, lab), a in zip(labelled, analyses, strict=True)]
 
 

@@ -26,6 +26,11 @@ class InputError(WipnavError):
         where = f"{self.source}:{line}" if line is not None else self.source
         super().__init__(f"{where}: {reason}")
 
+    def __reduce__(self) -> tuple:
+        # raised in a worker process (game.analysis.run_jobs, Ray), it is pickled to the parent:
+        # rebuilt from its own arguments, not from the one-line message
+        return type(self), (self.source, self.reason, self.line)
+
 
 class BVHError(InputError):
     """A malformed BVH file (truncated, wrong channel count, non-numeric value, missing MOTION...)."""
