@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
 from typing import Any
 
 import esper
@@ -117,20 +116,33 @@ def user_height(retargeting: Retargeting, ratio: float) -> float:
     return float(leg / 0.49)
 
 
-@lru_cache(maxsize=64)
+_CUE_JOINTS: dict[tuple[int, int, int], tuple] = {}
+
+
 def _cue_joints(char: Character, sk: Skeleton) -> np.ndarray:
     """The pose rows `footwork` reads: the knees, the feet (left, right), the root and the spine top
-    (contact.spine_top; static: found once per character, not per tick)."""
-    return np.array([*char.knees.tolist(), *char.feet.tolist(), 0, ct.spine_top(sk.parents, sk.offsets)])
+    (contact.spine_top; static: found once per skeleton and joint arrays, not per tick). Keyed by
+    the arrays the characters of one CharacterSpec share, not per Character: a cache of 64
+    Characters thrashed beyond 64 characters, and each tick then searched the skeleton again."""
+    key = (id(char.knees), id(char.feet), id(sk))
+    hit = _CUE_JOINTS.get(key)
+    if hit is None or hit[0] is not char.knees or hit[1] is not char.feet or hit[2] is not sk:
+        if len(_CUE_JOINTS) > 64:
+            _CUE_JOINTS.clear()
+        rows = np.array([*char.knees.tolist(), *char.feet.tolist(), 0, ct.spine_top(sk.parents, sk.offsets)])
+        hit = _CUE_JOINTS[key] = (char.knees, char.feet, sk, rows)   # (holding them: their ids stay theirs)
+    return hit[3]
 
 
-def footwork(view: GestureView, lift_source: str, fresh: bool) -> gs.Footwork:
+def footwork(view: GestureView, lift_source: str, fresh: bool, body: tuple | None = None) -> gs.Footwork:
     """The walking recogniser's input from this tick's Contact and puppet pose.
 
     A tick without a fresh frame carries no contact events (landings, lift-offs). `lost_for` is the
     longer of the time since the user was last tracked and the time the sensor has been frozen
     (bit-identical frames): a stalled sensor must not keep the character walking. The joint angles
-    of the verifier's cues are the sensor skeleton's (verifier.body_angles).
+    of the verifier's cues are the sensor skeleton's (verifier.body_angles; `body`: those of
+    view.sensor.frame already measured, (angles, pitch), as WalkInPlaceSystem does for every
+    character at once).
     """
     c = view.contact
     joints = _cue_joints(esper.component_for_entity(view.entity, Character),
@@ -138,7 +150,10 @@ def footwork(view: GestureView, lift_source: str, fresh: bool) -> gs.Footwork:
     kl, kr, fl, fr, root, top = view.puppet.positions.take(joints, axis=0).tolist()   # (take: ~0.6 us less)
     yaw, flexion, tilt = gs.pose_cues(view.puppet.global_rotations[0].tolist(), (kl, kr), (fl, fr), root, top)
     frame = view.sensor.frame
-    angles, pitch = vf.body_angles(frame.positions) if frame is not None else (NO_ANGLES, 0.0)
+    if body is not None:
+        angles, pitch = body
+    else:
+        angles, pitch = vf.body_angles(frame.positions) if frame is not None else (NO_ANGLES, 0.0)
     return gs.footwork_of(
         t=view.t, in_contact=c.in_contact, landed=c.landed if fresh else NO_FEET,
         lifted=c.lifted if fresh else NO_FEET, lift=c.lift if lift_source == "knee" else c.height,
@@ -166,10 +181,28 @@ class WalkInPlaceSystem(GestureSystem):
         self.settings = settings
         self.lift_source = lift_source     # "knee" (adaptive contacts) or "height" (faithful)
 
-    def update(self, view: GestureView) -> None:
+    def process(self, dt: float) -> None:
+        """Every character's tick; the verifier's joint angles of all the characters that build a
+        footwork this tick in one call first (verifier.body_angles_of)."""
+        t = self.clock.t
+        views = [GestureView(ent, t, dt, puppet, contact, sensor, gestures, puppet.updated)
+                 for ent, (puppet, contact, sensor, gestures) in esper.get_components(Puppet, Contact, SensorInput,
+                                                                                      Gestures)]
+        todo = [v for v in views if v.fresh or lost_for(v.sensor) >= self.settings.lost_stop]
+        seen = [v for v in todo if v.sensor.frame is not None]
+        bodies: dict[int, tuple] = {}
+        if seen:
+            P = seen[0].sensor.frame.positions[None] if len(seen) == 1 else \
+                np.array([v.sensor.frame.positions for v in seen])
+            angles, pitch = vf.body_angles_of(P)
+            bodies = {id(v): (angles[k], float(pitch[k])) for k, v in enumerate(seen)}
+        for v in todo:
+            self.update(v, bodies.get(id(v)))
+
+    def update(self, view: GestureView, body: tuple | None = None) -> None:
         if not view.fresh and lost_for(view.sensor) < self.settings.lost_stop:
             return                         # (before building the footwork it would not use)
-        obs = footwork(view, self.lift_source, view.fresh)
+        obs = footwork(view, self.lift_source, view.fresh, body)
         states = esper.component_for_entity(view.entity, GestureState).states    # (self.state, set_state)
         prev = states.get(self.name) or gs.WalkState()
         w = states[self.name] = gs.walk_update(prev, self.settings, obs)
@@ -210,7 +243,7 @@ def stepping_cadence(w: gs.WalkState, t: float, settings: gs.WalkSettings) -> fl
     if w.phase == "walking":
         period = gs.current_period(w)
     elif w.landings and t - w.landings[-1][0] <= settings.T:
-        period = gs.step_period(w.landings)
+        period = gs.landing_period(w)
     else:
         period = math.nan
     return 1.0 / period if math.isfinite(period) and period > 0 else 0.0

@@ -59,8 +59,15 @@ def _remember_blend(state: SpliceState, last_key: tuple, rot: np.ndarray, prot: 
 
 def _user_step_time(state: SpliceState) -> float:
     """sp.user_step_time of the state's landings and cadence, memoised: they change only at the
-    user's landings, so per tick the same arguments come again (a lookup instead of ~5 us)."""
-    return _step_time(tuple(state.landings), float(state.cadence))
+    user's landings, so per tick the same arguments come again (a lookup instead of ~5 us). Kept
+    with the state (an attribute) while its landings are the same object and the cadence the same:
+    the shared cache alone thrashed with hundreds of characters."""
+    memo = state.__dict__.get("_step_memo")
+    if memo is not None and memo[0] is state.landings and memo[1] == state.cadence:
+        return memo[2]
+    out = _step_time(tuple(state.landings), float(state.cadence))
+    state.__dict__["_step_memo"] = (state.landings, state.cadence, out)
+    return out
 
 
 @functools.lru_cache(maxsize=256)

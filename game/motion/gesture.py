@@ -466,8 +466,28 @@ def current_period(state: WalkState, band: float = PERIOD_BAND) -> float:
     The stop rules ask with band 1, the plain median: a mean also takes in the longer steps of a
     user slowing down to stop, and the deadlines scaled by it then stopped the character 0.1 s
     later (the cadence, hence the speed, wants the mean)."""
-    p = step_period(state.landings, band)
-    return p if math.isfinite(p) else step_period(state.lifts, band)
+    p = landing_period(state, band)
+    return p if math.isfinite(p) else _period(state, "lifts", band)
+
+
+def landing_period(state: WalkState, band: float = PERIOD_BAND) -> float:
+    """step_period(state.landings, band), remembered with the state (`_period`)."""
+    return _period(state, "landings", band)
+
+
+def _period(state: WalkState, events: str, band: float) -> float:
+    """step_period of the state's landings or lifts, remembered on the state (an attribute, not a
+    field) while those tuples stay the same objects: it is asked three or four times a frame per
+    character, and step_period's own cache, shared by every character, thrashed beyond ~20
+    walking characters (each ~5 us again: the walking system's cost per character grew with N)."""
+    memo = state.__dict__.get("_periods")
+    if memo is None or memo[0] is not state.landings or memo[1] is not state.lifts:
+        memo = state.__dict__["_periods"] = (state.landings, state.lifts, {})   # (frozen: no setattr)
+    key = (events, band)
+    out = memo[2].get(key)
+    if out is None:
+        out = memo[2][key] = step_period(getattr(state, events), band)
+    return out
 
 
 TUKEY_K = 1.5          # Tukey's outlier fence, q3 + k IQR: a standard rule, not fitted
@@ -481,8 +501,23 @@ def support_quartiles(supports: tuple) -> tuple[float, float]:
     NaNs for fewer than 3."""
     if len(supports) < 3:
         return float("nan"), float("nan")
-    q1, q3 = np.percentile(np.asarray(supports, dtype=float), [25, 75])
-    return float(q3), float(q3 + TUKEY_K * max(q3 - q1, SUPPORT_RESOLUTION))
+    ordered = sorted(float(x) for x in supports)
+    q1, q3 = percentile_linear(ordered, 0.25), percentile_linear(ordered, 0.75)
+    return q3, q3 + TUKEY_K * max(q3 - q1, SUPPORT_RESOLUTION)
+
+
+def percentile_linear(ordered: list[float], q: float) -> float:
+    """np.percentile(x, 100 q) (its default, linear method) of the sorted floats `ordered`, in the
+    same floating-point steps (numpy's virtual index n q + (1 - q) - 1 and its two-sided lerp),
+    so bit for bit (tested): asked twice a frame per walking character, np.percentile cost ~15 us."""
+    n = len(ordered)
+    virtual = n * q + (1.0 + q * -1.0) - 1.0
+    lo = min(max(math.floor(virtual), 0), n - 1)
+    hi = min(lo + 1, n - 1)
+    t = virtual - lo
+    a, b = ordered[lo], ordered[hi]
+    d = b - a
+    return b - d * (1.0 - t) if t >= 0.5 else a + d * t
 
 
 def standing_deadline(period: float, settings: WalkSettings, supports: tuple = ()) -> float:
@@ -623,14 +658,27 @@ def _on_lift(w: WalkState, s: WalkSettings, upright: bool, lost: bool) -> WalkSt
 
 
 def verifier_of(settings: WalkSettings) -> vf.Verifier | None:
-    """The verifier a "verified" rule uses (None: "off", decision points only)."""
+    """The verifier a "verified" rule uses (None: "off", decision points only), read once per
+    settings object: asked every frame, vf.load_verifier's check of the file (a stat) cost 15 us
+    a character. A simulation's settings are fixed while it runs; new settings read the file again."""
+    hit = _VERIFIERS.get(id(settings))
+    if hit is not None and hit[0] is settings:
+        return hit[1]
     if settings.verifier == NO_VERIFIER:
-        return None
-    if settings.verifier == DEFAULT_VERIFIER:
+        v = None
+    elif settings.verifier == DEFAULT_VERIFIER:
         from game.paths import VERIFIER
 
-        return vf.load_verifier(VERIFIER)
-    return vf.load_verifier(settings.verifier)
+        v = vf.load_verifier(VERIFIER)
+    else:
+        v = vf.load_verifier(settings.verifier)
+    if len(_VERIFIERS) > 256:
+        _VERIFIERS.clear()
+    _VERIFIERS[id(settings)] = (settings, v)         # (the entry holds the settings: its id stays its own)
+    return v
+
+
+_VERIFIERS: dict[int, tuple[WalkSettings, vf.Verifier | None]] = {}
 
 
 def chain_length(turns: tuple, foot: int, t: float) -> int:
@@ -658,14 +706,13 @@ def _decision_points(prev: WalkState, w: WalkState, obs: Footwork, s: WalkSettin
     t = w.t
     in_contact = np.asarray(obs.in_contact, dtype=bool)
     landed, lifted = np.asarray(obs.landed, dtype=bool), np.asarray(obs.lifted, dtype=bool)
-    raw = vf.frame_cues(obs.lift, obs.height, obs.feet, obs.root, obs.facing, obs.knee, obs.flexion, obs.tilt,
-                        obs.yaw, obs.angles, obs.pitch)
     if obs.lost_for > 0.0:                  # the user gone: what came before leads up to nothing
         return _next_frame(w, dps=(), swing_vec=(None, None), turns=())
     if not obs.trusted:
         return _next_frame(w, dps=())
     carried = in_contact[::-1] & (not obs.flight)
-    cues = vf.cues_update(prev.cues, raw, obs.facing, lifted, ~in_contact, carried, landed)
+    raw, cues = vf.frame_update(prev.cues, obs.lift, obs.height, obs.feet, obs.root, obs.facing, obs.knee, obs.flexion,
+                                obs.tilt, obs.yaw, obs.angles, obs.pitch, lifted, ~in_contact, carried, landed)
     fired = np.where(lifted[:, None], False, prev.fired)
     swing_vec, turns, dps = list(prev.swing_vec), prev.turns, []
     verifier = verifier_of(s)

@@ -1082,6 +1082,106 @@ def swing_update(old, start, lifted, in_contact, landed, lift, height, feet, tra
 
 
 @_njit
+def _dot3(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@_njit
+def body_angles(P):
+    """verifier.body_angles of C sensor skeletons P (C, 15, 3) at once (its NumPy reference is
+    verifier.body_angles, one skeleton): per leg the hip flexion, hip abduction and knee flexion
+    (C, 2, 3), and the trunk's pitch (C,), radians; NaN where a joint is missing."""
+    C = P.shape[0]
+    out = np.empty((C, 2, 3))
+    pitch = np.empty(C)
+    up = np.empty(3)
+    left = np.empty(3)
+    fwd = np.empty(3)
+    thigh = np.empty(3)
+    shank = np.empty(3)
+    for c in range(C):
+        for i in range(3):
+            up[i] = P[c, 1, i] - 0.5 * (P[c, 9, i] + P[c, 10, i])
+        n = math.sqrt(_dot3(up, up))
+        n = n if n > 1e-9 else (n if math.isnan(n) else 1e-9)      # max(norm, 1e-9), NaN kept
+        for i in range(3):
+            up[i] /= n
+        for i in range(3):
+            left[i] = P[c, 9, i] - P[c, 10, i]
+        d = _dot3(left, up)
+        for i in range(3):
+            left[i] -= d * up[i]
+        n = math.sqrt(_dot3(left, left))
+        n = n if n > 1e-9 else (n if math.isnan(n) else 1e-9)
+        for i in range(3):
+            left[i] /= n
+        _cross(left, up, fwd)
+        for s in range(2):
+            for i in range(3):
+                thigh[i] = P[c, 11 + s, i] - P[c, 9 + s, i]
+                shank[i] = P[c, 13 + s, i] - P[c, 11 + s, i]
+            down = -_dot3(thigh, up)
+            out[c, s, 0] = math.atan2(_dot3(thigh, fwd), down)
+            out[c, s, 1] = math.atan2(_dot3(thigh, left) * (1.0 if s == 0 else -1.0), down)
+            m = math.sqrt(_dot3(thigh, thigh)) * math.sqrt(_dot3(shank, shank))
+            m = m if m > 1e-9 else (m if math.isnan(m) else 1e-9)
+            cc = _dot3(thigh, shank) / m
+            out[c, s, 2] = math.acos(min(max(cc, -1.0), 1.0)) if not math.isnan(cc) else math.nan
+        u = up[1]
+        pitch[c] = math.acos(min(max(u, -1.0), 1.0)) if not math.isnan(u) else math.nan
+    return out, pitch
+
+
+@_njit
+def cues_update(origin, peak, frames, support, lift, height, feet, root, facing, knee, flexion, tilt, yaw, angles,
+                pitch, lifted, up, carried, landed, mode, reach, lat, other_move, twist):
+    """verifier.frame_cues then verifier.cues_update of one frame (their NumPy forms are the
+    reference): the frame's raw values (2, K + 4) and the swings' new origin, peak (2, K), frames
+    and support (2,). mode (K,): 0 peak, 1 gain, 2 absolute gain; reach, lat, other_move, twist:
+    those cues' columns."""
+    K = peak.shape[1]
+    raw = np.empty((2, K + 4))
+    fx, fz = facing[0], facing[2]
+    for f in range(2):
+        g = 1 - f
+        vals = (lift[f], height[f], 0.0, (feet[f, 0] - root[0]) * fx + (feet[f, 2] - root[2]) * fz, 0.0,
+                height[g], 0.0, root[1], -root[1], knee[f], flexion[f], tilt, yaw,
+                angles[f, 0], angles[f, 1], angles[f, 2], angles[g, 0], angles[g, 1], angles[g, 2], pitch)
+        for k in range(K):
+            raw[f, k] = vals[k]
+        raw[f, K], raw[f, K + 1], raw[f, K + 2], raw[f, K + 3] = feet[f, 0], feet[f, 2], feet[g, 0], feet[g, 2]
+    n_origin = np.empty_like(origin)
+    n_peak = np.empty_like(peak)
+    n_frames = np.empty(2)
+    n_support = np.empty(2)
+    v = np.empty(K)
+    for f in range(2):
+        for k in range(K + 4):
+            n_origin[f, k] = raw[f, k] if lifted[f] else origin[f, k]
+        for k in range(K):
+            d = raw[f, k] - n_origin[f, k]
+            v[k] = raw[f, k] if mode[k] == 0 else (d if mode[k] == 1 else abs(d))
+        ox, oz = raw[f, K] - n_origin[f, K], raw[f, K + 1] - n_origin[f, K + 1]
+        gx, gz = raw[f, K + 2] - n_origin[f, K + 2], raw[f, K + 3] - n_origin[f, K + 3]
+        v[reach] = math.hypot(ox, oz)
+        v[lat] = abs(ox * fz - oz * fx)
+        v[other_move] = math.hypot(gx, gz)
+        v[twist] = abs((raw[f, twist] - n_origin[f, twist] + math.pi) % (2.0 * math.pi) - math.pi)
+        counting = up[f] or landed[f]
+        for k in range(K):
+            if lifted[f]:
+                n_peak[f, k] = v[k]
+            elif counting:
+                n_peak[f, k] = _nmax(peak[f, k], v[k])
+            else:
+                n_peak[f, k] = peak[f, k]
+        u = 1.0 if up[f] else 0.0
+        n_frames[f] = (0.0 if lifted[f] else frames[f]) + u
+        n_support[f] = (0.0 if lifted[f] else support[f]) + u * (1.0 if carried[f] else 0.0)
+    return raw, n_origin, n_peak, n_frames, n_support
+
+
+@_njit
 def track_delta(a, b, w):
     """blend.track_delta: the blended heading frame's motion from tracks a to b (N, 3), in the
     frame at a: ((3,) ground displacement, yaw change)."""

@@ -31,6 +31,8 @@ from pathlib import Path
 
 import numpy as np
 
+from game.motion import kernels
+
 FORMAT = "wipnav-walk-verifier"
 VERSION = 1
 DP_KINDS = ("lift", "land")
@@ -102,6 +104,16 @@ def body_angles(P: np.ndarray) -> tuple[np.ndarray, float]:
     return out, pitch
 
 
+def body_angles_of(P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`body_angles` of C skeletons P (C, 15, 3): angles (C, 2, 3), pitch (C,); one compiled call
+    for all of them where numba is installed (kernels.body_angles), else `body_angles` each."""
+    P = np.asarray(P, dtype=float)
+    if kernels.AVAILABLE:
+        return kernels.body_angles(np.ascontiguousarray(P))
+    both = [body_angles(x) for x in P]
+    return (np.array([a for a, _ in both]).reshape(len(P), 2, 3), np.array([b for _, b in both], dtype=float))
+
+
 def frame_cues(lift: np.ndarray, height: np.ndarray, feet: np.ndarray, root: np.ndarray, facing: np.ndarray,
                knee: np.ndarray, flexion: np.ndarray, tilt: float, yaw: float, angles: np.ndarray,
                pitch: float) -> np.ndarray:
@@ -169,6 +181,30 @@ def cues_update(sc: SwingCues, raw: np.ndarray, facing: np.ndarray, lifted: np.n
     frames = np.where(lifted, 0.0, sc.frames) + upf
     support = np.where(lifted, 0.0, sc.support) + upf * np.asarray(carried, dtype=float)
     return SwingCues(origin, peak, frames, support)
+
+
+_REACH_COL, _LAT_COL, _OTHER_COL, _TWIST_COL = (int(_REACH), int(_LAT), int(_OTHER_MOVE), int(_TWIST))
+
+
+def frame_update(sc: SwingCues, lift: np.ndarray, height: np.ndarray, feet: np.ndarray, root: np.ndarray,
+                 facing: np.ndarray, knee: np.ndarray, flexion: np.ndarray, tilt: float, yaw: float,
+                 angles: np.ndarray, pitch: float, lifted: np.ndarray, up: np.ndarray, carried: np.ndarray,
+                 landed: np.ndarray) -> tuple[np.ndarray, SwingCues]:
+    """(`frame_cues` of this frame, `cues_update` of the swings with it): one compiled call where
+    numba is installed (kernels.cues_update), else the two NumPy functions (its reference)."""
+    if not kernels.AVAILABLE:
+        raw = frame_cues(lift, height, feet, root, facing, knee, flexion, tilt, yaw, angles, pitch)
+        return raw, cues_update(sc, raw, facing, lifted, up, carried, landed)
+    f = np.asarray
+    raw, origin, peak, frames, support = kernels.cues_update(
+        sc.origin, sc.peak, sc.frames, sc.support, f(lift, dtype=float), f(height, dtype=float),
+        f(feet, dtype=float), f(root, dtype=float), f(facing, dtype=float), f(knee, dtype=float),
+        f(flexion, dtype=float), float(tilt), float(yaw), f(angles, dtype=float), float(pitch), f(lifted, dtype=bool),
+        f(up, dtype=bool), f(carried, dtype=bool), f(landed, dtype=bool), _MODE, _REACH_COL, _LAT_COL, _OTHER_COL,
+        _TWIST_COL)
+    new = object.__new__(SwingCues)          # (the constructor would only set these four fields)
+    new.__dict__.update(origin=origin, peak=peak, frames=frames, support=support)
+    return raw, new
 
 
 def swing_vector(sc: SwingCues, foot: int, duration: float, raw: np.ndarray) -> np.ndarray:

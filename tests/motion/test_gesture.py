@@ -403,3 +403,39 @@ def test_the_per_frame_copies_equal_the_dataclass_constructors():
         np.testing.assert_array_equal(getattr(sw, f.name), getattr(ref, f.name))
     with pytest.raises(dataclasses.FrozenInstanceError):
         sw.frames = np.zeros(2)
+
+
+def test_the_period_is_remembered_with_the_state_and_follows_its_landings():
+    """current_period keeps its answer on the state while the landings and lifts are the same
+    objects (asked several times a frame); the next frame's new landings are measured afresh."""
+    a = tuple((0.5 * k, k % 2) for k in range(5))
+    st = gs.WalkState(landings=a)
+    assert gs.current_period(st) == gs.step_period(a) == pytest.approx(0.5)
+    assert gs.current_period(st, 1.0) == gs.step_period(a, 1.0)
+    nxt = gs._next_frame(st, landings=tuple((0.4 * k, k % 2) for k in range(5)))   # copies the memo along
+    assert gs.current_period(nxt) == gs.step_period(nxt.landings) == pytest.approx(0.4)
+    assert gs.current_period(st) == pytest.approx(0.5)
+    assert np.isnan(gs.landing_period(gs._next_frame(nxt, landings=())))
+
+
+def test_support_quartiles_are_numpys_percentiles_bit_for_bit(rng):
+    for _ in range(2000):
+        x = rng.random(int(rng.integers(3, 9))) * 0.5
+        if rng.random() < 0.5:
+            x = np.round(x * 30.0) / 30.0                     # frame multiples: ties
+        q1, q3 = np.percentile(x, [25, 75])
+        got = gs.support_quartiles(tuple(x.tolist()))
+        assert got == (float(q3), float(q3 + gs.TUKEY_K * max(q3 - q1, gs.SUPPORT_RESOLUTION)))
+
+
+def test_the_verifier_is_read_once_per_settings_object(tmp_path, monkeypatch):
+    from game.motion import verifier as vf
+
+    calls = []
+    real = vf.load_verifier
+    monkeypatch.setattr(vf, "load_verifier", lambda p: calls.append(p) or real(p))
+    s = gs.WalkSettings()
+    v = gs.verifier_of(s)
+    assert gs.verifier_of(s) is v and len(calls) == 1
+    assert gs.verifier_of(gs.WalkSettings()) is v and len(calls) == 2          # new settings: read again
+    assert gs.verifier_of(gs.WalkSettings(verifier=gs.NO_VERIFIER)) is None

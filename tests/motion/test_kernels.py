@@ -512,3 +512,45 @@ def test_compiled_on_disk_looks_for_numbas_index_files(tmp_path, monkeypatch, ca
     monkeypatch.setattr(kernels, "compiled_on_disk", lambda: True)
     assert not run.compile_notice("run")
     assert capsys.readouterr().err == ""
+
+
+def test_body_angles_kernel_equals_numpy_on_real_kinect_frames_and_nan(rng):
+    """The verifier's joint angles, every character of a tick in one call, against verifier.body_angles
+    frame by frame: real Kinect v1 skeletons (Kinder-Gator walking in place), random ones, missing joints."""
+    from game.motion import verifier as vf
+    from game.sensor.formats import read_recording
+
+    root = shared("kinect", "kinder-gator-dev")
+    seq = read_recording(sorted(root.rglob("POSE-p565_17-*.csv"))[0])
+    P = np.concatenate([np.asarray(seq.positions[::3], dtype=float), rng.normal(size=(40, NUM_JOINTS, 3))])
+    P[-5:, rng.integers(0, NUM_JOINTS, 5)] = np.nan
+    angles, pitch = kernels.body_angles(P)
+    for k in range(len(P)):
+        a, p = vf.body_angles(P[k])
+        assert_allclose(angles[k], a, atol=1e-12, equal_nan=True)
+        assert_allclose(pitch[k], p, atol=1e-12, equal_nan=True)
+    assert np.isnan(angles[-1]).any() and np.isfinite(angles[0]).all()
+    got = vf.body_angles_of(P[:1])
+    assert got[0].shape == (1, 2, 3) and got[1].shape == (1,)
+
+
+def test_cues_update_kernel_equals_frame_cues_and_cues_update(rng, monkeypatch):
+    """The verifier's per-frame swing cues: the compiled frame_update against frame_cues then
+    cues_update (its NumPy reference), over random frames with lifts, landings and NaN angles."""
+    from game.motion import verifier as vf
+
+    fast = slow = vf.SwingCues()
+    for _ in range(400):
+        lifted, up = rng.random(2) < 0.2, rng.random(2) < 0.5
+        args = (rng.random(2) * 0.1, rng.random(2) * 0.1, rng.normal(size=(2, 3)), rng.normal(size=3),
+                np.array([np.sin(a := rng.uniform(-3, 3)), 0.0, np.cos(a)]), rng.random(2) * 0.1, rng.random(2) * 0.2,
+                float(rng.random()), float(rng.uniform(-4, 4)),
+                np.where(rng.random((2, 3)) < 0.05, np.nan, rng.normal(size=(2, 3))), float(rng.random()))
+        flags = (lifted, up, rng.random(2) < 0.5, rng.random(2) < 0.2)
+        raw_f, fast = vf.frame_update(fast, *args, *flags)
+        with monkeypatch.context() as m:
+            m.setattr(kernels, "AVAILABLE", False)
+            raw_s, slow = vf.frame_update(slow, *args, *flags)
+        assert_allclose(raw_f, raw_s, rtol=0, atol=0, equal_nan=True)
+        for name in ("origin", "peak", "frames", "support"):
+            assert_allclose(getattr(fast, name), getattr(slow, name), rtol=0, atol=1e-15, equal_nan=True, err_msg=name)
