@@ -182,8 +182,10 @@ class WalkInPlaceSystem(GestureSystem):
         self.lift_source = lift_source     # "knee" (adaptive contacts) or "height" (faithful)
 
     def process(self, dt: float) -> None:
-        """Every character's tick; the verifier's joint angles of all the characters that build a
-        footwork this tick in one call first (verifier.body_angles_of)."""
+        """Every character's tick, the numeric part of all of them first: the verifier's joint
+        angles of every character that builds a footwork this tick in one call
+        (verifier.body_angles_of), and with two or more characters their swings' and cues'
+        measures in one more (gesture.walk_measures); then each one's recogniser."""
         t = self.clock.t
         views = [GestureView(ent, t, dt, puppet, contact, sensor, gestures, puppet.updated)
                  for ent, (puppet, contact, sensor, gestures) in esper.get_components(Puppet, Contact, SensorInput,
@@ -196,16 +198,28 @@ class WalkInPlaceSystem(GestureSystem):
                 np.array([v.sensor.frame.positions for v in seen])
             angles, pitch = vf.body_angles_of(P)
             bodies = {id(v): (angles[k], float(pitch[k])) for k, v in enumerate(seen)}
-        for v in todo:
-            self.update(v, bodies.get(id(v)))
+        if len(todo) < 2:
+            for v in todo:
+                self.update(v, bodies.get(id(v)))
+            return
+        frames = [footwork(v, self.lift_source, v.fresh, bodies.get(id(v))) for v in todo]
+        states = [esper.component_for_entity(v.entity, GestureState).states for v in todo]
+        prevs = [st.get(self.name) or gs.WalkState() for st in states]
+        for v, obs, prev, m in zip(todo, frames, prevs, gs.walk_measures(prevs, frames, self.settings), strict=True):
+            self.update(v, obs=obs, prev=prev, measured=m)
 
-    def update(self, view: GestureView, body: tuple | None = None) -> None:
+    def update(self, view: GestureView, body: tuple | None = None, *, obs: gs.Footwork | None = None,
+               prev: gs.WalkState | None = None, measured: tuple | None = None) -> None:
+        """One character's tick (`body`: its joint angles already measured; `obs`, `prev`,
+        `measured`: its footwork, last state and frame measures, from `process`'s batch)."""
         if not view.fresh and lost_for(view.sensor) < self.settings.lost_stop:
             return                         # (before building the footwork it would not use)
-        obs = footwork(view, self.lift_source, view.fresh, body)
+        if obs is None:
+            obs = footwork(view, self.lift_source, view.fresh, body)
         states = esper.component_for_entity(view.entity, GestureState).states    # (self.state, set_state)
-        prev = states.get(self.name) or gs.WalkState()
-        w = states[self.name] = gs.walk_update(prev, self.settings, obs)
+        if prev is None:
+            prev = states.get(self.name) or gs.WalkState()
+        w = states[self.name] = gs.walk_update(prev, self.settings, obs, measured)
         stepping = esper.component_for_entity(view.entity, Stepping)
         if w.last_step is not None and w.last_step is not prev.last_step:
             record_step(stepping, w.last_step)

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 import statistics
+from collections.abc import Sequence  # noqa: TC003
 from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Any
@@ -694,7 +695,8 @@ def chain_length(turns: tuple, foot: int, t: float) -> int:
     return n
 
 
-def _decision_points(prev: WalkState, w: WalkState, obs: Footwork, s: WalkSettings) -> WalkState:
+def _decision_points(prev: WalkState, w: WalkState, obs: Footwork, s: WalkSettings,
+                     frame: tuple | None = None) -> WalkState:
     """This frame's decision points of the verified rule (module docstring of game.motion.verifier).
 
     The swings' cues take this frame in; a landing closes its swing (kept as the foot's last, for
@@ -702,7 +704,8 @@ def _decision_points(prev: WalkState, w: WalkState, obs: Footwork, s: WalkSettin
     foot's previous landing, less than T ago; a foot up and carried for a confirm time (each of
     CONFIRM_GRID, or the verifier's own) is a "lift" DP on the same terms. A frame the tracker
     held adds nothing; a landing whose swing lasted less than the confirm time (a one-frame
-    flicker of the contacts) is no "land" DP. Whether walking starts is `_decide`'s."""
+    flicker of the contacts) is no "land" DP. Whether walking starts is `_decide`'s. `frame`: this
+    frame's (raw cues, SwingCues) already measured (walk_measures)."""
     t = w.t
     in_contact = np.asarray(obs.in_contact, dtype=bool)
     landed, lifted = np.asarray(obs.landed, dtype=bool), np.asarray(obs.lifted, dtype=bool)
@@ -711,8 +714,12 @@ def _decision_points(prev: WalkState, w: WalkState, obs: Footwork, s: WalkSettin
     if not obs.trusted:
         return _next_frame(w, dps=())
     carried = in_contact[::-1] & (not obs.flight)
-    raw, cues = vf.frame_update(prev.cues, obs.lift, obs.height, obs.feet, obs.root, obs.facing, obs.knee, obs.flexion,
-                                obs.tilt, obs.yaw, obs.angles, obs.pitch, lifted, ~in_contact, carried, landed)
+    if frame is not None:
+        raw, cues = frame
+    else:
+        raw, cues = vf.frame_update(prev.cues, obs.lift, obs.height, obs.feet, obs.root, obs.facing, obs.knee,
+                                    obs.flexion, obs.tilt, obs.yaw, obs.angles, obs.pitch, lifted, ~in_contact,
+                                    carried, landed)
     fired = np.where(lifted[:, None], False, prev.fired)
     swing_vec, turns, dps = list(prev.swing_vec), prev.turns, []
     verifier = verifier_of(s)
@@ -764,12 +771,53 @@ def _decide(w: WalkState, s: WalkSettings, obs: Footwork) -> WalkState:
     return w
 
 
-def walk_update(state: WalkState, settings: WalkSettings, obs: Footwork) -> WalkState:
+def walk_measures(states: Sequence[WalkState], frames: Sequence[Footwork], settings: WalkSettings) -> list[tuple]:
+    """The per-frame measures `walk_update` starts with, of several characters at once (its
+    `measured` argument): per character (heading deviation, new heading average, Swings, and the
+    verifier's (raw cues, SwingCues) of the frame, or None to leave them to walk_update). One
+    compiled call for all (kernels.walk_frames: each character's swing_update and cues_update
+    kernels, so bit for bit what walk_update computes alone); without numba, the swings one by one
+    (`swing_update`) and the cues left to walk_update."""
+    out = []
+    for st, o in zip(states, frames, strict=True):
+        t = float(o.t)
+        dt = t - st.t if math.isfinite(st.t) and t > st.t else 0.0
+        out.append(heading_deviation(st.yaw_avg, o.yaw, dt, settings.twist_halflife))
+    if not kernels.AVAILABLE:
+        return [(dev, avg, swing_update(st.swings, o, abs(dev)), None)
+                for (dev, avg), st, o in zip(out, states, frames, strict=True)]
+    stack = np.array([st.swings.__dict__.get("_stack") if "_stack" in st.swings.__dict__ else
+                      np.array([getattr(st.swings, f) for f in _SWING_FIELDS], dtype=float) for st in states])
+    arr = np.array
+    res = kernels.walk_frames(
+        stack, arr([st.swings.start for st in states], dtype=float), arr([o.lifted for o in frames], dtype=bool),
+        arr([o.in_contact for o in frames], dtype=bool), arr([o.landed for o in frames], dtype=bool),
+        arr([o.lift for o in frames], dtype=float), arr([o.height for o in frames], dtype=float),
+        arr([o.feet for o in frames], dtype=float), arr([o.travel for o in frames], dtype=float),
+        arr([o.flexion for o in frames], dtype=float), arr([bool(o.flight) for o in frames], dtype=bool),
+        arr([bool(o.trusted) for o in frames], dtype=bool), arr([float(o.t) for o in frames]),
+        arr([float(o.tilt) for o in frames]), arr([abs(dev) for dev, _ in out]),
+        arr([st.cues.origin for st in states], dtype=float), arr([st.cues.peak for st in states], dtype=float),
+        arr([st.cues.frames for st in states], dtype=float), arr([st.cues.support for st in states], dtype=float),
+        arr([o.root for o in frames], dtype=float), arr([o.facing for o in frames], dtype=float),
+        arr([o.knee for o in frames], dtype=float), arr([float(o.yaw) for o in frames]),
+        arr([o.angles for o in frames], dtype=float), arr([float(o.pitch) for o in frames]), *vf.CUE_COLUMNS)
+    m, start, raw, origin, peak, n_frames, support = res
+    measured = []
+    for c, (dev, avg) in enumerate(out):
+        cues = object.__new__(vf.SwingCues)      # (views of the batch: the kernels never write their inputs)
+        cues.__dict__.update(origin=origin[c], peak=peak[c], frames=n_frames[c], support=support[c])
+        measured.append((dev, avg, _swings_from_stack(m[c], start[c]), (raw[c], cues)))
+    return measured
+
+
+def walk_update(state: WalkState, settings: WalkSettings, obs: Footwork, measured: tuple | None = None) -> WalkState:
     """One frame of walking-in-place recognition; returns the new state with `event` set.
 
     Order within a frame: the measures (heading average, swings, lift and landing times), then
     each landing (step checks, evidence, the landing starts), then the lift starts, then the stop
-    rules while walking.
+    rules while walking. `measured`: those measures already taken (`walk_measures`, for several
+    characters at once), else they are taken here.
     """
     s = settings
     t = float(obs.t)
@@ -778,8 +826,12 @@ def walk_update(state: WalkState, settings: WalkSettings, obs: Footwork) -> Walk
     lifted = np.asarray(obs.lifted, dtype=bool)
     # the two feet's flags as Python bools: indexing and any/all on a 2-array cost ~1 us each
     (down_l, down_r), (land_l, land_r), (lift_l, lift_r) = in_contact.tolist(), landed.tolist(), lifted.tolist()
-    dt = t - state.t if math.isfinite(state.t) and t > state.t else 0.0
-    dev, yaw_avg = heading_deviation(state.yaw_avg, obs.yaw, dt, s.twist_halflife)
+    if measured is None:
+        dt = t - state.t if math.isfinite(state.t) and t > state.t else 0.0
+        dev, yaw_avg = heading_deviation(state.yaw_avg, obs.yaw, dt, s.twist_halflife)
+        swings, frame = swing_update(state.swings, obs, abs(dev)), None
+    else:
+        dev, yaw_avg, swings, frame = measured
     upright = abs(dev) <= s.max_twist and obs.tilt <= s.max_tilt
     both = down_l and down_r
     events: dict[str, Any] = {}         # most frames have neither a lift-off nor a landing
@@ -794,7 +846,7 @@ def walk_update(state: WalkState, settings: WalkSettings, obs: Footwork) -> Walk
             events["supports"] = (*state.supports, held)[-(s.history + 2):]
     if land_l or land_r:
         events["land_t"] = np.where(landed, t, state.land_t)
-    w = _next_frame(state, t=t, yaw_avg=yaw_avg, event="", swings=swing_update(state.swings, obs, abs(dev)),
+    w = _next_frame(state, t=t, yaw_avg=yaw_avg, event="", swings=swings,
                 both_down_since=(state.both_down_since if both and math.isfinite(state.both_down_since)
                                  else (t if both else np.nan)), **events)
     if obs.lost_for > 0.0 and w.phase != "walking":
@@ -803,7 +855,7 @@ def walk_update(state: WalkState, settings: WalkSettings, obs: Footwork) -> Walk
         if land and math.isfinite(state.lift_t[f]):
             w = _on_landing(w, f, finish_step(w.swings, f, t, float(state.lift_t[f])), obs, s)
     if s.start_rule == "verified":
-        w = _decide(_decision_points(state, w, obs, s), s, obs)
+        w = _decide(_decision_points(state, w, obs, s, frame), s, obs)
     elif w.event != "start":
         w = _on_lift(w, s, upright, obs.lost_for > 0.0)
     if w.phase == "walking" and w.event != "start":

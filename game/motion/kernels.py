@@ -1182,6 +1182,37 @@ def cues_update(origin, peak, frames, support, lift, height, feet, root, facing,
 
 
 @_njit
+def walk_frames(stack, start, lifted, in_contact, landed, lift, height, feet, travel, flexion, flight, trusted, t,
+                tilt, twist, origin, peak, frames, support, root, facing, knee, yaw, angles, pitch, mode, reach, lat,
+                other_move, twist_col):
+    """The per-frame measures of walking in place for C characters in one call: `swing_update` and
+    (`cues_update`, on the frame's raw values) of each, the very kernels a single character calls
+    (so bit for bit the same). Arrays carry a leading (C,) axis; returns the new swing stacks
+    (C, 12, 2) and starts (C, 2, 3), the frames' raw cue values (C, 2, K + 4), and the swings' new
+    cue origins, peaks (C, 2, K), frames and support (C, 2)."""
+    C = stack.shape[0]
+    K = peak.shape[2]
+    n_stack, n_start = np.empty_like(stack), np.empty_like(start)
+    raw = np.empty((C, 2, K + 4))
+    n_origin, n_peak = np.empty_like(origin), np.empty_like(peak)
+    n_frames, n_support = np.empty_like(frames), np.empty_like(support)
+    up = np.empty(2, dtype=np.bool_)
+    carried = np.empty(2, dtype=np.bool_)
+    for c in range(C):
+        m, st = swing_update(stack[c], start[c], lifted[c], in_contact[c], landed[c], lift[c], height[c], feet[c],
+                             travel[c], flexion[c], flight[c], trusted[c], t[c], tilt[c], twist[c])
+        n_stack[c], n_start[c] = m, st
+        for f in range(2):
+            up[f] = not in_contact[c, f]
+            carried[f] = in_contact[c, 1 - f] and not flight[c]
+        r, o, pk, fr, su = cues_update(origin[c], peak[c], frames[c], support[c], lift[c], height[c], feet[c], root[c],
+                                       facing[c], knee[c], flexion[c], tilt[c], yaw[c], angles[c], pitch[c], lifted[c],
+                                       up, carried, landed[c], mode, reach, lat, other_move, twist_col)
+        raw[c], n_origin[c], n_peak[c], n_frames[c], n_support[c] = r, o, pk, fr, su
+    return n_stack, n_start, raw, n_origin, n_peak, n_frames, n_support
+
+
+@_njit
 def track_delta(a, b, w):
     """blend.track_delta: the blended heading frame's motion from tracks a to b (N, 3), in the
     frame at a: ((3,) ground displacement, yaw change)."""

@@ -184,6 +184,7 @@ def cues_update(sc: SwingCues, raw: np.ndarray, facing: np.ndarray, lifted: np.n
 
 
 _REACH_COL, _LAT_COL, _OTHER_COL, _TWIST_COL = (int(_REACH), int(_LAT), int(_OTHER_MOVE), int(_TWIST))
+CUE_COLUMNS = (_MODE, _REACH_COL, _LAT_COL, _OTHER_COL, _TWIST_COL)     # what the cue kernels take after the frame
 
 
 def frame_update(sc: SwingCues, lift: np.ndarray, height: np.ndarray, feet: np.ndarray, root: np.ndarray,
@@ -200,8 +201,7 @@ def frame_update(sc: SwingCues, lift: np.ndarray, height: np.ndarray, feet: np.n
         sc.origin, sc.peak, sc.frames, sc.support, f(lift, dtype=float), f(height, dtype=float),
         f(feet, dtype=float), f(root, dtype=float), f(facing, dtype=float), f(knee, dtype=float),
         f(flexion, dtype=float), float(tilt), float(yaw), f(angles, dtype=float), float(pitch), f(lifted, dtype=bool),
-        f(up, dtype=bool), f(carried, dtype=bool), f(landed, dtype=bool), _MODE, _REACH_COL, _LAT_COL, _OTHER_COL,
-        _TWIST_COL)
+        f(up, dtype=bool), f(carried, dtype=bool), f(landed, dtype=bool), *CUE_COLUMNS)
     new = object.__new__(SwingCues)          # (the constructor would only set these four fields)
     new.__dict__.update(origin=origin, peak=peak, frames=frames, support=support)
     return raw, new

@@ -354,3 +354,49 @@ def test_recent_events_keep_one_bout_of_stepping():
     assert gs.recent_events(ev, (9.0, 0), 6, 2.0) == ((9.0, 0),)          # after a pause: a new bout
     long = tuple((0.5 * k, k % 2) for k in range(6))
     assert gs.recent_events(long, (3.0, 0), 6, 2.0) == (*long[1:], (3.0, 0))
+
+
+def _walk_record(sim, ent):
+    from components.gesture import GestureState
+
+    w = sim.get(GestureState, ent).states.get("walk_in_place")
+    if w is None:
+        return None
+    return (w.phase, w.event, w.landings, w.supports, tuple((k, c, x.tolist(), p) for k, c, x, p in w.dps),
+            *(getattr(w.swings, f).tolist() for f in ("frames", "support", "peak", "height", "twist", "tilt",
+                                                       "travel", "flex", "reach", "carried_since", "held")),
+            w.swings.start.tolist(), w.cues.origin.tolist(), w.cues.peak.tolist(), w.cues.frames.tolist(),
+            w.cues.support.tolist())
+
+
+@pytest.mark.realdata
+def test_walking_in_place_of_many_characters_at_once_is_each_one_alone():
+    """WalkInPlaceSystem measures two or more characters' frames in one call (gesture.walk_measures):
+    every tick's walk state (swings, cues, decision points, phase, events) of each of three real
+    Kinect recordings in one world is, bit for bit, what it is in a world of its own."""
+    from game.sensor.formats import read_recording
+    from game.sensor.replay import ReplaySource
+    from game.simulation import Simulation
+    from tests.conftest import shared
+
+    root = shared("kinect", "kinder-gator-dev")
+    names = ("p565_17-Walk-in-place-1", "p106_19-Run-in-place", "p103_16-Kick")
+    seqs = [read_recording(sorted(root.rglob(f"POSE-{n}*.csv"))[0]) for n in names]
+    together = Simulation()
+    ents = [together.add_character(ReplaySource(s)) for s in seqs]
+    alone = [Simulation(ReplaySource(s)) for s in seqs]
+    try:
+        dps = events = 0
+        for _ in range(int(5.0 / DT)):
+            together.tick()
+            for sim, ent in zip(alone, ents, strict=True):
+                sim.tick()
+                a, b = _walk_record(together, ent), _walk_record(sim, sim.entities[0])
+                assert repr(a) == repr(b)               # (repr: every float exactly, NaN equal to NaN)
+                dps += bool(a and a[4])
+                events += bool(a and a[1])
+        assert dps > 0 and events > 0                   # the recognisers had decisions to make
+    finally:
+        together.close()
+        for sim in alone:
+            sim.close()
