@@ -1213,6 +1213,31 @@ def walk_frames(stack, start, lifted, in_contact, landed, lift, height, feet, tr
 
 
 @_njit
+def in_step_bounds(length, duration, cadence, max_time_scale):
+    """splice.in_step_bounds (its NumPy reference is splice.in_step_bounds_numpy): the (lo, hi) m/s
+    both leads' blends, step lengths `length` and times `duration` (2, C), can walk in step with
+    a user at `cadence` steps/s within the time scale."""
+    limit = math.log(max_time_scale) + 1e-9
+    user = 1.0 / cadence
+    lo_max, hi_min = -math.inf, math.inf
+    for lead in range(length.shape[0]):
+        any_in = False
+        for c in range(length.shape[1]):
+            if abs(math.log(duration[lead, c] * cadence)) <= limit:
+                any_in = True
+        lo, hi = math.inf, -math.inf
+        for c in range(length.shape[1]):
+            d = duration[lead, c]
+            if any_in and not abs(math.log(d * cadence)) <= limit:
+                continue
+            step = min(max(user, d / max_time_scale), d * max_time_scale)     # np.clip(1 / c, lo, hi)
+            v = length[lead, c] / step
+            lo, hi = min(lo, v), max(hi, v)
+        lo_max, hi_min = max(lo_max, lo), min(hi_min, hi)
+    return min(lo_max, hi_min), hi_min
+
+
+@_njit
 def track_delta(a, b, w):
     """blend.track_delta: the blended heading frame's motion from tracks a to b (N, 3), in the
     frame at a: ((3,) ground displacement, yaw change)."""

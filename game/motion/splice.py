@@ -490,7 +490,19 @@ def in_step_bounds(lengths: np.ndarray, durations: np.ndarray, cadence: float,
     blends' step lengths `lengths` (2, C) m and step times `durations` (2, C) s (`reachable_speeds`
     per lead). Cycles alternate leads, so a speed only one lead's blends reach is not walked in
     step: the larger of the leads' lows, the smaller of their highs (Bandai's left-leading walks
-    reach 0.8 m steps at 1.6 steps/s, the right-leading only 0.68 m)."""
+    reach 0.8 m steps at 1.6 steps/s, the right-leading only 0.68 m).
+    One compiled call where numba is installed (kernels.in_step_bounds: asked again at every new
+    turn node and cadence, about every other tick, ~15 us in NumPy), else `in_step_bounds_numpy`."""
+    if kernels.AVAILABLE:
+        lo, hi = kernels.in_step_bounds(np.asarray(lengths, dtype=float), np.asarray(durations, dtype=float),
+                                        float(cadence), float(max_time_scale))
+        return float(lo), float(hi)
+    return in_step_bounds_numpy(lengths, durations, cadence, max_time_scale)
+
+
+def in_step_bounds_numpy(lengths: np.ndarray, durations: np.ndarray, cadence: float,
+                         max_time_scale: float) -> tuple[float, float]:
+    """`in_step_bounds` in NumPy (the kernel's reference)."""
     # reachable_speeds of every lead in one pass over the (2, C) arrays (the same element-wise
     # operations; a masked min / max is the min / max of the selected elements): ~1/2 the calls
     length, duration = np.asarray(lengths, dtype=float), np.asarray(durations, dtype=float)

@@ -436,6 +436,8 @@ def test_the_verifier_is_read_once_per_settings_object(tmp_path, monkeypatch):
     monkeypatch.setattr(vf, "load_verifier", lambda p: calls.append(p) or real(p))
     s = gs.WalkSettings()
     v = gs.verifier_of(s)
-    assert gs.verifier_of(s) is v and len(calls) == 1
-    assert gs.verifier_of(gs.WalkSettings()) is v and len(calls) == 2          # new settings: read again
+    assert gs.verifier_of(s) is v
+    assert len(calls) == 1
+    assert gs.verifier_of(gs.WalkSettings()) is v
+    assert len(calls) == 2
     assert gs.verifier_of(gs.WalkSettings(verifier=gs.NO_VERIFIER)) is None

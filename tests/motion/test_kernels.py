@@ -529,9 +529,11 @@ def test_body_angles_kernel_equals_numpy_on_real_kinect_frames_and_nan(rng):
         a, p = vf.body_angles(P[k])
         assert_allclose(angles[k], a, atol=1e-12, equal_nan=True)
         assert_allclose(pitch[k], p, atol=1e-12, equal_nan=True)
-    assert np.isnan(angles[-1]).any() and np.isfinite(angles[0]).all()
+    assert np.isnan(angles[-1]).any()
+    assert np.isfinite(angles[0]).all()
     got = vf.body_angles_of(P[:1])
-    assert got[0].shape == (1, 2, 3) and got[1].shape == (1,)
+    assert got[0].shape == (1, 2, 3)
+    assert got[1].shape == (1,)
 
 
 def test_cues_update_kernel_equals_frame_cues_and_cues_update(rng, monkeypatch):
@@ -554,3 +556,23 @@ def test_cues_update_kernel_equals_frame_cues_and_cues_update(rng, monkeypatch):
         assert_allclose(raw_f, raw_s, rtol=0, atol=0, equal_nan=True)
         for name in ("origin", "peak", "frames", "support"):
             assert_allclose(getattr(fast, name), getattr(slow, name), rtol=0, atol=1e-15, equal_nan=True, err_msg=name)
+
+
+def test_in_step_bounds_kernel_equals_numpy(rng):
+    """The speed bounds of walking in step (splice.in_step_bounds), compiled and in NumPy, bit for bit:
+    on the default character's candidate blends at turn rates and cadences, and on random ones
+    (some with no blend in step)."""
+    from game.character import default_character
+    from game.motion import splice as sp
+
+    space = sp.library_for(default_character()).spaces["walk"]
+    for turn in (0.0, 0.3, -0.6):
+        lengths, durations = space.candidate_steps(turn)
+        for cadence in (0.8, 1.2, 1.6, 2.0, 2.6, 4.0):
+            assert sp.in_step_bounds(lengths, durations, cadence, 1.3) == \
+                sp.in_step_bounds_numpy(lengths, durations, cadence, 1.3)
+    for _ in range(300):
+        lengths, durations = rng.uniform(0.2, 0.9, (2, 9)), rng.uniform(0.3, 1.2, (2, 9))
+        cadence = float(rng.uniform(0.5, 5.0))
+        assert sp.in_step_bounds(lengths, durations, cadence, 1.3) == \
+            sp.in_step_bounds_numpy(lengths, durations, cadence, 1.3)
