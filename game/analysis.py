@@ -502,7 +502,8 @@ def evaluate(paths: Iterable[str | Path], mode: str | dict = "adaptive", jobs: i
 
 
 def labelled_paths(paths: Iterable[str | Path],
-                   labeller: Callable[[str | Path], tuple[str, str] | None] = label_recording) -> list[tuple[str, tuple]]:
+                   labeller: Callable[[str | Path], tuple[str, str] | None] = label_recording,
+                   ) -> list[tuple[str, tuple]]:
     """[(path, (participant, action))] of the recordings the labeller knows, in input order."""
     return [(str(p), lab) for p in paths if (lab := labeller(p)) is not None]
 

@@ -25,3 +25,16 @@ def cache_dir() -> Path:
 
 def asset(*parts: str) -> Path:
     return ASSETS.joinpath(*parts)
+
+
+def output_folder(path: str | Path, error: type | None = None) -> Path:
+    """The folder `path`, made if missing; `error` (an InputError class, InputError by default)
+    naming it and the reason if it cannot be."""
+    out = Path(path)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        from game.errors import InputError
+
+        raise (error or InputError)(out, f"cannot create the output folder: {e.strerror or e}") from None
+    return out

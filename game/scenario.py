@@ -762,11 +762,9 @@ def save_result(result: ScenarioResult, out_dir: str | Path) -> list[Path]:
 
     from game.plots import save_plots
 
-    out = Path(out_dir)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise ScenarioError(out, f"cannot create the output folder: {e.strerror or e}") from None
+    from game.paths import output_folder
+
+    out = output_folder(out_dir, ScenarioError)
     metrics_path = out / "metrics.json"
     metrics_path.write_text(json.dumps(result.metrics, indent=2) + "\n", encoding="utf-8")
     trace_path = out / "trace.npz"

@@ -353,7 +353,8 @@ class SweepResult:
                 + (f" ({s.mode}" + (", cross-validated by participant" if s.cv == "participant" else "") + ")"
                    if s.recordings else "")
                 + f", sorted by {s.objective} ({s.goal}).", ""]
-        shown = [c for c in self.columns if c in ("point", *s.keys) or any(_md_value(r.get(c)) != "-" for r in self.rows)]
+        shown = [c for c in self.columns
+                 if c in ("point", *s.keys) or any(_md_value(r.get(c)) != "-" for r in self.rows)]
         lines = ["| " + " | ".join(shown) + " |", "|" + "|".join("---:" for _ in shown) + "|"]
         lines += ["| " + " | ".join(_md_value(r.get(c)) for c in shown) + " |" for r in self.rows]
         return "\n".join(head + lines) + "\n"
@@ -416,7 +417,7 @@ def _recording_figures(sweep: Sweep, executor: Executor, bar) -> list[dict[str, 
     cv = [sweep.cv == "participant" and SimConfig().with_overrides(t).walk.start_rule == "verified" for t in tables]
     verifiers: dict[int, dict[str, dict]] = {}
     if any(cv):
-        verifiers = _cross_validated(sweep, labelled, tables, cv, executor, bar)
+        verifiers = _cross_validated(labelled, tables, cv, executor, bar)
     work = [(path, tables[i], verifiers[i][lab[0]] if cv[i] else None)
             for i in range(len(tables)) for path, lab in labelled]
     analyses = executor(an._analyze_job, work, bar("recordings"))  # noqa: SLF001
@@ -425,7 +426,7 @@ def _recording_figures(sweep: Sweep, executor: Executor, bar) -> list[dict[str, 
             for i in range(len(tables))]
 
 
-def _cross_validated(sweep: Sweep, labelled: list, tables: list[dict], cv: list[bool], executor: Executor,
+def _cross_validated(labelled: list, tables: list[dict], cv: list[bool], executor: Executor,
                      bar) -> dict[int, dict[str, dict]]:
     """{point: {participant: the verifier fitted without them, as JSON}} for the points to
     cross-validate: `wipnav eval --cv participant`'s procedure (game.recogniser.harvest's jobs, then
@@ -503,11 +504,9 @@ def _scenario_job(scenario) -> tuple[dict[str, Any], bool]:
 
 def save_sweep(result: SweepResult, out_dir: str | Path) -> list[Path]:
     """sweep.csv, sweep.md and sweep.png (the objective over the settings) into out_dir."""
-    out = Path(out_dir)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise InputError(out, f"cannot create the output folder: {e.strerror or e}") from None
+    from game.paths import output_folder
+
+    out = output_folder(out_dir)
     paths = [out / "sweep.csv", out / "sweep.md", out / "sweep.png"]
     paths[0].write_text(result.csv(), encoding="utf-8")
     paths[1].write_text(result.markdown(), encoding="utf-8")

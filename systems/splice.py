@@ -49,7 +49,8 @@ def _remember_blend(state: SpliceState, last_key: tuple, rot: np.ndarray, prot: 
                     mixing: bool = False) -> None:
     """Keep this tick's blend before its offsets, and whether it continues last tick's: the same
     lead and weights as `last_key` (last tick's track_key; the phase priority keeps one weights
-    array per cycle, and _blend_constants' cache holds it, so its id is not reused meanwhile), the
+    array per cycle, and _blend_constants' memo on the state holds it, so its id is not reused
+    meanwhile), the
     phase not back, and no gait crossfade `mixing` (its weight moves: not the clips' own motion)."""
     key = state.track_key
     state.blend_continues = (not mixing and bool(last_key) and last_key[:2] == key[:2]
@@ -81,7 +82,6 @@ class SpliceSystem(esper.Processor):
     def __init__(self, settings: SpliceSettings, clock: Clock | None = None) -> None:
         self.settings = settings
         self.clock = clock or Clock()
-        self._constants: dict[int, tuple] = {}       # _blend_constants' cache
 
     def process(self, dt: float) -> None:
         for ent, (puppet, nav, gait, pose, state) in esper.get_components(
@@ -127,7 +127,7 @@ class SpliceSystem(esper.Processor):
         ex = space.examples[lead]
         step = _user_step_time(state)       # NaN until the cadence is known
         w = self._weights(space, lead, state, step, new_cycle=False)
-        D, S, knots = self._blend_constants(ex, w)
+        D, S, knots = self._blend_constants(ex, w, state)
         mixing = state.xfade_from is not None               # a gait crossfade runs (this tick at least)
         alpha = self._crossfade_alpha(state, dt)
         err, horizon = float("nan"), 1.0
@@ -263,17 +263,19 @@ class SpliceSystem(esper.Processor):
                     s.landing_gain)
             state.landings = (*state.landings, t_landed)[-sp.LANDINGS_KEPT:]
 
-    def _blend_constants(self, ex: blend.Examples, w: np.ndarray) -> tuple[float, float, np.ndarray]:
+    @staticmethod
+    def _blend_constants(ex: blend.Examples, w: np.ndarray, state: SpliceState) -> tuple[float, float, np.ndarray]:
         """(D(w), S(w), knots) of the blend w of examples ex. The "phase" priority keeps one weight
-        array for a whole cycle, so these are kept while the same array comes again (the cache
-        holds the array, so its id cannot be reused by another one meanwhile)."""
-        hit = self._constants.get(id(w))
-        if hit is not None and hit[0] is w and hit[1] is ex:
-            return hit[2]
-        if len(self._constants) >= 256:
-            self._constants.clear()
+        array for a whole cycle, so these are kept while the same array comes again: on the
+        character's state (its last two blends; holding the arrays, so their ids cannot be reused
+        by others meanwhile), not in a cache shared by every character (one of 256 entries
+        thrashed beyond ~250 walking characters, each tick then ~10 us of knots again)."""
+        memo = state.__dict__.get("_constants") or ()
+        for hit in memo:
+            if hit[0] is w and hit[1] is ex:
+                return hit[2]
         out = (float(w @ ex.duration), float(w @ ex.speed), blend.knots_for(ex, w))
-        self._constants[id(w)] = (w, ex, out)
+        state.__dict__["_constants"] = ((w, ex, out), *memo[:1])
         return out
 
     def _weights(self, space: sp.BlendSpace, lead: int, state: SpliceState, step_time: float = float("nan"),

@@ -26,6 +26,18 @@ def shared(*parts: str) -> Path:
     return path
 
 
+def kinder_gator(*names: str) -> list[Path]:
+    """The first Kinder-Gator dev recording whose name starts POSE-<name>, for each name (skips
+    without the reference data)."""
+    root = shared("kinect", "kinder-gator-dev")
+    out = []
+    for name in names:
+        hits = sorted(root.rglob(f"POSE-{name}*.csv"))
+        assert hits, f"no Kinder-Gator recording matches {name}"
+        out.append(hits[0])
+    return out
+
+
 @pytest.fixture
 def shared_data() -> Path:
     return shared()

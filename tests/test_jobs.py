@@ -8,27 +8,24 @@ and shipped scenarios (a worker pool of 2 against --jobs 1).
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from game import analysis as an
 from game.cli import main
-from tests.conftest import shared
+from tests.conftest import kinder_gator
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from pathlib import Path
 
 # four Kinder-Gator dev recordings: walking, running and two that must not move, out of name order
 PICKS = ("p565_18-Walk-in-place-as-fast", "p103_0", "p565_17-Walk-in-place-1", "p106_19-Run-in-place")
 
 
 def _recordings() -> list[Path]:
-    root = shared("kinect", "kinder-gator-dev")
-    out = []
-    for name in PICKS:
-        hits = sorted(root.rglob(f"POSE-{name}*.csv"))
-        assert hits, name
-        out.append(hits[0])
-    return out
+    return kinder_gator(*PICKS)
 
 
 @pytest.mark.realdata
@@ -41,7 +38,8 @@ def test_analyze_gives_the_same_json_in_the_same_order_with_any_jobs(capsys):
     one, two = outputs
     assert [a["file"] for a in one] == files               # input order, not finishing order
     assert one == two
-    assert any(a["intervals"] for a in one) and not all(a["intervals"] for a in one)   # (a real mix)
+    assert any(a["intervals"] for a in one)
+    assert not all(a["intervals"] for a in one)
 
 
 @pytest.mark.realdata
@@ -105,7 +103,9 @@ def test_run_several_scenarios_writes_the_same_results_with_any_jobs(tmp_path, c
 def test_run_refuses_one_scenario_options_with_several(capsys):
     assert main(["run", "straight", "curve", "--bvh", "x.bvh"]) == 2
     err = capsys.readouterr().err
-    assert "--bvh" in err and "one scenario" in err and err.count("\n") == 1
+    assert "--bvh" in err
+    assert "one scenario" in err
+    assert err.count("\n") == 1
     assert main(["run", "straight", "straight"]) == 2
     assert "one folder" in capsys.readouterr().err
 

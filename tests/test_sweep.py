@@ -6,27 +6,24 @@ import csv
 import importlib.util
 import io
 import math
-from pathlib import Path
 
 import pytest
 
 from game import analysis as an
 from game import sweep as sw
 from game.cli import main
-from tests.conftest import shared
+from tests.conftest import kinder_gator, shared
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from pathlib import Path
 
 # two participants, each walking in place and doing something else: enough for a participant fold
 PICKS = ("p565_17-Walk-in-place-1", "p565_05-Bow", "p103_01-Raise-your-hand", "p103_52-Walk-in-place-1")
 
 
 def _recordings() -> list[str]:
-    root = shared("kinect", "kinder-gator-dev")
-    out = []
-    for name in PICKS:
-        hits = sorted(root.rglob(f"POSE-{name}*.csv"))
-        assert hits, name
-        out.append(str(hits[0].resolve()))
-    return out
+    return [str(p.resolve()) for p in kinder_gator(*PICKS)]
 
 
 def _plain(rows):
@@ -66,7 +63,8 @@ walk = { start_rule = "lift" }
                         {"walk.T": 2.0, "contact.knee": True}, {"walk.T": 2.0, "contact.knee": False},
                         {"walk.start_rule": "lift"})
     assert s.keys == ("walk.T", "contact.knee", "walk.start_rule")
-    assert s.goal == "min" and s.name == "sweep"                 # the figure's own direction; the file's name
+    assert s.goal == "min"
+    assert s.name == "sweep"
     assert sw.setting_table({"walk.T": 1.5, "dt": 0.02}) == {"walk": {"T": 1.5}, "dt": 0.02}
 
 
@@ -85,7 +83,9 @@ def test_bad_sweep_files_are_one_line_errors_naming_the_file(tmp_path, capsys, b
     path = _write(tmp_path, _recordings_toml([str(tmp_path / "POSE-p1_01-Bow-1.csv")], body))
     assert main(["sweep", str(path)]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and str(path) in err and words in err, err
+    assert err.count("\n") == 1, err
+    assert str(path) in err, err
+    assert words in err, err
 
 
 def test_an_input_error_raised_in_a_worker_reaches_the_parent_as_itself():
@@ -94,7 +94,8 @@ def test_an_input_error_raised_in_a_worker_reaches_the_parent_as_itself():
     from game.errors import RecordingError
 
     e = pickle.loads(pickle.dumps(RecordingError("x.csv", "truncated", 3)))
-    assert type(e) is RecordingError and str(e) == "x.csv:3: truncated"
+    assert type(e) is RecordingError
+    assert str(e) == "x.csv:3: truncated"
 
 
 def test_data_is_checked(tmp_path, capsys):
@@ -106,7 +107,8 @@ def test_data_is_checked(tmp_path, capsys):
         path = _write(tmp_path, f'[data]\n{data}\n[objective]\nname = "detected"\n[grid]\n"walk.T" = [1.0]')
         assert main(["sweep", str(path)]) == 2
         err = capsys.readouterr().err
-        assert words in err and err.count("\n") == 1, err
+        assert words in err, err
+        assert err.count("\n") == 1, err
 
 
 def test_rows_are_sorted_by_the_objective_with_nan_last_and_ties_in_order():
@@ -130,7 +132,7 @@ def small(tmp_path_factory):
 @pytest.mark.realdata
 def test_a_sweep_row_is_the_eval_of_its_settings(small):
     sweep, result, files = small
-    assert [r["point"] for r in result.rows] == [1, 2] or result.rows[0]["false_starts"] <= result.rows[1]["false_starts"]
+    assert result.rows[0]["false_starts"] <= result.rows[1]["false_starts"]         # sorted: min first
     for row in result.rows:
         table = {"walk": {"start_rule": row["walk.start_rule"]}, "contact": {"mode": row["contact.mode"]}}
         summary = an.summarize(an.evaluate(files, table))
@@ -148,7 +150,8 @@ def test_a_sweep_writes_its_csv_markdown_and_plot(small, tmp_path):
     assert [int(r["point"]) for r in rows] == [r["point"] for r in result.rows]
     assert float(rows[0]["false_starts"]) == result.rows[0]["false_starts"]        # full precision
     md = paths[1].read_text()
-    assert md.count("\n| ") == len(result.rows) + 1 and "sorted by false_starts (min)" in md
+    assert md.count("\n| ") == len(result.rows) + 1
+    assert "sorted by false_starts (min)" in md
     assert paths[2].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
@@ -189,8 +192,10 @@ name = "speed_rmse_mps"
     assert sorted(r["splice.max_time_scale"] for r in result.rows) == [1.2, 1.4]
     assert result.rows[0]["speed_rmse_mps"] <= result.rows[1]["speed_rmse_mps"]
     for r in result.rows:
-        assert r["expectations_met"] == 0 and r["scenarios"] == 1      # 4 s reach no goal
-        assert r["ticks"] == 120.0 and "wall_s" not in r
+        assert r["expectations_met"] == 0
+        assert r["scenarios"] == 1
+        assert r["ticks"] == 120.0
+        assert "wall_s" not in r
 
 
 @pytest.mark.realdata

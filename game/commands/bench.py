@@ -114,7 +114,8 @@ def run(args: argparse.Namespace) -> int:
             lines.append(f"  {r.avatars:>7}  {r.us_per_avatar_tick:>14.1f}  {'':>8}  {r.realtime_factor:>10.2f}  "
                          f"{r.served:>7}")
         if any(n > LIVE_MAX for n in args.avatars):
-            lines.append(f"  (not timed live above {LIVE_MAX} characters: the performers alone take ~1 ms a frame each)")
+            lines.append(f"  (not timed live above {LIVE_MAX} characters: the performers alone take ~1 ms a frame "
+                         "each)")
     lines.append("per system, us per avatar per tick (mean of a run; median of single ticks):")
     names = list(results[0].systems)
     lines.append("  " + f"{'system':<20}" + "".join(f"{'N=' + str(r.avatars):>16}" for r in results))

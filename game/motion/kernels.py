@@ -1094,11 +1094,8 @@ def body_angles(P):
     C = P.shape[0]
     out = np.empty((C, 2, 3))
     pitch = np.empty(C)
-    up = np.empty(3)
-    left = np.empty(3)
-    fwd = np.empty(3)
-    thigh = np.empty(3)
-    shank = np.empty(3)
+    work = np.empty((5, 3))
+    up, left, fwd, thigh, shank = work[0], work[1], work[2], work[3], work[4]
     for c in range(C):
         for i in range(3):
             up[i] = P[c, 1, i] - 0.5 * (P[c, 9, i] + P[c, 10, i])

@@ -29,7 +29,8 @@ def test_bench_json_rows_are_the_issue_shape_and_consistent(capsys):
     assert scale["ratio"]["2"] == pytest.approx(rows[1]["us_per_avatar_tick"] / rows[0]["us_per_avatar_tick"])
     for r in rows:      # the characters served: the real-time factor x N, rounded down
         assert scale["served_per_row"][str(r["avatars"])] == int(r["realtime_factor"] * r["avatars"] + 1e-9)
-    assert scale["served"] == scale["served_per_row"]["2"] and scale["served_at"] == 2
+    assert scale["served"] == scale["served_per_row"]["2"]
+    assert scale["served_at"] == 2
     systems = out["systems_us_per_avatar_tick"]["1"]
     assert {"RetargetSystem", "ContactSystem", "WalkInPlaceSystem", "SpliceSystem", "LocomotionSystem",
             "FootLockSystem"} <= set(systems)

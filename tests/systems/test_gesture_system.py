@@ -395,7 +395,8 @@ def test_walking_in_place_of_many_characters_at_once_is_each_one_alone():
                 assert repr(a) == repr(b)               # (repr: every float exactly, NaN equal to NaN)
                 dps += bool(a and a[4])
                 events += bool(a and a[1])
-        assert dps > 0 and events > 0                   # the recognisers had decisions to make
+        assert dps > 0
+        assert events > 0
     finally:
         together.close()
         for sim in alone:
