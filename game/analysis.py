@@ -438,18 +438,23 @@ def verifier_file(data: dict) -> str:
     return str(path)
 
 
-def _analyze_sequence_job(job: tuple[str, FrameSequence, dict]) -> Analysis:
-    name, seq, table = job
-    return analyze_sequence(seq, name, config_for(table))
+def _analyze_sequence_job(job: tuple[str, FrameSequence | None, str | None, dict]) -> Analysis:
+    from game.sensor.formats import read_recording
+
+    name, seq, fmt, table = job
+    return analyze_sequence(read_recording(name, format=fmt) if seq is None else seq, name, config_for(table))
 
 
-def analyze_sequences(items: Sequence[tuple[str, FrameSequence]], mode: str | dict = "adaptive", jobs: int = 1,
-                      progress: Callable[[int, int], None] | None = None) -> list[Analysis]:
+def analyze_sequences(items: Sequence[tuple[str, FrameSequence | None]], mode: str | dict = "adaptive",
+                      jobs: int = 1, progress: Callable[[int, int], None] | None = None,
+                      format: str | None = None) -> list[Analysis]:  # noqa: A002 (read_recording's name)
     """analyze_sequence of every (name, recording) pair, on `jobs` worker processes, in input order
-    (what `wipnav analyze` runs: the recordings read, and checked, before any is analysed). Each
-    analysis is its own fresh Simulation, so the results do not depend on `jobs`."""
+    (what `wipnav analyze` runs). A recording None is the file `name`, read by the worker that
+    analyses it (`format` forces its format; a file that cannot be read raises its one-line
+    RecordingError here, and the jobs not started yet are not run). Each analysis is its own fresh
+    Simulation, so the results do not depend on `jobs`."""
     table = MODES[mode] if isinstance(mode, str) else mode
-    return run_jobs(_analyze_sequence_job, [(name, seq, table) for name, seq in items], jobs, progress)
+    return run_jobs(_analyze_sequence_job, [(name, seq, format, table) for name, seq in items], jobs, progress)
 
 
 def run_jobs(fn: Callable[[Any], Any], work: Sequence[Any], jobs: int = 1,

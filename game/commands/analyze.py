@@ -55,6 +55,7 @@ def format_analysis(a) -> str:
 
 def run(args: argparse.Namespace) -> int:
     import json
+    from pathlib import Path
 
     from game.analysis import analyze_sequences
     from game.commands._progress import jobs_of, progress_bar
@@ -67,12 +68,16 @@ def run(args: argparse.Namespace) -> int:
     if args.seconds is not None and not streams:
         raise InputError("--seconds", "is for vmc:[HOST:]PORT streams (a recording is analysed whole)")
     jobs = jobs_of(args)
-    # read every file first: an unreadable one is reported (one line, exit 2) before any work
-    files = {p: read_recording(p, format=args.format) for p in args.recordings if p not in streams}
-    seqs = [(p, files[p] if p in files else record_stream(p, args.seconds)) for p in args.recordings]
+    files = [p for p in args.recordings if p not in streams]
+    missing = next((p for p in files if not Path(p).is_file()), None)
+    if missing is not None:                       # (before any work: the commonest mistake, a path)
+        read_recording(missing, format=args.format)
+    # the streams are recorded first, here; each file is read by the worker that analyses it (a
+    # file that cannot be read: its one line, exit 2, and no results printed)
+    seqs = {p: record_stream(p, args.seconds) for p in streams}
     with progress_bar() as bar:
-        results = analyze_sequences([(str(path), seq) for path, seq in seqs], args.mode, jobs,
-                                    bar("recordings") if len(seqs) > 1 else None)
+        results = analyze_sequences([(p, seqs.get(p)) for p in args.recordings], args.mode, jobs,
+                                    bar("recordings") if len(args.recordings) > 1 else None, format=args.format)
     if args.json:
         if len(results) == 1:
             out = results[0].to_json()
