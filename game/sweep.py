@@ -20,7 +20,7 @@ A sweep file (TOML, format 1; docs/sweeps.md):
     name = "targets_met"                                       # FIGURES (recordings) or a metric
     goal = "max"                                               # max | min
     [grid]                                                     # every combination, in this order
-    "contact.knee_ratio" = [0.3, 0.4]
+    "contact.knee_fraction" = [0.3, 0.4]
     "walk.T" = [1.5, 2.0]
     [[points]]                                                 # and/or a list of points
     "walk.start_rule" = "lift"

@@ -8,13 +8,13 @@ HELP = "sweep settings over recordings or scenarios and rank them by an objectiv
 DESCRIPTION = """\
 A sweep file (TOML; docs/sweeps.md) names settings to try (a [grid] of values per setting, every
 combination, and/or a list of [[points]]; any SimConfig field by section: "walk.T",
-"contact.knee_ratio", "splice.max_time_scale"), the data (labelled recordings, scored as `wipnav
+"contact.knee_fraction", "splice.max_time_scale"), the data (labelled recordings, scored as `wipnav
 eval` scores them, with cv = "participant" as `eval --cv participant` does; or scenarios, scored by
 their metrics) and an objective (one of the eval's figures or a scenario metric, max or min).
 Writes sweep.csv, sweep.md (the table, sorted by the objective) and sweep.png (the objective
 against the settings) into --out (default runs/sweep-NAME) and prints the table.
 
-  wipnav sweep docs/sweeps/knee-lift.toml                 # every core of this machine
+  wipnav sweep docs/sweeps/knee-cue.toml                  # every core of this machine
   wipnav sweep my-sweep.toml --jobs 1 --out /tmp/sweep
   wipnav sweep my-sweep.toml --ray                        # a local Ray (pip install 'wipnav[ray]')
   wipnav sweep my-sweep.toml --ray auto                   # the Ray cluster this machine belongs to
