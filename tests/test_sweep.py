@@ -207,3 +207,13 @@ def test_a_sweep_on_a_local_ray_gives_exactly_the_pools_table(small):
     on_ray = sw.run_sweep(sweep, sw.ray_executor(None, 2))
     assert _plain(on_ray.rows) == _plain(pooled.rows)
     assert on_ray.csv() == pooled.csv()
+
+
+def test_ray_missing_is_one_line_naming_the_extra(monkeypatch):
+    import sys
+
+    from game.errors import WipnavError
+
+    monkeypatch.setitem(sys.modules, "ray", None)          # import ray raises ImportError
+    with pytest.raises(WipnavError, match=r"pip install 'wipnav\[ray\]'"):
+        sw.ray_jobs(abs, [1, 2])
