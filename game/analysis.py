@@ -486,8 +486,61 @@ class Outcome:
 
 
 def _analyze_job(job: tuple) -> Analysis:
+    """(path, settings table[, gestures[, verifier]]): gestures by name or MODULE:CLASS
+    (game.gestures); the verifier as its JSON object (a fitted one shipped to the worker, which may
+    be on another machine: game.sweep on Ray) goes into walk.verifier as a file of this process's."""
     path, table, *more = job
-    return analyze_file(path, config_for(table), gestures=more[0] if more else ())
+    gestures = more[0] if more else ()
+    if len(more) > 1 and more[1] is not None:
+        table = _merge(table, {"walk": {"verifier": verifier_file(more[1])}})
+    return analyze_file(path, config_for(table), gestures=gestures)
+
+
+_VERIFIER_DIR: list[str] = []
+
+
+def verifier_file(data: dict) -> str:
+    """A verifier's JSON object as a file of this process (named by its content, so the same
+    verifier is one file and one load: verifier.load_verifier caches by path), in a temporary
+    folder removed when the process exits."""
+    import atexit
+    import hashlib
+    import json
+    import shutil
+    import tempfile
+
+    text = json.dumps(data, indent=1) + "\n"
+    if not _VERIFIER_DIR:
+        _VERIFIER_DIR.append(tempfile.mkdtemp(prefix="wipnav-verifiers-"))
+        atexit.register(shutil.rmtree, _VERIFIER_DIR[0], ignore_errors=True)
+    path = Path(_VERIFIER_DIR[0]) / f"{hashlib.sha1(text.encode()).hexdigest()[:20]}.json"
+    if not path.is_file():
+        path.write_text(text, encoding="utf-8")
+    return str(path)
+
+
+def _analyze_sequence_job(job: tuple[str, FrameSequence | None, str | None, dict, tuple]) -> Analysis:
+    from game.sensor.formats import read_recording
+
+    name, seq, fmt, table, gestures = job
+    return analyze_sequence(read_recording(name, format=fmt) if seq is None else seq, name, config_for(table),
+                            gestures=gestures)
+
+
+def analyze_sequences(items: Sequence[tuple[str, FrameSequence | None]], mode: str | dict = "adaptive",
+                      jobs: int = 1, progress: Callable[[int, int], None] | None = None,
+                      format: str | None = None,  # noqa: A002 (read_recording's name)
+                      gestures: Sequence[str] = ()) -> list[Analysis]:
+    """analyze_sequence of every (name, recording) pair, on `jobs` worker processes, in input order
+    (what `wipnav analyze` runs). A recording None is the file `name`, read by the worker that
+    analyses it (`format` forces its format; a file that cannot be read raises its one-line
+    RecordingError here, and the jobs not started yet are not run). Each analysis is its own fresh
+    Simulation, so the results do not depend on `jobs`. gestures: more gesture systems by name or
+    MODULE:CLASS (game.gestures)."""
+    table = MODES[mode] if isinstance(mode, str) else mode
+    specs = tuple(gestures)
+    return run_jobs(_analyze_sequence_job, [(name, seq, format, table, specs) for name, seq in items], jobs,
+                    progress)
 
 
 def run_jobs(fn: Callable[[Any], Any], work: Sequence[Any], jobs: int = 1,
@@ -507,10 +560,16 @@ def run_jobs(fn: Callable[[Any], Any], work: Sequence[Any], jobs: int = 1,
     results: list[Any] = [None] * total
     with ProcessPoolExecutor(max_workers=min(jobs, total)) as pool:
         futures = {pool.submit(fn, w): i for i, w in enumerate(work)}
-        for done, fut in enumerate(as_completed(futures), start=1):
-            results[futures[fut]] = fut.result()
-            if progress is not None:
-                progress(done, total)
+        try:
+            for done, fut in enumerate(as_completed(futures), start=1):
+                results[futures[fut]] = fut.result()
+                if progress is not None:
+                    progress(done, total)
+        except BaseException:
+            # a job failed (a bad file's one-line error) or the user interrupted: the others still
+            # queued are not run for nothing before the error is reported
+            pool.shutdown(wait=True, cancel_futures=True)
+            raise
     return results
 
 
@@ -524,7 +583,7 @@ def evaluate(paths: Iterable[str | Path], mode: str | dict = "adaptive", jobs: i
     their own (walk.verifier), e.g. one fitted without them (cross-validation); action_models the
     same for the jump and kick models (actions.model). gestures: more gesture systems by name or
     MODULE:CLASS (game.gestures)."""
-    labelled = [(str(p), lab) for p in paths if (lab := labeller(p)) is not None]
+    labelled = labelled_paths(paths, labeller)
     table = MODES[mode] if isinstance(mode, str) else mode
     specs = tuple(gestures)
 
@@ -537,6 +596,18 @@ def evaluate(paths: Iterable[str | Path], mode: str | dict = "adaptive", jobs: i
         return path, own, specs
 
     analyses = run_jobs(_analyze_job, [job(p, lab[0]) for p, lab in labelled], jobs, progress)
+    return outcomes_of(labelled, analyses)
+
+
+def labelled_paths(paths: Iterable[str | Path],
+                   labeller: Callable[[str | Path], tuple[str, str] | None] = label_recording,
+                   ) -> list[tuple[str, tuple]]:
+    """[(path, (participant, action))] of the recordings the labeller knows, in input order."""
+    return [(str(p), lab) for p in paths if (lab := labeller(p)) is not None]
+
+
+def outcomes_of(labelled: Sequence[tuple[str, tuple]], analyses: Sequence[Analysis]) -> list[Outcome]:
+    """The Outcomes of labelled recordings (labelled_paths) and their analyses, in that order."""
     return [Outcome(p, lab[0], lab[1], category(lab[1]), a) for (p, lab), a in zip(labelled, analyses, strict=True)]
 
 

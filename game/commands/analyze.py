@@ -15,6 +15,8 @@ are seconds from the recording's first frame.
   wipnav analyze ../shared/data/kinect/kinder-gator-dev/Adults/POSE-p565_17-Walk-in-place-1469182674379.csv
   wipnav analyze --json A.csv B.csv          # a JSON array, one object per file with its "file"
   wipnav analyze --mode faithful A.csv       # the paper's contact rule and start rule
+  wipnav analyze --jobs 2 DIR/*.csv          # on 2 worker processes (default: every core); the
+                                             # results and their order do not depend on it
   wipnav analyze vmc:39539 --seconds 30      # a VMC tracker's stream (docs/vmc.md): recorded until
                                              # 30 s of it have come or it is silent for 2 s
   wipnav analyze A.csv --gesture my_pkg.moves:Wave    # and a gesture of your own (repeatable)
@@ -32,6 +34,7 @@ JSON (one file: one object; several: an array, each object with "file" first):
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from game.commands._progress import add_jobs_argument
     from game.sensor.formats import FORMATS
 
     parser.add_argument("recordings", nargs="+", metavar="RECORDING",
@@ -45,6 +48,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from game.commands._gestures import add_gesture_argument
 
     add_gesture_argument(parser)
+    add_jobs_argument(parser)
 
 
 def format_analysis(a) -> str:
@@ -63,9 +67,11 @@ def format_analysis(a) -> str:
 
 def run(args: argparse.Namespace) -> int:
     import json
+    from pathlib import Path
 
-    from game.analysis import analyze_sequence, config_for
+    from game.analysis import analyze_sequences
     from game.commands._gestures import checked_gestures
+    from game.commands._progress import jobs_of, progress_bar
     from game.errors import InputError
     from game.sensor.formats import read_recording
 
@@ -75,11 +81,18 @@ def run(args: argparse.Namespace) -> int:
     streams = [p for p in args.recordings if p.startswith("vmc:")]
     if args.seconds is not None and not streams:
         raise InputError("--seconds", "is for vmc:[HOST:]PORT streams (a recording is analysed whole)")
-    # read every file first: an unreadable one is reported (one line, exit 2) before any work
-    files = {p: read_recording(p, format=args.format) for p in args.recordings if p not in streams}
-    seqs = [(p, files[p] if p in files else record_stream(p, args.seconds)) for p in args.recordings]
-    config = config_for(args.mode)
-    results = [analyze_sequence(seq, str(path), config, gestures=gestures) for path, seq in seqs]
+    jobs = jobs_of(args)
+    files = [p for p in args.recordings if p not in streams]
+    missing = next((p for p in files if not Path(p).is_file()), None)
+    if missing is not None:                       # (before any work: the commonest mistake, a path)
+        read_recording(missing, format=args.format)
+    # the streams are recorded first, here; each file is read by the worker that analyses it (a
+    # file that cannot be read: its one line, exit 2, and no results printed)
+    seqs = {p: record_stream(p, args.seconds) for p in streams}
+    with progress_bar() as bar:
+        results = analyze_sequences([(p, seqs.get(p)) for p in args.recordings], args.mode, jobs,
+                                    bar("recordings") if len(args.recordings) > 1 else None, format=args.format,
+                                    gestures=gestures)
     if args.json:
         if len(results) == 1:
             out = results[0].to_json()

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 import statistics
+from collections.abc import Sequence  # noqa: TC003
 from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Any
@@ -466,8 +467,28 @@ def current_period(state: WalkState, band: float = PERIOD_BAND) -> float:
     The stop rules ask with band 1, the plain median: a mean also takes in the longer steps of a
     user slowing down to stop, and the deadlines scaled by it then stopped the character 0.1 s
     later (the cadence, hence the speed, wants the mean)."""
-    p = step_period(state.landings, band)
-    return p if math.isfinite(p) else step_period(state.lifts, band)
+    p = landing_period(state, band)
+    return p if math.isfinite(p) else _period(state, "lifts", band)
+
+
+def landing_period(state: WalkState, band: float = PERIOD_BAND) -> float:
+    """step_period(state.landings, band), remembered with the state (`_period`)."""
+    return _period(state, "landings", band)
+
+
+def _period(state: WalkState, events: str, band: float) -> float:
+    """step_period of the state's landings or lifts, remembered on the state (an attribute, not a
+    field) while those tuples stay the same objects: it is asked three or four times a frame per
+    character, and step_period's own cache, shared by every character, thrashed beyond ~20
+    walking characters (each ~5 us again: the walking system's cost per character grew with N)."""
+    memo = state.__dict__.get("_periods")
+    if memo is None or memo[0] is not state.landings or memo[1] is not state.lifts:
+        memo = state.__dict__["_periods"] = (state.landings, state.lifts, {})   # (frozen: no setattr)
+    key = (events, band)
+    out = memo[2].get(key)
+    if out is None:
+        out = memo[2][key] = step_period(getattr(state, events), band)
+    return out
 
 
 TUKEY_K = 1.5          # Tukey's outlier fence, q3 + k IQR: a standard rule, not fitted
@@ -481,8 +502,23 @@ def support_quartiles(supports: tuple) -> tuple[float, float]:
     NaNs for fewer than 3."""
     if len(supports) < 3:
         return float("nan"), float("nan")
-    q1, q3 = np.percentile(np.asarray(supports, dtype=float), [25, 75])
-    return float(q3), float(q3 + TUKEY_K * max(q3 - q1, SUPPORT_RESOLUTION))
+    ordered = sorted(float(x) for x in supports)
+    q1, q3 = percentile_linear(ordered, 0.25), percentile_linear(ordered, 0.75)
+    return q3, q3 + TUKEY_K * max(q3 - q1, SUPPORT_RESOLUTION)
+
+
+def percentile_linear(ordered: list[float], q: float) -> float:
+    """np.percentile(x, 100 q) (its default, linear method) of the sorted floats `ordered`, in the
+    same floating-point steps (numpy's virtual index n q + (1 - q) - 1 and its two-sided lerp),
+    so bit for bit (tested): asked twice a frame per walking character, np.percentile cost ~15 us."""
+    n = len(ordered)
+    virtual = n * q + (1.0 + q * -1.0) - 1.0
+    lo = min(max(math.floor(virtual), 0), n - 1)
+    hi = min(lo + 1, n - 1)
+    t = virtual - lo
+    a, b = ordered[lo], ordered[hi]
+    d = b - a
+    return b - d * (1.0 - t) if t >= 0.5 else a + d * t
 
 
 def standing_deadline(period: float, settings: WalkSettings, supports: tuple = ()) -> float:
@@ -623,14 +659,27 @@ def _on_lift(w: WalkState, s: WalkSettings, upright: bool, lost: bool) -> WalkSt
 
 
 def verifier_of(settings: WalkSettings) -> vf.Verifier | None:
-    """The verifier a "verified" rule uses (None: "off", decision points only)."""
+    """The verifier a "verified" rule uses (None: "off", decision points only), read once per
+    settings object: asked every frame, vf.load_verifier's check of the file (a stat) cost 15 us
+    a character. A simulation's settings are fixed while it runs; new settings read the file again."""
+    hit = _VERIFIERS.get(id(settings))
+    if hit is not None and hit[0] is settings:
+        return hit[1]
     if settings.verifier == NO_VERIFIER:
-        return None
-    if settings.verifier == DEFAULT_VERIFIER:
+        v = None
+    elif settings.verifier == DEFAULT_VERIFIER:
         from game.paths import VERIFIER
 
-        return vf.load_verifier(VERIFIER)
-    return vf.load_verifier(settings.verifier)
+        v = vf.load_verifier(VERIFIER)
+    else:
+        v = vf.load_verifier(settings.verifier)
+    if len(_VERIFIERS) > 256:
+        _VERIFIERS.clear()
+    _VERIFIERS[id(settings)] = (settings, v)         # (the entry holds the settings: its id stays its own)
+    return v
+
+
+_VERIFIERS: dict[int, tuple[WalkSettings, vf.Verifier | None]] = {}
 
 
 def chain_length(turns: tuple, foot: int, t: float) -> int:
@@ -646,7 +695,8 @@ def chain_length(turns: tuple, foot: int, t: float) -> int:
     return n
 
 
-def _decision_points(prev: WalkState, w: WalkState, obs: Footwork, s: WalkSettings) -> WalkState:
+def _decision_points(prev: WalkState, w: WalkState, obs: Footwork, s: WalkSettings,
+                     frame: tuple | None = None) -> WalkState:
     """This frame's decision points of the verified rule (module docstring of game.motion.verifier).
 
     The swings' cues take this frame in; a landing closes its swing (kept as the foot's last, for
@@ -654,18 +704,22 @@ def _decision_points(prev: WalkState, w: WalkState, obs: Footwork, s: WalkSettin
     foot's previous landing, less than T ago; a foot up and carried for a confirm time (each of
     CONFIRM_GRID, or the verifier's own) is a "lift" DP on the same terms. A frame the tracker
     held adds nothing; a landing whose swing lasted less than the confirm time (a one-frame
-    flicker of the contacts) is no "land" DP. Whether walking starts is `_decide`'s."""
+    flicker of the contacts) is no "land" DP. Whether walking starts is `_decide`'s. `frame`: this
+    frame's (raw cues, SwingCues) already measured (walk_measures)."""
     t = w.t
     in_contact = np.asarray(obs.in_contact, dtype=bool)
     landed, lifted = np.asarray(obs.landed, dtype=bool), np.asarray(obs.lifted, dtype=bool)
-    raw = vf.frame_cues(obs.lift, obs.height, obs.feet, obs.root, obs.facing, obs.knee, obs.flexion, obs.tilt,
-                        obs.yaw, obs.angles, obs.pitch)
     if obs.lost_for > 0.0:                  # the user gone: what came before leads up to nothing
         return _next_frame(w, dps=(), swing_vec=(None, None), turns=())
     if not obs.trusted:
         return _next_frame(w, dps=())
     carried = in_contact[::-1] & (not obs.flight)
-    cues = vf.cues_update(prev.cues, raw, obs.facing, lifted, ~in_contact, carried, landed)
+    if frame is not None:
+        raw, cues = frame
+    else:
+        raw, cues = vf.frame_update(prev.cues, obs.lift, obs.height, obs.feet, obs.root, obs.facing, obs.knee,
+                                    obs.flexion, obs.tilt, obs.yaw, obs.angles, obs.pitch, lifted, ~in_contact,
+                                    carried, landed)
     fired = np.where(lifted[:, None], False, prev.fired)
     swing_vec, turns, dps = list(prev.swing_vec), prev.turns, []
     verifier = verifier_of(s)
@@ -717,12 +771,53 @@ def _decide(w: WalkState, s: WalkSettings, obs: Footwork) -> WalkState:
     return w
 
 
-def walk_update(state: WalkState, settings: WalkSettings, obs: Footwork) -> WalkState:
+def walk_measures(states: Sequence[WalkState], frames: Sequence[Footwork], settings: WalkSettings) -> list[tuple]:
+    """The per-frame measures `walk_update` starts with, of several characters at once (its
+    `measured` argument): per character (heading deviation, new heading average, Swings, and the
+    verifier's (raw cues, SwingCues) of the frame, or None to leave them to walk_update). One
+    compiled call for all (kernels.walk_frames: each character's swing_update and cues_update
+    kernels, so bit for bit what walk_update computes alone); without numba, the swings one by one
+    (`swing_update`) and the cues left to walk_update."""
+    out = []
+    for st, o in zip(states, frames, strict=True):
+        t = float(o.t)
+        dt = t - st.t if math.isfinite(st.t) and t > st.t else 0.0
+        out.append(heading_deviation(st.yaw_avg, o.yaw, dt, settings.twist_halflife))
+    if not kernels.AVAILABLE:
+        return [(dev, avg, swing_update(st.swings, o, abs(dev)), None)
+                for (dev, avg), st, o in zip(out, states, frames, strict=True)]
+    stack = np.array([st.swings.__dict__.get("_stack") if "_stack" in st.swings.__dict__ else
+                      np.array([getattr(st.swings, f) for f in _SWING_FIELDS], dtype=float) for st in states])
+    arr = np.array
+    res = kernels.walk_frames(
+        stack, arr([st.swings.start for st in states], dtype=float), arr([o.lifted for o in frames], dtype=bool),
+        arr([o.in_contact for o in frames], dtype=bool), arr([o.landed for o in frames], dtype=bool),
+        arr([o.lift for o in frames], dtype=float), arr([o.height for o in frames], dtype=float),
+        arr([o.feet for o in frames], dtype=float), arr([o.travel for o in frames], dtype=float),
+        arr([o.flexion for o in frames], dtype=float), arr([bool(o.flight) for o in frames], dtype=bool),
+        arr([bool(o.trusted) for o in frames], dtype=bool), arr([float(o.t) for o in frames]),
+        arr([float(o.tilt) for o in frames]), arr([abs(dev) for dev, _ in out]),
+        arr([st.cues.origin for st in states], dtype=float), arr([st.cues.peak for st in states], dtype=float),
+        arr([st.cues.frames for st in states], dtype=float), arr([st.cues.support for st in states], dtype=float),
+        arr([o.root for o in frames], dtype=float), arr([o.facing for o in frames], dtype=float),
+        arr([o.knee for o in frames], dtype=float), arr([float(o.yaw) for o in frames]),
+        arr([o.angles for o in frames], dtype=float), arr([float(o.pitch) for o in frames]), *vf.CUE_COLUMNS)
+    m, start, raw, origin, peak, n_frames, support = res
+    measured = []
+    for c, (dev, avg) in enumerate(out):
+        cues = object.__new__(vf.SwingCues)      # (views of the batch: the kernels never write their inputs)
+        cues.__dict__.update(origin=origin[c], peak=peak[c], frames=n_frames[c], support=support[c])
+        measured.append((dev, avg, _swings_from_stack(m[c], start[c]), (raw[c], cues)))
+    return measured
+
+
+def walk_update(state: WalkState, settings: WalkSettings, obs: Footwork, measured: tuple | None = None) -> WalkState:
     """One frame of walking-in-place recognition; returns the new state with `event` set.
 
     Order within a frame: the measures (heading average, swings, lift and landing times), then
     each landing (step checks, evidence, the landing starts), then the lift starts, then the stop
-    rules while walking.
+    rules while walking. `measured`: those measures already taken (`walk_measures`, for several
+    characters at once), else they are taken here.
     """
     s = settings
     t = float(obs.t)
@@ -731,8 +826,12 @@ def walk_update(state: WalkState, settings: WalkSettings, obs: Footwork) -> Walk
     lifted = np.asarray(obs.lifted, dtype=bool)
     # the two feet's flags as Python bools: indexing and any/all on a 2-array cost ~1 us each
     (down_l, down_r), (land_l, land_r), (lift_l, lift_r) = in_contact.tolist(), landed.tolist(), lifted.tolist()
-    dt = t - state.t if math.isfinite(state.t) and t > state.t else 0.0
-    dev, yaw_avg = heading_deviation(state.yaw_avg, obs.yaw, dt, s.twist_halflife)
+    if measured is None:
+        dt = t - state.t if math.isfinite(state.t) and t > state.t else 0.0
+        dev, yaw_avg = heading_deviation(state.yaw_avg, obs.yaw, dt, s.twist_halflife)
+        swings, frame = swing_update(state.swings, obs, abs(dev)), None
+    else:
+        dev, yaw_avg, swings, frame = measured
     upright = abs(dev) <= s.max_twist and obs.tilt <= s.max_tilt
     both = down_l and down_r
     events: dict[str, Any] = {}         # most frames have neither a lift-off nor a landing
@@ -747,7 +846,7 @@ def walk_update(state: WalkState, settings: WalkSettings, obs: Footwork) -> Walk
             events["supports"] = (*state.supports, held)[-(s.history + 2):]
     if land_l or land_r:
         events["land_t"] = np.where(landed, t, state.land_t)
-    w = _next_frame(state, t=t, yaw_avg=yaw_avg, event="", swings=swing_update(state.swings, obs, abs(dev)),
+    w = _next_frame(state, t=t, yaw_avg=yaw_avg, event="", swings=swings,
                 both_down_since=(state.both_down_since if both and math.isfinite(state.both_down_since)
                                  else (t if both else np.nan)), **events)
     if obs.lost_for > 0.0 and w.phase != "walking":
@@ -756,7 +855,7 @@ def walk_update(state: WalkState, settings: WalkSettings, obs: Footwork) -> Walk
         if land and math.isfinite(state.lift_t[f]):
             w = _on_landing(w, f, finish_step(w.swings, f, t, float(state.lift_t[f])), obs, s)
     if s.start_rule == "verified":
-        w = _decide(_decision_points(state, w, obs, s), s, obs)
+        w = _decide(_decision_points(state, w, obs, s, frame), s, obs)
     elif w.event != "start":
         w = _on_lift(w, s, upright, obs.lost_for > 0.0)
     if w.phase == "walking" and w.event != "start":
