@@ -486,13 +486,16 @@ class Outcome:
 
 
 def _analyze_job(job: tuple) -> Analysis:
-    """(path, settings table[, gestures[, verifier]]): gestures by name or MODULE:CLASS
-    (game.gestures); the verifier as its JSON object (a fitted one shipped to the worker, which may
-    be on another machine: game.sweep on Ray) goes into walk.verifier as a file of this process's."""
+    """(path, settings table[, gestures[, verifier[, action models]]]): gestures by name or
+    MODULE:CLASS (game.gestures); the verifier and the action models as their JSON documents (fitted
+    ones shipped to the worker, which may be on another machine: game.sweep on Ray) go into
+    walk.verifier and actions.model as files of this process's."""
     path, table, *more = job
     gestures = more[0] if more else ()
     if len(more) > 1 and more[1] is not None:
         table = _merge(table, {"walk": {"verifier": verifier_file(more[1])}})
+    if len(more) > 2 and more[2] is not None:
+        table = _merge(table, {"actions": {"model": verifier_file(more[2])}})
     return analyze_file(path, config_for(table), gestures=gestures)
 
 
@@ -500,8 +503,8 @@ _VERIFIER_DIR: list[str] = []
 
 
 def verifier_file(data: dict) -> str:
-    """A verifier's JSON object as a file of this process (named by its content, so the same
-    verifier is one file and one load: verifier.load_verifier caches by path), in a temporary
+    """A verifier's (or action models') JSON document as a file of this process (named by its
+    content, so the same one is one file and one load: the loaders cache by path), in a temporary
     folder removed when the process exits."""
     import atexit
     import hashlib

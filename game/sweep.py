@@ -415,10 +415,10 @@ def _recording_figures(sweep: Sweep, executor: Executor, bar) -> list[dict[str, 
     labelled = an.labelled_paths(sweep.recordings)
     tables = _tables(sweep)
     cv = [sweep.cv == "participant" and SimConfig().with_overrides(t).walk.start_rule == "verified" for t in tables]
-    verifiers: dict[int, dict[str, dict]] = {}
+    verifiers: dict[int, dict[str, tuple[dict, dict]]] = {}
     if any(cv):
         verifiers = _cross_validated(labelled, tables, cv, executor, bar)
-    work = [(path, tables[i], (), verifiers[i][lab[0]] if cv[i] else None)
+    work = [(path, tables[i], (), *(verifiers[i][lab[0]] if cv[i] else (None, None)))
             for i in range(len(tables)) for path, lab in labelled]
     analyses = executor(an._analyze_job, work, bar("recordings"))  # noqa: SLF001
     n = len(labelled)
@@ -427,10 +427,11 @@ def _recording_figures(sweep: Sweep, executor: Executor, bar) -> list[dict[str, 
 
 
 def _cross_validated(labelled: list, tables: list[dict], cv: list[bool], executor: Executor,
-                     bar) -> dict[int, dict[str, dict]]:
-    """{point: {participant: the verifier fitted without them, as JSON}} for the points to
-    cross-validate: `wipnav eval --cv participant`'s procedure (game.recogniser.harvest's jobs, then
-    cross_validate, one job per point)."""
+                     bar) -> dict[int, dict[str, tuple[dict, dict]]]:
+    """{point: {participant: (the verifier, the jump and kick models) fitted without them, as
+    JSON}} for the points to cross-validate: `wipnav eval --cv participant`'s procedure
+    (game.recogniser.harvest's jobs, then cross_validate and cross_validate_actions, one job per
+    point)."""
     from game import recogniser as rc
 
     points = [i for i, c in enumerate(cv) if c]
@@ -441,15 +442,18 @@ def _cross_validated(labelled: list, tables: list[dict], cv: list[bool], executo
     return dict(zip(points, folds, strict=True))
 
 
-def _folds_job(harvests: list) -> dict[str, dict]:
-    """game.recogniser.cross_validate of one point's harvests, each verifier as its JSON object."""
+def _folds_job(harvests: list) -> dict[str, tuple[dict, dict]]:
+    """game.recogniser.cross_validate and cross_validate_actions of one point's harvests, each
+    participant's verifier and action models as their JSON documents."""
     from game import recogniser as rc
+    from game.motion import actions as ac
 
     try:
         folds = rc.cross_validate(harvests)
+        actions = rc.cross_validate_actions(harvests)
     except ValueError as e:             # a fold without stepping or without other actions
         raise WipnavError(f"cross-validation by participant: {e}") from None
-    return {p: v.to_json() for p, v in folds.items()}
+    return {p: (v.to_json(), ac.models_json(actions[p])) for p, v in folds.items()}
 
 
 def summary_figures(s: an.Summary) -> dict[str, Any]:

@@ -432,10 +432,14 @@ class ActionModel(vf.LogisticModel):
             raise ValueError(f"{source}: malformed action model ({exc})") from None
 
 
+def models_json(models: dict[str, ActionModel]) -> dict:
+    """The JSON document of a dict {kind: ActionModel} (what write_models writes)."""
+    return {"format": FORMAT, "version": VERSION, "models": {k: m.to_json() for k, m in models.items()}}
+
+
 def write_models(models: dict[str, ActionModel], path: str | Path) -> None:
     """The models of a dict {kind: ActionModel} as one JSON file."""
-    doc = {"format": FORMAT, "version": VERSION, "models": {k: m.to_json() for k, m in models.items()}}
-    Path(path).write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
+    Path(path).write_text(json.dumps(models_json(models), indent=1) + "\n", encoding="utf-8")
 
 
 @lru_cache(maxsize=16)
