@@ -445,10 +445,11 @@ STATES = ("puppetry", "walking", "running")
 
 def foot_sliding(trace: Trace) -> dict[str, float | None]:
     """SPEC §4 (b) of a run: metrics.foot_sliding of the shown soles over every tick ("all") and
-    over each state's ticks (None where the run has none)."""
+    over each state's ticks but those an action plays over (None where the run has none)."""
     out = {"all": metrics.foot_sliding(trace.feet, trace.dt)}
+    quiet = ~acting(trace)           # an action's clip slides its feet as captured: not the state's
     for state in STATES:
-        out[state] = metrics.foot_sliding(trace.feet, trace.dt, trace.state == state)
+        out[state] = metrics.foot_sliding(trace.feet, trace.dt, (trace.state == state) & quiet)
     return {k: (v if math.isfinite(v) else None) for k, v in out.items()}
 
 
@@ -466,8 +467,10 @@ def clip_foot_sliding(trace: Trace) -> dict[str, float | None]:
 def puppetry_foot_slide(trace: Trace) -> dict[str, float | None]:
     """SPEC §4 (a) while not walking: the median and 95th percentile (cm/s) of the shown soles'
     speed on the puppetry ticks whose foot the user has on the ground (the ContactSystem's
-    contacts) on that tick and the one before (None without such ticks)."""
-    v = 100.0 * metrics.planted_speeds(trace.feet, trace.dt, trace.in_contact, trace.state == "puppetry")
+    contacts) on that tick and the one before, but while an action plays (None without such ticks)."""
+    # (not while an action plays over the pose: a jump's or a kick's feet are the clip's, not stood on)
+    v = 100.0 * metrics.planted_speeds(trace.feet, trace.dt, trace.in_contact,
+                                       (trace.state == "puppetry") & ~acting(trace))
     if not len(v):
         return {"median": None, "p95": None}
     return {"median": float(np.median(v)), "p95": float(np.percentile(v, 95))}
