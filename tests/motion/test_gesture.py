@@ -6,40 +6,9 @@ import numpy as np
 import pytest
 
 from game.motion import gesture as gs
+from tests.motion.footwork import DT, footwork
 
-DT = 1.0 / 30.0
 WALK = [(1.0, 1.4), (2.2, 2.6), (3.4, 3.8)], [(1.6, 2.0), (2.8, 3.2), (4.0, 4.4)]   # left, right swings
-
-
-def footwork(left, right, seconds, *, lift=0.10, height=0.03, flex=0.10, flight=(), yaw=None, tilt=0.0,
-             reach=0.0, lost=()):
-    """Footwork frames at 30 Hz: each foot is up during its (start, end) spans (seconds), with
-    the given lift cue, sole height and knee flexion while up; `flight` spans have both feet off."""
-    n = int(round(seconds / DT))
-    t = np.arange(n) * DT
-    up = np.zeros((n, 2), dtype=bool)
-    for f, spans in enumerate((left, right)):
-        for a, b in spans:
-            up[(t >= a - 1e-9) & (t < b - 1e-9), f] = True
-    fl = np.zeros(n, dtype=bool)
-    for a, b in flight:
-        fl[(t >= a - 1e-9) & (t < b - 1e-9)] = True
-    gone = np.zeros(n)
-    for a, b in lost:
-        inside = (t >= a) & (t < b)
-        gone[inside] = t[inside] - a + DT
-    out, prev = [], np.zeros(2, dtype=bool)
-    for i in range(n):
-        contact = ~up[i]
-        feet = np.array([[0.1, 0.0, 0.0], [-0.1, 0.0, 0.0]])
-        feet[:, 2] += np.where(up[i], reach, 0.0)
-        out.append(gs.Footwork(
-            t=float(t[i]), in_contact=contact, landed=contact & prev, lifted=~contact & ~prev,
-            lift=np.where(up[i], lift, 0.0), height=np.where(up[i], height, 0.0), feet=feet,
-            flexion=np.where(up[i], flex, 0.0), flight=bool(fl[i]),
-            yaw=0.0 if yaw is None else float(yaw(t[i])), tilt=float(tilt), lost_for=float(gone[i])))
-        prev = ~contact
-    return out
 
 
 HAND_RULES = {"start_rule": "lift", "stand_fence": False}

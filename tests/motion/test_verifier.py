@@ -11,8 +11,8 @@ import pytest
 from game.motion import gesture as gs
 from game.motion import verifier as vf
 from game.sensor.frame import INDEX
+from tests.motion.footwork import DT, footwork
 
-DT = 1.0 / 30.0
 F = len(vf.FEATURE_NAMES)
 
 
@@ -185,27 +185,7 @@ def test_the_verifier_file_round_trips_and_rejects_others(tmp_path):
 
 def _frames(left, right, seconds, lift=0.10):
     """Footwork at 30 Hz, each foot up during its (start, end) spans, with sensor-skeleton angles."""
-    n = int(round(seconds / DT))
-    t = np.arange(n) * DT
-    up = np.zeros((n, 2), dtype=bool)
-    for f, spans in enumerate((left, right)):
-        for a, b in spans:
-            up[(t >= a - 1e-9) & (t < b - 1e-9), f] = True
-    progress = np.zeros((n, 2))                   # 0 -> 1 through each swing: the angles rise and fall
-    for f, spans in enumerate((left, right)):
-        for a, b in spans:
-            inside = (t >= a - 1e-9) & (t < b - 1e-9)
-            progress[inside, f] = (t[inside] - a) / (b - a)
-    out, prev = [], np.zeros(2, dtype=bool)
-    for i in range(n):
-        contact = ~up[i]
-        angles = np.sin(np.pi * progress[i])[:, None] * np.array([0.5, 0.0, 0.9])
-        out.append(gs.Footwork(
-            t=float(t[i]), in_contact=contact, landed=contact & prev, lifted=~contact & ~prev,
-            lift=np.where(up[i], lift, 0.0), height=np.where(up[i], 0.05, 0.0),
-            feet=np.array([[0.1, 0.0, 0.0], [-0.1, 0.0, 0.0]]), angles=angles))
-        prev = ~contact
-    return out
+    return footwork(left, right, seconds, lift=lift, height=0.05, flex=0.0, swing_angles=True)
 
 
 def _run(frames, **settings):
