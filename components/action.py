@@ -48,6 +48,8 @@ class Action:
     last_rows:   last tick's (pipeline rows, clip rows, shown rows) of the posed joints (the root's
                  world rotation first): the blend governor compares this tick's with them
     held_s:      how long the blend under way has been held back by the governor (s)
+    shown_before: (J, 4) the pose shown the tick before the action started (the governor's previous
+                 pose on its first tick), else None
     previous_position: the character's ground point at the end of last tick (the root speed of a
                  tick the action moved it)
     started_now: the action started on this tick
@@ -77,6 +79,7 @@ class Action:
     prior: tuple | None = None
     last_rows: tuple | None = None
     held_s: float = 0.0
+    shown_before: np.ndarray | None = None
     previous_position: np.ndarray | None = None
     started_now: bool = False
     under: np.ndarray | None = None

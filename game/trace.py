@@ -521,9 +521,12 @@ def action_seams(trace: Trace, local: np.ndarray | None = None) -> float | None:
     shown = np.array(local, dtype=float)
     shown[:, 0] = trace.rotations[:, 0]
     speed = metrics.angular_speeds(shown, trace.dt)
-    # the sources' own speeds: the pose blended over, the clip, the live puppet (the pose before the
-    # action's first tick is the pipeline's: the puppet's, or walking's)
-    floor = np.fmax(np.fmax(metrics.angular_speeds(trace.action_under, trace.dt),
+    # the sources' own speeds: the pose blended over, the clip, the live puppet. Off an action the
+    # pose shown is the pipeline's (puppetry or walking, grounded), the one an action blends over:
+    # so an action's first tick reads that pose's speed from the last pose shown, and the tick after
+    # it ends the pipeline's own speed (the floor there was the raw puppet's alone)
+    under = np.where(np.isnan(trace.action_under), shown, trace.action_under)
+    floor = np.fmax(np.fmax(metrics.angular_speeds(under, trace.dt),
                             metrics.angular_speeds(trace.action_pose, trace.dt)),
                     metrics.angular_speeds(trace.puppet, trace.dt))
     ratio = metrics.continuity_ratio(speed, np.nan_to_num(trace.action_reference, nan=np.inf), np.ones(len(w)),

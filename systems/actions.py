@@ -186,13 +186,16 @@ def find_clip(clips: dict, name: str, foot: str = ""):
     return next((c for (n, f), c in clips.items() if n == name and f == getattr(c, "foot", f)), None)
 
 
-def start_action(action: Action, clip, gesture: str, foot: str, t: float, since: float, heading: float) -> None:
+def start_action(action: Action, clip, gesture: str, foot: str, t: float, since: float, heading: float,
+                 shown: np.ndarray | None = None) -> None:
     """Action starts playing `clip` at simulation time t (what it played before, if anything, is
-    crossfaded from: ActionPerformer)."""
+    crossfaded from: ActionPerformer). shown: the pose the character showed last tick (Pose's
+    locals, the root's world rotation), the blend governor's previous pose on the first tick."""
     action.prior = (action.clip, action.t, action.weight, action.heading) if action.playing else None
     action.name, action.clip, action.foot, action.gesture = clip.name, clip, clip.foot or foot, gesture
     action.t, action.started, action.ramp, action.ramp_s, action.fading = 0.0, t, 0.0, 0.0, False
     action.held_s, action.last_rows = 0.0, None
+    action.shown_before = None if shown is None else np.array(shown, dtype=float)
     action.heading = heading
     action.quiet_from = min(since, t) - QUIET_BEFORE if math.isfinite(since) else t - QUIET_BEFORE
     action.quiet_to = t + QUIET_AFTER
@@ -212,7 +215,7 @@ class ActionDirector(esper.Processor):
         self.clock = clock or Clock()
 
     def process(self, dt: float) -> None:  # noqa: ARG002 (esper's signature)
-        for _ent, (gestures, action, clips, loc) in esper.get_components(Gestures, Action, ActionClips, Locomotion):
+        for ent, (gestures, action, clips, loc) in esper.get_components(Gestures, Action, ActionClips, Locomotion):
             action.started_now = False
             for ev in gestures.events:
                 if ev.kind != "action":
@@ -220,8 +223,11 @@ class ActionDirector(esper.Processor):
                 clip = find_clip(clips.clips, str(ev.data.get("action", "")), str(ev.data.get("foot", "") or ""))
                 if clip is None or (action.playing and not action.clip.interruptible):
                     continue
+                # (Pose still holds last tick's pose here: this stage runs before splicing writes it)
+                pose = esper.try_component(ent, Pose)
                 start_action(action, clip, ev.name, str(ev.data.get("foot", "") or ""), self.clock.t,
-                             float(ev.data.get("since", math.nan)), loc.heading)
+                             float(ev.data.get("since", math.nan)), loc.heading,
+                             None if pose is None else pose.rotations)
 
 
 def _body_rows(char: Character, body: str) -> np.ndarray:
@@ -299,11 +305,19 @@ class ActionPerformer(esper.Processor):
             end, _ = clip_rows(clip, clip.duration, rows, action.heading)
             out_s = sp.transition_time(end, pipe, clip.reference[rows], s.transition_s, s.transition_max_s)
             if left <= out_s + 1e-9 and action.ramp >= 1.0:
-                action.fading, action.ramp_s = True, out_s
+                # the blend out is a transition of its own, with its own time held back: sharing the
+                # blend in's left a jump's fade-out ungoverned (p290's shoulder at 1.14x)
+                action.fading, action.ramp_s, action.held_s = True, out_s, 0.0
         w_prev = action.weight
         action.ramp = sp.transition_ramp(action.ramp, not action.fading, dt, max(action.ramp_s, s.transition_s))
         w = float(sp.smoothstep(action.ramp))
         last = action.last_rows
+        if last is None and action.shown_before is not None and len(action.shown_before) == len(pose.rotations):
+            # the first tick: the pose shown last tick was the pipeline's, and the clip had not moved.
+            # Ungoverned, the first step of the ramp (1-2% of the way) spun a knee the grounded
+            # puppet already turned at its bound 1.025x past it (p290's kick)
+            shown = action.shown_before[rows]
+            last = (shown, target, shown)
         if s.transition_governor and last is not None and w != w_prev and len(last[0]) == len(rows):
             w = self._governed(action, w_prev, w, last, pipe, target, clip.reference[rows], dt)
         action.weight = w
@@ -332,7 +346,7 @@ class ActionPerformer(esper.Processor):
                   reference: np.ndarray, dt: float) -> float:
         """The blend's weight held back where it would turn a joint faster than the clip's own 99th
         percentile and both sources' own speeds (sp.governed_weight; the ramp then goes on from the
-        weight shown), for at most SpliceSettings.transition_hold_s in all."""
+        weight shown), for at most SpliceSettings.transition_hold_s per blend (in, and out)."""
         held = action.held_s
         if held >= self.settings.transition_hold_s:
             return w

@@ -44,7 +44,7 @@ class _From:
     def snapshot(self):
         return self.inner.snapshot()
 
-    def on_key(self, symbol: int, modifiers: int) -> bool:
+    def on_key(self, symbol: int, modifiers: int) -> bool:  # noqa: ARG002 (the driver's interface: no keys here)
         return False
 
     def restart(self) -> None:

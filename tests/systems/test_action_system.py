@@ -185,7 +185,7 @@ def test_the_performer_jumping_and_kicking_makes_the_character_jump_and_kick_and
     assert j0 < asked[0][0] < j1
     assert k0 < asked[1][0] < k1
     assert m["actions"] == {"jump": 1, "kick": 1}
-    assert m["action_seam_ratio"] <= 1.02
+    assert m["action_seam_ratio"] <= 1.0 + 1e-6
     assert m["upper_body_max_error_deg"] <= 0.5                            # but while the whole-body jump plays
 
 
@@ -204,10 +204,11 @@ def test_the_hud_shows_the_last_action():
 
 
 @pytest.mark.realdata
-def test_on_the_real_jump_and_kick_recordings_the_blends_keep_near_the_clips_own_speeds():
+def test_on_the_real_jump_and_kick_recordings_the_blends_keep_within_the_clips_own_speeds():
     """Every Kinder-Gator jump and kick recording replayed: each action's blends in and out turn no
-    joint faster than the clip's own 99th percentile or both sources' speeds (action_seam_ratio),
-    measured at most 1.02 (p290's Jump as high as you can, the knee as the user lands)."""
+    joint faster than the clip's own 99th percentile or both sources' speeds (action_seam_ratio).
+    Before the governor took the first tick of a blend in (from the pose shown the tick before) and
+    gave the blend out a hold time of its own, p290's kick read 1.025 and its jump 1.019."""
     from pathlib import Path
 
     from game import analysis as an
@@ -230,4 +231,4 @@ def test_on_the_real_jump_and_kick_recordings_the_blends_keep_near_the_clips_own
         played += bool(actions_played(trace))
         worst = max(worst, ratio or 0.0)
     assert played >= 29
-    assert worst <= 1.03
+    assert worst <= 1.0 + 1e-6
