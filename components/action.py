@@ -25,7 +25,7 @@ class ActionClips:
 class Action:
     """The action under way and the last one played. Written by ActionSystem (its "action" stage
     decides, its "perform" stage poses); read by NavigationSystem (locomotion waits while an action
-    plays), FootLockSystem (through Gait.contacts, cleared while an action holds the legs), the HUD,
+    plays), FootLockSystem (through Gait.plants, cleared while an action holds the legs), the HUD,
     traces and metrics.
 
     name:        the action playing ("" none); clip its ActionClip; foot its foot ("" none)

@@ -23,7 +23,11 @@ class Gait:
     weights:     blend weights of the current lead's examples (for plots)
     pelvis_position: (3,) the blended pelvis in the heading frame (x lateral, y height, z ahead)
     pelvis_rotation: (4,) the blended pelvis rotation relative to the heading frame
-    contacts:    (2,) bool, the feet the mocap has on the ground (for foot locking)
+    plants:      (2,) bool, the feet the sampled blend has on the ground: the ones the foot lock holds
+    contacts:    (2,) bool, the feet planted on the pose shown: `plants`, but for a foot an
+                 inertialization offset still holds above the sample's stance (sp.shown_plants). The
+                 trace, the quality measures and the sole colours take these; the lock holds a
+                 plant from the sample's first tick, so the foot does not slide while it comes down
     rate:        playback rate (clip seconds per second)
     clip_speed:  speed of the blended clip at this rate (m/s)
     phase_error: step phase error to the user, in steps (+: avatar ahead), NaN if unknown
@@ -41,6 +45,7 @@ class Gait:
     weights: np.ndarray = field(default_factory=lambda: np.zeros(0))
     pelvis_position: np.ndarray = field(default_factory=lambda: np.zeros(3))
     pelvis_rotation: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0, 0.0]))
+    plants: np.ndarray = field(default_factory=lambda: np.zeros(2, dtype=bool))
     contacts: np.ndarray = field(default_factory=lambda: np.zeros(2, dtype=bool))
     rate: float = 1.0
     clip_speed: float = 0.0

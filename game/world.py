@@ -18,7 +18,7 @@
 |            |                              | Stepping, Motion, Locomotion*          | SpliceState               |
 | locomotion | LocomotionSystem             | Pose, Puppet, Navigation, Gait         | Locomotion, Pose (root)   |
 | perform    | ActionPerformer              | Action, ActionClips, Pose, Locomotion, | Action, Pose, Locomotion, |
-|            |                              | Character                              | Gait.contacts (cleared)   |
+|            |                              | Character                              | Gait.plants, contacts (cleared) |
 | footlock   | FootLockSystem               | Pose, Skeleton, Character, Gait        | GlobalPose (only writer), |
 |            |                              |                                        | FootLock                  |
 | output     | VmcOutSystem (with --vmc)    | GlobalPose, Locomotion, SensorInput    | - (a datagram: VMC out)   |

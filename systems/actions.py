@@ -27,7 +27,7 @@ ActionSystem plays what is asked, in two stages:
 Reads: Puppet, Contact, SensorInput, Character, Skeleton, Gestures (gestures); Gestures, ActionClips,
 Locomotion (director); Pose, Locomotion, Character, Skeleton, ActionClips, Gait (performer).
 Writes: Gestures (events), GestureState (gestures); Action (director, performer); Pose, Locomotion
-(position and speed while an action moves the character), Gait.contacts (cleared while an action
+(position and speed while an action moves the character), Gait.plants and Gait.contacts (cleared while an action
 holds the legs: the mocap's stance feet are not the feet shown) (performer).
 """
 
@@ -275,7 +275,7 @@ class ActionPerformer(esper.Processor):
                 if action.weight > 0.0:
                     gait = esper.try_component(ent, Gait)
                     if gait is not None:
-                        gait.contacts = np.zeros(2, dtype=bool)
+                        gait.plants = gait.contacts = np.zeros(2, dtype=bool)
             action.previous_position = np.array(loc.position, dtype=float)
 
     def update(self, action: Action, pose: Pose, loc: Locomotion, char: Character, dt: float,

@@ -4,7 +4,7 @@ landed by two-bone IK on the legs, into GlobalPose.
 Reads: Pose (world), Skeleton, Character, Gait (the mocap's stance feet and the splice weight).
 Writes: GlobalPose (the only writer), FootLock.
 
-A foot locks when the mocap has it down (Gait.contacts, with the lower body mostly from mocap)
+A foot locks when the mocap has it down (Gait.plants, with the lower body mostly from mocap)
 and slower than `settle_speed`: its anchor is where it is at that instant, so locking starts
 without a jump. While locked, the leg (hip, knee) is solved so the foot joint keeps the anchor's
 ground position (its height follows the animation, so the heel still rises), the foot keeping its
@@ -256,7 +256,7 @@ class FootLockSystem(esper.Processor):
         s = self.settings
         gait = esper.try_component(ent, Gait)
         mocap = s.enabled and gait is not None and gait.weight > 0.5
-        contacts = gait.contacts if mocap else np.zeros(2, dtype=bool)
+        contacts = gait.plants if mocap else np.zeros(2, dtype=bool)
         return contacts, (np.full(2, not mocap), np.zeros(2, dtype=bool), np.radians(s.straighten_deg))
 
     def lock_feet(self, locking: list, skel: Skeleton, g_rot: np.ndarray, g_pos: np.ndarray, out: list,

@@ -32,9 +32,11 @@ from components.locomotion import Locomotion
 from components.navigation import Navigation
 from components.pose import Pose
 from components.puppet import Grounding, Puppet
+from components.character import Character
+from components.skeleton import Skeleton
 from components.splice import Gait, Motion, SpliceState
 from game.clock import Clock
-from game.motion import blend, quat, springs
+from game.motion import blend, kinematics, quat, springs
 from game.motion import splice as sp
 from typing import TYPE_CHECKING
 
@@ -77,6 +79,31 @@ def _step_time(landings: tuple, cadence: float) -> float:
     return sp.user_step_time(landings, cadence)
 
 
+def _feet_heights(body: tuple, rotations: np.ndarray, joints: np.ndarray, legs: np.ndarray, pelvis_rot: np.ndarray,
+                  pelvis_pos: np.ndarray) -> np.ndarray:
+    """(2,) the foot joints' heights (m) of a mocap pose: the blended joints' locals `legs` over the
+    puppet's `rotations`, the root at the pelvis's world rotation and position."""
+    sk, feet = body
+    rot = np.array(rotations, dtype=float)
+    rot[joints] = legs
+    rot[0] = pelvis_rot
+    pos = np.array(sk.offsets, dtype=float)
+    pos[0] = pelvis_pos
+    _, g = kinematics.forward(rot, pos, sk.parents, sk.levels)
+    return g[np.asarray(feet), 1]
+
+
+def _shown_contacts(body: tuple | None, planted: np.ndarray, state: SpliceState, rotations: np.ndarray,
+                    joints: np.ndarray, sampled: tuple) -> np.ndarray:
+    """The sampled blend's plants judged on the pose shown (sp.shown_plants) while an
+    inertialization offset decays; as sampled when none does (the two poses are the same) or
+    without a skeleton to measure them on."""
+    if body is None or not np.any(planted) or not (np.any(state.offset_rot) or np.any(state.offset_pos)):
+        return planted
+    shown = _feet_heights(body, rotations, joints, state.mocap, state.pelvis_rot, state.pelvis_pos)
+    return sp.shown_plants(planted, shown, _feet_heights(body, rotations, joints, *sampled))
+
+
 def grounded(puppet: Puppet, ground: Grounding | None) -> Puppet:
     """The puppet the splice takes: its legs grounded (GroundSystem) where there is grounding, every
     other joint as retargeted (a shallow copy: the puppet's own arrays are not touched)."""
@@ -101,12 +128,15 @@ class SpliceSystem(esper.Processor):
             lib = motion.library if motion is not None else None
             stepping = esper.try_component(ent, Stepping)
             loc = esper.try_component(ent, Locomotion)
+            sk, char = esper.try_component(ent, Skeleton), esper.try_component(ent, Character)
             self.update(grounded(puppet, esper.try_component(ent, Grounding)), nav, gait, pose, state, lib, stepping,
-                        loc, dt)
+                        loc, dt, None if sk is None or char is None else (sk, char.feet))
 
     def update(self, puppet: Puppet, nav: Navigation, gait: Gait, pose: Pose, state: SpliceState,
                lib, stepping: Stepping | None, loc: Locomotion | None,
-               dt: float) -> None:
+               dt: float, body: tuple | None = None) -> None:
+        """One tick of a character. body: (Skeleton, feet) to judge the sampled plants on the pose
+        shown while an inertialization offset decays (sp.shown_plants); without it they stand."""
         s = self.settings
         blocked = loc is not None and loc.blocked
         navigating = nav.active and lib is not None and bool(lib.spaces) and not blocked
@@ -214,10 +244,11 @@ class SpliceSystem(esper.Processor):
         gait.crossfade = state.xfade_from.gait if state.xfade_from is not None else ""
         gait.root_delta, gait.yaw_delta = delta, yaw
         gait.rate, gait.clip_speed, gait.phase_error = rate, rate * S * ratio, err
-        gait.contacts = planted
+        gait.plants = planted
         state.mocap, state.pelvis_rot, state.pelvis_pos = springs.decay_and_apply(   # (the offsets in place)
             state.offset_rot, state.offset_vel, state.offset_pos, state.offset_pos_vel,
             s.inertialization_halflife, dt, rot, prot, ppos)
+        gait.contacts = _shown_contacts(body, planted, state, puppet.rotations, joints, (rot, prot, ppos))
         gait.pelvis_rotation, gait.pelvis_position = state.pelvis_rot, state.pelvis_pos
         if navigating and state.ramp_s == 0.0:      # a fade in's first pose: time it
             state.ramp_s = self._transition_time(puppet, state, lib, loc, gait.gait)
@@ -459,7 +490,7 @@ class SpliceSystem(esper.Processor):
         state.track_key, state.blend_continues = (), False
         gait.gait, gait.root_delta, gait.yaw_delta, gait.clip_speed = "", np.zeros(3), 0.0, 0.0
         gait.crossfade = ""
-        gait.contacts = np.zeros(2, dtype=bool)
+        gait.plants = gait.contacts = np.zeros(2, dtype=bool)
         gait.phase_error = float("nan")
         pose.rotations = puppet.rotations
         SpliceSystem._remember(state, gait, puppet, loc, mocap=False)

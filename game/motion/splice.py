@@ -327,6 +327,17 @@ def mix_blends(old: tuple, new: tuple, alpha: float) -> tuple:
     return rot, prot, ppos, np.asarray(old[3], dtype=bool) & np.asarray(new[3], dtype=bool)
 
 
+def shown_plants(planted: np.ndarray, shown_feet_y: np.ndarray, sampled_feet_y: np.ndarray,
+                 tolerance: float = blend.PLANT_HEIGHT) -> np.ndarray:
+    """(2,) bool: the sampled blend's plants that hold for the pose shown. While an inertialization
+    offset decays (after a switch or a step-sync restart) the pose shown lags the sample: a foot the
+    sample has planted may still be coming down in it. It counts as planted once its foot joint is
+    within `tolerance` of the sample's height (the clip's own plant height, blend.PLANT_HEIGHT).
+    Counted at once, a running landing three ticks after a restart (an offset of 0.45 rad left) was
+    locked and measured as planted with its joint still 3 cm a tick on its way down."""
+    return np.asarray(planted, dtype=bool) & (np.asarray(shown_feet_y) - np.asarray(sampled_feet_y) <= tolerance)
+
+
 def stance(lead: int, g: float, lead_lifts: bool, lift: float = 0.5) -> np.ndarray:
     """(2,) bool: which feet the mocap has on the ground at generic time g of a cycle, `lift`
     being the generic time of k_1 (the lift-off).

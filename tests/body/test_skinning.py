@@ -196,6 +196,17 @@ def test_skin_measures_of_a_walk_meet_the_targets():
     assert worse["joint_error_cm_p95"] > 2.0
 
 
+@pytest.mark.slow
+def test_the_demos_running_soles_are_on_the_floor_where_planted():
+    """The demo runs: a running landing just after a step-sync restart was counted planted while
+    the pose shown still came down (1.48 cm at the mesh) before the splice judged its plants on
+    the pose shown (sp.shown_plants)."""
+    from game.scenario import load_scenario, run_scenario
+
+    s = run_scenario(load_scenario("demo"), skin=True).metrics["skin"]
+    assert 0.0 <= s["planted_sole_cm_min"] <= s["planted_sole_cm_max"] <= 1.0
+
+
 def test_a_skeleton_without_a_known_joint_map_has_no_body(chain):
     assert rig_for_skeleton(chain, [0.05, 0.05]).joint_map is None
     assert fitted_body(rig_for_skeleton(chain, [0.05, 0.05])) is None

@@ -464,3 +464,13 @@ def test_the_step_length_query_reaches_the_speed_bound_at_its_turn_rate(library)
         assert min(abs(v - hi) for v in walked) < 1e-9
         assert max(abs(v - hi) for v in walked) < 0.02 * hi
 
+
+
+def test_a_sampled_plant_holds_on_the_pose_shown_once_the_foot_has_come_down_to_it():
+    planted = np.array([True, False])
+    # the shown foot 3 cm over the sample's (an inertialization offset still decaying): not yet
+    assert not sp.shown_plants(planted, np.array([0.08, 0.2]), np.array([0.05, 0.05])).any()
+    # within the clip's plant height of it: planted; a foot the sample lifts stays lifted
+    assert sp.shown_plants(planted, np.array([0.065, 0.05]), np.array([0.05, 0.05])).tolist() == [True, False]
+    # lower than the sample (the ground contact's business): planted
+    assert sp.shown_plants(planted, np.array([0.0, 0.0]), np.array([0.05, 0.05])).tolist() == [True, False]

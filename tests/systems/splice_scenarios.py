@@ -98,7 +98,7 @@ def run(timeline: list, seconds: float, *, character=None, level=None, config: S
             rec.speed.append(loc.speed)
             rec.target.append(loc.target_speed)
             rec.weight.append(gait.weight)
-            rec.contacts.append(gait.contacts.copy())
+            rec.contacts.append(gait.plants.copy())       # the plants the foot lock holds
             rec.navigating.append(s.get(Navigation).active)
             rec.heading.append(loc.heading)
             rec.penetration.append(lv.penetration(loc.position, config.locomotion.radius) if lv is not None else 0.0)

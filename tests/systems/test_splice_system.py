@@ -195,7 +195,7 @@ def test_footlock_system_holds_a_planted_foot_while_the_body_moves_on(world, spe
     rot[spec.hips] = quat.from_axis_angle(np.array([1.0, 0, 0]), 0.3)      # knees bent: slack to reach
     rot[spec.knees] = quat.from_axis_angle(np.array([1.0, 0, 0]), -0.6)
     pose = Pose(rot, spec.plan.p0.copy())
-    gait = Gait(weight=1.0, contacts=np.array([True, False]))
+    gait = Gait(weight=1.0, plants=np.array([True, False]))
     ent = esper.create_entity(sk, pose, GlobalPose(quat.identity((j,)), np.zeros((j, 3))), FootLock(), gait,
                               Character("t", spec.feet, spec.hips, spec.knees, spec.sole_height, spec.lower_body))
     esper.add_processor(FootLockSystem(FootLockSettings()))
