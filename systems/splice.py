@@ -23,6 +23,7 @@ from __future__ import annotations
 import copy
 import functools
 import math
+import weakref
 
 import esper
 import numpy as np
@@ -36,7 +37,7 @@ from components.character import Character
 from components.skeleton import Skeleton
 from components.splice import Gait, Motion, SpliceState
 from game.clock import Clock
-from game.motion import blend, kinematics, quat, springs
+from game.motion import blend, quat, springs
 from game.motion import splice as sp
 from typing import TYPE_CHECKING
 
@@ -79,29 +80,48 @@ def _step_time(landings: tuple, cadence: float) -> float:
     return sp.user_step_time(landings, cadence)
 
 
-def _feet_heights(body: tuple, rotations: np.ndarray, joints: np.ndarray, legs: np.ndarray, pelvis_rot: np.ndarray,
-                  pelvis_pos: np.ndarray) -> np.ndarray:
-    """(2,) the foot joints' heights (m) of a mocap pose: the blended joints' locals `legs` over the
-    puppet's `rotations`, the root at the pelvis's world rotation and position."""
-    sk, feet = body
-    rot = np.array(rotations, dtype=float)
-    rot[joints] = legs
-    rot[0] = pelvis_rot
-    pos = np.array(sk.offsets, dtype=float)
-    pos[0] = pelvis_pos
-    _, g = kinematics.forward(rot, pos, sk.parents, sk.levels)
-    return g[np.asarray(feet), 1]
+_CHAINS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _chains(sk: Skeleton, feet: np.ndarray, joints: np.ndarray) -> tuple:
+    """Per foot, (rows, reaches) for sp.offset_bound: the rows of the splice's offsets (one per
+    blended joint, then the pelvis) that turn a joint above the foot, and each joint's chain
+    length down to the foot (m), which bounds its distance to it. Remembered per skeleton for the
+    feet and joints arrays it was made for (the character's and the library's, the same objects
+    every tick: checked by identity, ~0.2 us, where building a key from them cost 1 us)."""
+    made = _CHAINS.get(sk)
+    if made is None or made[0] is not feet or made[1] is not joints:
+        lengths = np.linalg.norm(sk.offsets, axis=1)
+        row = {j: k for k, j in enumerate(np.asarray(joints).tolist())}
+        out = []
+        for f in np.asarray(feet).tolist():
+            rows, reaches, d, j = [], [], float(lengths[f]), int(sk.parents[f])
+            while j > 0:
+                if j in row:
+                    rows.append(row[j])
+                    reaches.append(d)
+                d, j = d + float(lengths[j]), int(sk.parents[j])
+            out.append((tuple(rows) + (len(row),), tuple(reaches) + (d,)))    # the pelvis turns it all
+        made = _CHAINS[sk] = (feet, joints, tuple(out))
+    return made[2]
 
 
 def _shown_contacts(body: tuple | None, planted: np.ndarray, state: SpliceState, rotations: np.ndarray,
                     joints: np.ndarray, sampled: tuple) -> np.ndarray:
     """The sampled blend's plants judged on the pose shown (sp.shown_plants) while an
-    inertialization offset decays; as sampled when none does (the two poses are the same) or
-    without a skeleton to measure them on."""
-    if body is None or not np.any(planted) or not (np.any(state.offset_rot) or np.any(state.offset_pos)):
+    inertialization offset decays; as sampled where the offsets cannot have lifted a planted foot
+    out of tolerance (sp.offset_bound: no FK, which is ~8 us a tick) or without a skeleton to
+    measure them on."""
+    down = np.asarray(planted).tolist()
+    if body is None or not any(down):
         return planted
-    shown = _feet_heights(body, rotations, joints, state.mocap, state.pelvis_rot, state.pelvis_pos)
-    return sp.shown_plants(planted, shown, _feet_heights(body, rotations, joints, *sampled))
+    chains, offsets = _chains(body[0], body[1], joints), state.offset_rot.tolist()
+    if all(sp.offset_bound(offsets, state.offset_pos, *chains[f]) <= blend.PLANT_HEIGHT
+           for f, on in enumerate(down) if on):
+        return planted
+    sk, feet = body
+    shown = sp.mocap_feet_heights(rotations, sk, joints, feet, state.mocap, state.pelvis_rot, state.pelvis_pos)
+    return sp.shown_plants(planted, shown, sp.mocap_feet_heights(rotations, sk, joints, feet, *sampled))
 
 
 def grounded(puppet: Puppet, ground: Grounding | None) -> Puppet:

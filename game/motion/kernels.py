@@ -46,7 +46,7 @@ def _njit(fn):
 # kernels every walking tick calls (the splice, foot locking, contacts, the walk gesture): loading a
 # scenario already compiles others (forward kinematics, the retargeting solver)
 TICK_KERNELS = ("sample_blend", "decay_and_apply", "foot_lock", "place_legs", "contact_update", "swing_update",
-                "local_rows")
+                "local_rows", "mocap_feet_heights")
 
 
 def compiled_on_disk(dirs: list[Path] | None = None, names: tuple[str, ...] = TICK_KERNELS) -> bool:
@@ -918,6 +918,33 @@ def decay_and_apply(offset_rot, offset_vel, offset_pos, offset_pos_vel, y, e, dt
     q[:M - 1] = rot
     q[M - 1] = prot
     return apply_rotation_offset(offset_rot, q), pelvis_pos
+
+
+@_njit
+def mocap_feet_heights(rotations, offsets, parents, joints, feet, legs, prot, ppos):
+    """splice.mocap_feet_heights (its NumPy reference is splice.mocap_feet_heights_numpy): the foot
+    joints' heights (F,) of one mocap pose (legs (Jl, 4) at `joints`, the root at prot (4,) and
+    ppos (3,)) over the locals `rotations` (J, 4), the rest `offsets` (J, 3), parents sorted
+    root-first: forward kinematics without building the whole pose in NumPy first."""
+    nj = rotations.shape[0]
+    local = rotations.copy()
+    for k in range(joints.shape[0]):
+        local[joints[k]] = legs[k]
+    g_rot = np.empty((nj, 4))
+    g_pos = np.empty((nj, 3))
+    v = np.empty(3)
+    g_rot[0] = prot
+    g_pos[0] = ppos
+    for i in range(1, nj):
+        p = parents[i]
+        _qrot(g_rot[p], offsets[i], v)
+        for c in range(3):
+            g_pos[i, c] = v[c] + g_pos[p, c]
+        _qmul(g_rot[p], local[i], g_rot[i])
+    out = np.empty(feet.shape[0])
+    for f in range(feet.shape[0]):
+        out[f] = g_pos[feet[f], 1]
+    return out
 
 
 # -- foot locking ------------------------------------------------------------------------------------

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from game.motion import blend, kernels, quat
+from game.motion import blend, kernels, kinematics, quat
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
@@ -336,6 +336,45 @@ def shown_plants(planted: np.ndarray, shown_feet_y: np.ndarray, sampled_feet_y: 
     Counted at once, a running landing three ticks after a restart (an offset of 0.45 rad left) was
     locked and measured as planted with its joint still 3 cm a tick on its way down."""
     return np.asarray(planted, dtype=bool) & (np.asarray(shown_feet_y) - np.asarray(sampled_feet_y) <= tolerance)
+
+
+def mocap_feet_heights(rotations: np.ndarray, skeleton, joints: np.ndarray, feet: np.ndarray, legs: np.ndarray,
+                       pelvis_rot: np.ndarray, pelvis_pos: np.ndarray) -> np.ndarray:
+    """(2,) the foot joints' heights (m) of a mocap pose: the blended joints' locals `legs` (Jl, 4)
+    over the puppet's `rotations` (J, 4), the root at the pelvis's world rotation and position.
+    One compiled call where numba is installed (kernels.mocap_feet_heights: ~2 us, against ~8 to
+    build the pose and run kinematics.forward); `mocap_feet_heights_numpy` is its reference."""
+    if not kernels.AVAILABLE:
+        return mocap_feet_heights_numpy(rotations, skeleton, joints, feet, legs, pelvis_rot, pelvis_pos)
+    f64 = np.ascontiguousarray
+    return kernels.mocap_feet_heights(f64(rotations, dtype=float), f64(skeleton.offsets, dtype=float),
+                                      np.asarray(skeleton.parents, dtype=np.int64), np.asarray(joints, dtype=np.int64),
+                                      np.asarray(feet, dtype=np.int64), f64(legs, dtype=float),
+                                      f64(pelvis_rot, dtype=float), f64(pelvis_pos, dtype=float))
+
+
+def mocap_feet_heights_numpy(rotations: np.ndarray, skeleton, joints: np.ndarray, feet: np.ndarray,
+                             legs: np.ndarray, pelvis_rot: np.ndarray, pelvis_pos: np.ndarray) -> np.ndarray:
+    """`mocap_feet_heights` in NumPy: the pose built whole and put through kinematics.forward_numpy."""
+    rot = np.array(rotations, dtype=float)
+    pos = np.array(skeleton.offsets, dtype=float)
+    rot[np.asarray(joints)] = legs
+    rot[0] = pelvis_rot
+    pos[0] = pelvis_pos
+    _, g = kinematics.forward_numpy(rot, pos, skeleton.parents, skeleton.levels)
+    return g[np.asarray(feet), 1]
+
+
+def offset_bound(offset_rot: np.ndarray, offset_pos: np.ndarray, rows: tuple, reaches: tuple) -> float:
+    """At least how far inertialization offsets can move one foot joint (m): the pelvis position
+    offset, plus for each offset row that turns a joint above the foot (`rows`) its angle times the
+    joint's chain length down to the foot (`reaches`: a rotation by a about a joint moves a point d
+    away by at most d * a, and a chain's length bounds the distance across it). Within the plants'
+    tolerance it leaves sp.shown_plants nothing to change. On floats (offset_rot may be given as
+    their nested list): a handful of rows."""
+    r = offset_rot.tolist() if isinstance(offset_rot, np.ndarray) else offset_rot
+    return math.hypot(*np.ravel(offset_pos).tolist()) + sum(
+        d * math.hypot(*r[k]) for k, d in zip(rows, reaches, strict=True))
 
 
 def stance(lead: int, g: float, lead_lifts: bool, lift: float = 0.5) -> np.ndarray:

@@ -576,3 +576,26 @@ def test_in_step_bounds_kernel_equals_numpy(rng):
         cadence = float(rng.uniform(0.5, 5.0))
         assert sp.in_step_bounds(lengths, durations, cadence, 1.3) == \
             sp.in_step_bounds_numpy(lengths, durations, cadence, 1.3)
+
+
+def test_mocap_feet_heights_kernel_equals_numpy(rng):
+    """splice.mocap_feet_heights (the kernel) against its NumPy reference on the default
+    character, random locals, legs and pelvis; the puppet's locals are not written."""
+    from game.character import default_character
+    from game.motion import splice as sp
+
+    spec = default_character()
+    sk = spec.skeleton
+    joints = np.array([7, 8, 9, 10, 11, 12])
+    rotations = random_quats(rng, (len(sk),))
+    before = rotations.copy()
+    heights = []
+    for _ in range(5):
+        legs, prot, ppos = random_quats(rng, (len(joints),)), random_quats(rng, ()), rng.normal(size=3)
+        got = sp.mocap_feet_heights(rotations, sk, joints, spec.feet, legs, prot, ppos)
+        assert got.shape == (2,)
+        assert_allclose(got, sp.mocap_feet_heights_numpy(rotations, sk, joints, spec.feet, legs, prot, ppos),
+                        atol=1e-12)
+        heights.append(got)
+    assert np.ptp(heights) > 0.01                                # the poses differ, and so do the feet
+    np.testing.assert_array_equal(rotations, before)

@@ -474,3 +474,35 @@ def test_a_sampled_plant_holds_on_the_pose_shown_once_the_foot_has_come_down_to_
     assert sp.shown_plants(planted, np.array([0.065, 0.05]), np.array([0.05, 0.05])).tolist() == [True, False]
     # lower than the sample (the ground contact's business): planted
     assert sp.shown_plants(planted, np.array([0.0, 0.0]), np.array([0.05, 0.05])).tolist() == [True, False]
+
+
+def test_the_offsets_bound_bounds_how_far_they_move_a_foot():
+    """sp.offset_bound is an upper bound (SpliceSystem skips the shown-plant FK under it): random
+    poses and offsets on every joint of the default skeleton (the rows of systems.splice._chains,
+    the root's last, as the splice's pelvis) never move a foot further, and it is not loose by
+    orders of magnitude."""
+    from game.motion import kinematics
+    from systems.splice import _chains
+
+    spec = default_character()
+    sk = spec.skeleton
+    joints = np.arange(1, len(sk))
+    chains = _chains(sk, spec.feet, joints)
+    assert all(0.7 < reach[-1] < 1.3 for _, reach in chains)     # a person's root-to-ankle chain (m)
+    rng = np.random.default_rng(7)
+    ratios = []
+    for _ in range(200):
+        rot = random_quats(rng, (len(sk),))
+        off = rng.normal(size=(len(sk), 3)) * rng.uniform(0.001, 0.3)     # rows: joints 1.., then the root
+        dpos = rng.normal(size=3) * rng.uniform(0.0, 0.02)
+        pos = np.array(sk.offsets, dtype=float)
+        _, g0 = kinematics.forward(rot, pos, sk.parents, sk.levels)
+        pos[0] += dpos
+        turn = np.concatenate([off[-1:], off[:-1]])
+        _, g1 = kinematics.forward(quat.mul(quat.from_rotvec(turn), rot), pos, sk.parents, sk.levels)
+        for f, chain in zip(spec.feet, chains, strict=True):
+            moved = np.linalg.norm(g1[f] - g0[f])
+            bound = sp.offset_bound(off, dpos, *chain)
+            assert moved <= bound + 1e-9
+            ratios.append(moved / bound)
+    assert np.median(ratios) > 0.2
