@@ -207,6 +207,7 @@ class ActionCues:
     t:          the last frame's time (s)
     lifts:      ((t, lift, hip rise), ...) of the last JUMP_BEFORE s (the crouch before a flight)
     landings:   landing times of the last KICK_BEFORE s of swings that lasted min_swing
+    was_down:   (2,) whether each foot was down on the last frame
     up_since:   (2,) when each foot last left the ground (s), NaN while it has not
     flight:     the flight under way: (episode, start t, crouch, running maxima (dict)), or None
     swings:     per foot, the swing under way: (episode, lift-off t, steps before, frames, carried
@@ -223,8 +224,8 @@ class ActionCues:
     flight: tuple | None = None
     swings: tuple = (None, None)
     episodes: int = 0
-    was_down: np.ndarray = field(default_factory=lambda: np.ones(2, dtype=bool))
-    up_since: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
+    was_down: tuple = (True, True)
+    up_since: tuple = (math.nan, math.nan)
 
 
 def _median(rows: tuple) -> np.ndarray:
@@ -263,8 +264,8 @@ def cues_update(cues: ActionCues, frame: ActionFrame, settings: ActionSettings, 
     dt = t - cues.t if math.isfinite(cues.t) and t > cues.t else 0.0
     row = frame_cues(frame)
     recent = (*cues.recent, row)[-SMOOTH:]
-    c = _median(recent)
-    raw = c[_RAW].tolist()
+    c = _median(recent).tolist()        # (indexed as floats below: a NumPy scalar costs ~0.1 us a read)
+    raw = c[_RAW]
     seen = all(math.isfinite(x) for x in raw)
     standing = cues.standing.tolist()
     if not all(math.isfinite(x) for x in standing):
@@ -274,7 +275,7 @@ def cues_update(cues: ActionCues, frame: ActionFrame, settings: ActionSettings, 
     rise = [(a - b) * ratio for a, b in zip(raw, standing, strict=True)]
     # (a missing hip or foot joint: no lift can be measured, so none is a flight)
     lift = min(rise) if known else -math.inf
-    root_y = float(c[_ROOT])
+    root_y = c[_ROOT]
     rest_root = cues.rest_root if math.isfinite(cues.rest_root) else root_y
     down_l, down_r = bool(frame.in_contact[0]), bool(frame.in_contact[1])
     if down_l and down_r and lift < gate and dt > 0 and known:
@@ -284,16 +285,15 @@ def cues_update(cues: ActionCues, frame: ActionFrame, settings: ActionSettings, 
         standing = [s + a * (x - s) for s, x in zip(standing, raw, strict=True)]
         rest_root += a * (root_y - rest_root)
     lifts = _recent(cues.lifts, t, JUMP_BEFORE) + (((t, lift, rise[0]),) if known else ())
-    was_l, was_r = cues.was_down.tolist()
-    up_l, up_r = cues.up_since.tolist()
+    was_l, was_r = cues.was_down
+    up_l, up_r = cues.up_since
     stepped = sum(1 for now, was, up in ((down_l, was_l, up_l), (down_r, was_r, up_r))
                   if now and not was and t - up >= settings.min_swing - 1e-9)
     landings = _recent(cues.landings, t, KICK_BEFORE) + (t,) * stepped
-    up_since = np.array([t if not now and was else (math.nan if now else up)
-                         for now, was, up in ((down_l, was_l, up_l), (down_r, was_r, up_r))])
-    down = np.array([down_l, down_r])
+    up_since = tuple(t if not now and was else (math.nan if now else up)
+                     for now, was, up in ((down_l, was_l, up_l), (down_r, was_r, up_r)))
+    down = (down_l, down_r)
     standing = np.array(standing)
-    rise = np.array(rise)
     episodes = cues.episodes
     dps: list[tuple] = []
     flight, episodes = _flight_update(cues, c, rise, lift, gate, t, episodes, dps)
@@ -302,7 +302,7 @@ def cues_update(cues: ActionCues, frame: ActionFrame, settings: ActionSettings, 
     return new, tuple(dps)
 
 
-def _flight_update(cues: ActionCues, c: np.ndarray, rise: np.ndarray, lift: float, gate: float, t: float,
+def _flight_update(cues: ActionCues, c: list, rise: list, lift: float, gate: float, t: float,
                    episodes: int, dps: list) -> tuple[tuple | None, int]:
     """The flight under way one frame on (None when the lift is under the gate), its DP appended."""
     if lift < gate:
@@ -327,7 +327,7 @@ def _flight_update(cues: ActionCues, c: np.ndarray, rise: np.ndarray, lift: floa
 _KICK_PEAKS = ("ahead", "height", "thigh", "shank", "side", "lat", "air", "tilt", "drop", "other_h", "speed", "facing")
 
 
-def _swings_update(cues: ActionCues, c: np.ndarray, down: np.ndarray, t: float, dt: float, rest_root: float,
+def _swings_update(cues: ActionCues, c: list, down: tuple, t: float, dt: float, rest_root: float,
                    episodes: int, settings: ActionSettings, dps: list) -> tuple[tuple, int]:
     """Each foot's swing one frame on (None while the foot is down), its DP appended once the swing
     has lasted min_swing with the other foot down."""
