@@ -1,0 +1,33 @@
+"""tools/sliding_phases.py: its split of a scenario's walking foot sliding adds up to the figure
+metrics.json reports."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+from game.scenario import load_scenario, run_scenario
+
+TOOL = Path(__file__).resolve().parent.parent / "tools" / "sliding_phases.py"
+
+
+def _tool():
+    spec = importlib.util.spec_from_file_location("sliding_phases", TOOL)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_sliding_phases_add_up_to_the_walking_foot_sliding():
+    r = _tool().phases("stop_and_go")
+    metrics = run_scenario(load_scenario("stop_and_go")).metrics
+    assert r["walking"] == pytest.approx(metrics["foot_sliding_mps"]["walking"], abs=5e-5)   # (rounded to 4)
+    assert r["clips"] == pytest.approx(metrics["clip_foot_sliding_mps"]["walking"], abs=5e-5)
+    assert r["fade ticks"] > 0                                   # stop_and_go fades in and out twice
+    assert r["fades"] > 0
+    assert r["steady"] + r["fades"] + r["crossfades"] == pytest.approx(r["walking"], abs=1e-12)
+    parts = ("steady planted, held", "steady plant begins", "steady approach", "steady free, other")
+    assert sum(r[k] for k in parts) == pytest.approx(r["steady"], abs=1e-12)
+    assert r["steady approach"] > r["steady planted, held"]       # the landings slide, the held plants barely
