@@ -34,7 +34,6 @@ holds the legs: the mocap's stance feet are not the feet shown) (performer).
 from __future__ import annotations
 
 import math
-import weakref
 
 import esper
 import numpy as np
@@ -51,24 +50,18 @@ from game.motion import contact as ct
 from game.motion import kinematics, quat
 from game.motion import splice as sp
 from systems.gesture import GestureSystem, GestureView
+from systems.static import remembered
 
 CUES_KEY = "actions:cues"           # GestureState entry of the cues both action gestures share
 RAW_JOINTS = (9, 10, 13, 14)        # sensor joints: left and right hip, left and right foot (game.sensor.frame)
 
 
-# (per Character, by identity: every character of a world has its own, so an lru_cache of 64 was
-# rebuilt on every tick by 100 characters and JumpGesture's cost per character rose with N)
-_JOINTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
 def _joints(char: Character, sk: Skeleton) -> tuple[np.ndarray, int]:
     """The puppet rows an ActionFrame reads: feet, knees, hips (left, right), then the spine top
-    (made once per character and skeleton)."""
-    made = _JOINTS.get(char)
-    if made is None or made[0] is not sk:
-        rows = np.array([*char.feet.tolist(), *char.knees.tolist(), *char.hips.tolist()])
-        made = _JOINTS[char] = (sk, rows, ct.spine_top(sk.parents, sk.offsets))
-    return made[1], made[2]
+    (made once per skeleton and joint arrays: systems.static.remembered)."""
+    return remembered("action joints", (char.feet, char.knees, char.hips, sk), lambda: (
+        np.array([*char.feet.tolist(), *char.knees.tolist(), *char.hips.tolist()]),
+        ct.spine_top(sk.parents, sk.offsets)))
 
 
 def action_frame(view: GestureView) -> ac.ActionFrame | None:

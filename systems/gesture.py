@@ -36,6 +36,7 @@ from game.motion import contact as ct
 from game.motion import gesture as gs
 from game.motion import splice as sp
 from game.motion import verifier as vf
+from systems.static import remembered
 
 HISTORY_LIMIT = 512    # events kept in Gestures.history
 NO_FEET = np.zeros(2, dtype=bool)    # (read, never written: no landings or lift-offs this tick)
@@ -128,22 +129,12 @@ def user_height(retargeting: Retargeting, ratio: float) -> float:
     return float(leg / 0.49)
 
 
-_CUE_JOINTS: dict[tuple[int, int, int], tuple] = {}
-
-
 def _cue_joints(char: Character, sk: Skeleton) -> np.ndarray:
     """The pose rows `footwork` reads: the knees, the feet (left, right), the root and the spine top
-    (contact.spine_top; static: found once per skeleton and joint arrays, not per tick). Keyed by
-    the arrays the characters of one CharacterSpec share, not per Character: a cache of 64
-    Characters thrashed beyond 64 characters, and each tick then searched the skeleton again."""
-    key = (id(char.knees), id(char.feet), id(sk))
-    hit = _CUE_JOINTS.get(key)
-    if hit is None or hit[0] is not char.knees or hit[1] is not char.feet or hit[2] is not sk:
-        if len(_CUE_JOINTS) > 64:
-            _CUE_JOINTS.clear()
-        rows = np.array([*char.knees.tolist(), *char.feet.tolist(), 0, ct.spine_top(sk.parents, sk.offsets)])
-        hit = _CUE_JOINTS[key] = (char.knees, char.feet, sk, rows)   # (holding them: their ids stay theirs)
-    return hit[3]
+    (contact.spine_top; static: found once per skeleton and joint arrays, not per tick:
+    systems.static.remembered)."""
+    return remembered("cue joints", (char.knees, char.feet, sk), lambda: np.array(
+        [*char.knees.tolist(), *char.feet.tolist(), 0, ct.spine_top(sk.parents, sk.offsets)]))
 
 
 def footwork(view: GestureView, lift_source: str, fresh: bool, body: tuple | None = None) -> gs.Footwork:

@@ -23,7 +23,6 @@ from __future__ import annotations
 import copy
 import functools
 import math
-import weakref
 
 import esper
 import numpy as np
@@ -32,13 +31,14 @@ from components.gesture import Stepping
 from components.locomotion import Locomotion
 from components.navigation import Navigation
 from components.pose import Pose
-from components.puppet import Grounding, Puppet
 from components.character import Character
+from components.puppet import Grounding, Puppet
 from components.skeleton import Skeleton
 from components.splice import Gait, Motion, SpliceState
 from game.clock import Clock
 from game.motion import blend, quat, springs
 from game.motion import splice as sp
+from systems.static import remembered
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
@@ -80,32 +80,6 @@ def _step_time(landings: tuple, cadence: float) -> float:
     return sp.user_step_time(landings, cadence)
 
 
-_CHAINS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
-def _chains(sk: Skeleton, feet: np.ndarray, joints: np.ndarray) -> tuple:
-    """Per foot, (rows, reaches) for sp.offset_bound: the rows of the splice's offsets (one per
-    blended joint, then the pelvis) that turn a joint above the foot, and each joint's chain
-    length down to the foot (m), which bounds its distance to it. Remembered per skeleton for the
-    feet and joints arrays it was made for (the character's and the library's, the same objects
-    every tick: checked by identity, ~0.2 us, where building a key from them cost 1 us)."""
-    made = _CHAINS.get(sk)
-    if made is None or made[0] is not feet or made[1] is not joints:
-        lengths = np.linalg.norm(sk.offsets, axis=1)
-        row = {j: k for k, j in enumerate(np.asarray(joints).tolist())}
-        out = []
-        for f in np.asarray(feet).tolist():
-            rows, reaches, d, j = [], [], float(lengths[f]), int(sk.parents[f])
-            while j > 0:
-                if j in row:
-                    rows.append(row[j])
-                    reaches.append(d)
-                d, j = d + float(lengths[j]), int(sk.parents[j])
-            out.append((tuple(rows) + (len(row),), tuple(reaches) + (d,)))    # the pelvis turns it all
-        made = _CHAINS[sk] = (feet, joints, tuple(out))
-    return made[2]
-
-
 def _shown_contacts(body: tuple | None, planted: np.ndarray, state: SpliceState, rotations: np.ndarray,
                     joints: np.ndarray, sampled: tuple) -> np.ndarray:
     """The sampled blend's plants judged on the pose shown (sp.shown_plants) while an
@@ -115,11 +89,12 @@ def _shown_contacts(body: tuple | None, planted: np.ndarray, state: SpliceState,
     down = np.asarray(planted).tolist()
     if body is None or not any(down):
         return planted
-    chains, offsets = _chains(body[0], body[1], joints), state.offset_rot.tolist()
+    sk, feet = body
+    chains = remembered("foot chains", (sk, feet, joints), lambda: sp.foot_chains(sk.parents, sk.offsets, feet, joints))
+    offsets = state.offset_rot.tolist()
     if all(sp.offset_bound(offsets, state.offset_pos, *chains[f]) <= blend.PLANT_HEIGHT
            for f, on in enumerate(down) if on):
         return planted
-    sk, feet = body
     shown = sp.mocap_feet_heights(rotations, sk, joints, feet, state.mocap, state.pelvis_rot, state.pelvis_pos)
     return sp.shown_plants(planted, shown, sp.mocap_feet_heights(rotations, sk, joints, feet, *sampled))
 

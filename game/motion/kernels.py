@@ -925,25 +925,17 @@ def mocap_feet_heights(rotations, offsets, parents, joints, feet, legs, prot, pp
     """splice.mocap_feet_heights (its NumPy reference is splice.mocap_feet_heights_numpy): the foot
     joints' heights (F,) of one mocap pose (legs (Jl, 4) at `joints`, the root at prot (4,) and
     ppos (3,)) over the locals `rotations` (J, 4), the rest `offsets` (J, 3), parents sorted
-    root-first: forward kinematics without building the whole pose in NumPy first."""
-    nj = rotations.shape[0]
-    local = rotations.copy()
+    root-first: the pose built and put through `forward` here, not in NumPy first."""
+    local = rotations.copy().reshape(1, rotations.shape[0], 4)
     for k in range(joints.shape[0]):
-        local[joints[k]] = legs[k]
-    g_rot = np.empty((nj, 4))
-    g_pos = np.empty((nj, 3))
-    v = np.empty(3)
-    g_rot[0] = prot
-    g_pos[0] = ppos
-    for i in range(1, nj):
-        p = parents[i]
-        _qrot(g_rot[p], offsets[i], v)
-        for c in range(3):
-            g_pos[i, c] = v[c] + g_pos[p, c]
-        _qmul(g_rot[p], local[i], g_rot[i])
+        local[0, joints[k]] = legs[k]
+    local[0, 0] = prot
+    pos = offsets.copy().reshape(1, offsets.shape[0], 3)
+    pos[0, 0] = ppos
+    _, g_pos = forward(local, pos, parents)
     out = np.empty(feet.shape[0])
     for f in range(feet.shape[0]):
-        out[f] = g_pos[feet[f], 1]
+        out[f] = g_pos[0, feet[f], 1]
     return out
 
 

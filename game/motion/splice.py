@@ -365,6 +365,25 @@ def mocap_feet_heights_numpy(rotations: np.ndarray, skeleton, joints: np.ndarray
     return g[np.asarray(feet), 1]
 
 
+def foot_chains(parents: np.ndarray, offsets: np.ndarray, feet: np.ndarray, joints: np.ndarray) -> tuple:
+    """Per foot, (rows, reaches) for `offset_bound`: the rows of the splice's inertialization offsets
+    (one per blended joint of `joints`, then the pelvis) that turn a joint above the foot, and each
+    such joint's chain length down to the foot (m, from the rest `offsets`), which bounds its
+    distance to it; the pelvis, last, turns the whole chain."""
+    lengths = np.linalg.norm(np.asarray(offsets, dtype=float), axis=1).tolist()
+    row = {j: k for k, j in enumerate(np.asarray(joints).tolist())}
+    out = []
+    for f in np.asarray(feet).tolist():
+        rows, reaches, d, j = [], [], lengths[f], int(parents[f])
+        while j > 0:
+            if j in row:
+                rows.append(row[j])
+                reaches.append(d)
+            d, j = d + lengths[j], int(parents[j])
+        out.append((tuple(rows) + (len(row),), tuple(reaches) + (d,)))
+    return tuple(out)
+
+
 def offset_bound(offset_rot: np.ndarray, offset_pos: np.ndarray, rows: tuple, reaches: tuple) -> float:
     """At least how far inertialization offsets can move one foot joint (m): the pelvis position
     offset, plus for each offset row that turns a joint above the foot (`rows`) its angle times the

@@ -478,16 +478,15 @@ def test_a_sampled_plant_holds_on_the_pose_shown_once_the_foot_has_come_down_to_
 
 def test_the_offsets_bound_bounds_how_far_they_move_a_foot():
     """sp.offset_bound is an upper bound (SpliceSystem skips the shown-plant FK under it): random
-    poses and offsets on every joint of the default skeleton (the rows of systems.splice._chains,
-    the root's last, as the splice's pelvis) never move a foot further, and it is not loose by
-    orders of magnitude."""
+    poses and offsets on every joint of the default skeleton (the rows of sp.foot_chains, the
+    root's last, as the splice's pelvis) never move a foot further, and it is not loose by orders
+    of magnitude."""
     from game.motion import kinematics
-    from systems.splice import _chains
 
     spec = default_character()
     sk = spec.skeleton
     joints = np.arange(1, len(sk))
-    chains = _chains(sk, spec.feet, joints)
+    chains = sp.foot_chains(sk.parents, sk.offsets, spec.feet, joints)
     assert all(0.7 < reach[-1] < 1.3 for _, reach in chains)     # a person's root-to-ankle chain (m)
     rng = np.random.default_rng(7)
     ratios = []
