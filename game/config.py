@@ -214,6 +214,23 @@ class FootLockSettings:
                      moves, so it gets there without a pop. The user's standing feet carry the
                      sensor's jitter into the puppet (1.7-8.3 cm/s median on the Kinect
                      recordings: a standing avatar that shuffles); grounded, they stand still
+    fade_lock:       through the splice's fades in and out (weight 0 to 0.5, where the lower body
+                     is mostly the puppet's and the mocap's plants lock nothing), a foot both the
+                     mocap and the user have down is held where it is (`lock_mode`); with
+                     `grounded`, a foot held as a fade out ends stays held until the user lifts
+                     it, then chases the puppet's foot as grounding does. Unheld, the foot both
+                     sources plant slid 0.1-0.6 m/s with the root's start and the blend's drift
+                     toward the puppet's (two fifths of the fades' foot sliding on the shipped walks)
+    touch_height:    m, 0 for off (the default): with the lower body mostly the mocap's, a foot
+                     coming down whose sole is under this (SPEC's "on the floor" is 1 cm) locks
+                     then, before the mocap's plant (`touching`): the clips' plants begin once the
+                     ankle is slow (blend.PLANT_SPEED), and from the heel's touch until then the
+                     sole skims the floor at 1-2 m/s. At 0.01 it takes a quarter off the shipped
+                     walks' foot sliding (`straight` 0.085 -> 0.062 m/s), but the ankle held
+                     through the heel's roll turns the knee faster than the clip does: a real
+                     Kinect walk's transition 1.27x the clip's 99th percentile, Bandai's seams
+                     1.09x (docs/splicing.md, "Foot locking"). A lock that pivots on the heel is
+                     what it wants; until then it is off
     """
 
     enabled: bool = True
@@ -226,8 +243,12 @@ class FootLockSettings:
     carry_full: float = 1.0
     straighten_deg: float = 10.0
     grounded: bool = True
+    fade_lock: bool = True
+    touch_height: float = 0.0
 
     def __post_init__(self) -> None:
+        if not 0.0 <= self.touch_height < 0.05:
+            raise ValueError(f"touch_height must be in [0, 0.05) m, not {self.touch_height!r}")
         if not 0.0 <= self.straighten_deg <= 180.0:
             raise ValueError(f"straighten_deg must be in [0, 180] degrees, not {self.straighten_deg!r}")
         if not 0.0 <= self.carry_from < self.carry_full:

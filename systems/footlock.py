@@ -1,11 +1,13 @@
 """FootLockSystem: the last pose step: forward kinematics, then the stance feet held where they
 landed by two-bone IK on the legs, into GlobalPose.
 
-Reads: Pose (world), Skeleton, Character, Gait (the mocap's stance feet and the splice weight).
+Reads: Pose (world), Skeleton, Character, Gait (the mocap's stance feet and the splice weight), Contact
+(the user's, for the fades), Action (whether one plays).
 Writes: GlobalPose (the only writer), FootLock.
 
-A foot locks when the mocap has it down (Gait.plants, with the lower body mostly from mocap)
-and slower than `settle_speed`: its anchor is where it is at that instant, so locking starts
+A foot locks when the mocap has it down (Gait.plants, with the lower body mostly from mocap) or
+is coming down onto the ground (its sole under settings.touch_height: `touching`), and slower
+than `settle_speed`: its anchor is where it is at that instant, so locking starts
 without a jump. While locked, the leg (hip, knee) is solved so the foot joint keeps the anchor's
 ground position (its height follows the animation, so the heel still rises), the foot keeping its
 animated world rotation. An anchor further than `unlock_distance` from the animated foot (a sharp
@@ -17,9 +19,10 @@ its anchor along, so it does not lag the animation and snap the leg after it.
 
 The same lock grounds the puppet upstream (systems.ground.GroundSystem, settings.grounded): the
 feet the user has on the ground held where they landed, in the puppet's own space, before the
-splice blends the puppet's legs; here, with the lower body mostly the puppet's, no foot locks and
-every released one is carried (`foot_lock_update`'s `chase` and its raised reach are the
-grounding's).
+splice blends the puppet's legs. Here, with the lower body mostly the puppet's (the splice's
+fades, settings.fade_lock), only the feet both the mocap and the user have down lock, and one
+still held as the fade out ends stays held until the user lifts it, then chases the puppet's foot
+as grounding's do (`lock_mode`); every other released foot is carried.
 
 The ground contact (settings.ground), locked or not: a foot whose sole (the foot joint less the
 character's sole_height) the animation puts below the ground (the shipped run's heel strikes
@@ -34,7 +37,9 @@ from __future__ import annotations
 import esper
 import numpy as np
 
+from components.action import Action
 from components.character import Character
+from components.contact import Contact
 from components.pose import GlobalPose, Pose
 from components.skeleton import Skeleton
 from components.splice import FootLock, Gait
@@ -175,6 +180,66 @@ def chase_step(offset: np.ndarray, step: np.ndarray) -> np.ndarray:
     return u * c[..., None]
 
 
+NO_FEET = np.zeros(2, dtype=bool)
+CAUGHT_UP = 1e-3        # m: a chasing foot this close to its animation has caught up
+
+
+def lock_mode(weight: float, plants: np.ndarray, user: np.ndarray, lock: FootLock,
+              settings: FootLockSettings, acting: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pure: (contacts, carried, chase), (2,) bool each, of one character's feet for
+    `foot_lock_update`, from the splice weight, the mocap's stance feet `plants` (Gait.plants),
+    the user's `user` (Contact.in_contact) and its lock.
+
+    - Lower body mostly the mocap's (weight > 0.5): the mocap's stance feet lock; released ones
+      are carried by their speed (settings.carry_from, carry_full).
+    - Fading (0 < weight <= 0.5, settings.fade_lock): the feet both sources have down lock (the
+      puppet's planted foot moves with the character's root as the walk starts, and the blend
+      drifts from the mocap's landing toward the puppet's as it ends: held, it does neither).
+    - Not walking (weight 0), grounded: a foot still locked from the fade stays locked while the
+      user has it down (the puppet's own, grounded upstream, is elsewhere: letting go would slide
+      the foot there); no new lock starts (GroundSystem grounds the puppet).
+    - While an action plays over the pose (`acting`), none of the two above: the legs are its
+      clip's (a kick's or a jump's feet are not the ones the user stands on).
+    - Below weight 0.5 the held feet are the user's as grounding's are (`chase` set): never
+      dragged after the animated foot (the blend's drifts toward the puppet's, the user's has not
+      moved), raised where the leg cannot reach. Not walking, a foot released from them that
+      still holds an offset chases the animation (never faster than it moves) until it has caught
+      up; every other released foot is carried in full (the lower body is the puppet's, its feet
+      the user's: a stance anchor means nothing), its lock's weight decaying as before. Fading,
+      every released foot is carried: a chase's leg, solved by IK, turns faster than either
+      source does, and the fade's joints are held to them (Bandai's fade in read 2.1x).
+    """
+    s = settings
+    plants, user = np.asarray(plants, dtype=bool), np.asarray(user, dtype=bool)
+    if not s.enabled:
+        return NO_FEET, ~NO_FEET, NO_FEET
+    if weight > 0.5:
+        return plants, NO_FEET, NO_FEET
+    if not s.fade_lock or acting:
+        return NO_FEET, ~NO_FEET, NO_FEET
+    held = plants & user if weight > 0.0 else (np.asarray(lock.locked, dtype=bool) & user if s.grounded else NO_FEET)
+    seen = np.isfinite(lock.previous).all(axis=-1)
+    offset = np.linalg.norm(((lock.anchor - lock.previous) * GROUND_PLANE)[..., [0, 2]], axis=-1)
+    behind = ~held & seen & (np.asarray(lock.weight) > 1e-4) & (np.where(seen, offset, 0.0) > CAUGHT_UP)
+    if weight > 0.0:
+        behind = NO_FEET
+    chase = behind | held
+    return held, ~held & ~behind, chase
+
+
+SINKING = 1e-4          # m a tick: a foot lower than last tick by more than this is coming down
+
+
+def touching(anim: np.ndarray, previous: np.ndarray, sole_height, touch_height: float) -> np.ndarray:
+    """(2,) bool: the animated feet (their foot joints `anim` (2, 3), last tick's `previous`)
+    coming down onto the ground: the sole (foot joint less `sole_height`) under `touch_height`
+    and lower than last tick (by SINKING: a foot standing still is not landing, however the
+    rounding goes)."""
+    sole = anim[:, 1] - np.asarray(sole_height, dtype=float)
+    with np.errstate(invalid="ignore"):
+        return (sole < touch_height) & (previous[:, 1] - anim[:, 1] > SINKING)
+
+
 def _stacked(arrays: list[np.ndarray]) -> np.ndarray:
     """np.array(arrays) with the characters' batch axis; for one character a view with that axis
     (no copy: kernels.foot_lock only reads its inputs)."""
@@ -240,7 +305,7 @@ class FootLockSystem(esper.Processor):
                 if lock is None:
                     continue
                 char = esper.component_for_entity(ent, Character)
-                contacts, mode = self._mode(ent)
+                contacts, mode = self._mode(ent, lock, g_pos[k, char.feet], char.sole_height)
                 locking.append((k, lock, char, contacts))
                 modes.append(mode)
             if locking:
@@ -248,16 +313,22 @@ class FootLockSystem(esper.Processor):
         for (_, _, _, gpose), (rot, pos) in zip(rows, out, strict=True):
             gpose.rotations, gpose.positions = rot, pos
 
-    def _mode(self, ent: int) -> tuple[np.ndarray, tuple]:
-        """(contacts, (carried, chase, straighten)) of one character this tick: with the lower body
-        mostly from mocap, the mocap's stance feet; else none, every released foot carried in
-        full (the lower body is the puppet's, grounded upstream by GroundSystem: its feet are the
-        user's, so a stance anchor means nothing)."""
+    def _mode(self, ent: int, lock: FootLock, anim: np.ndarray, sole_height) -> tuple[np.ndarray, tuple]:
+        """(contacts, (carried, chase, straighten)) of one character this tick (`lock_mode` of its
+        splice weight, the mocap's and the user's stance feet and its lock)."""
         s = self.settings
         gait = esper.try_component(ent, Gait)
-        mocap = s.enabled and gait is not None and gait.weight > 0.5
-        contacts = gait.plants if mocap else np.zeros(2, dtype=bool)
-        return contacts, (np.full(2, not mocap), np.zeros(2, dtype=bool), np.radians(s.straighten_deg))
+        contact = esper.try_component(ent, Contact)
+        user = np.asarray(contact.in_contact, dtype=bool) if contact is not None else NO_FEET
+        action = esper.try_component(ent, Action)
+        acting = action is not None and action.weight > 0.0
+        if gait is None:
+            contacts, carried, chase = lock_mode(0.0, NO_FEET, user, lock, s, acting)
+        else:
+            contacts, carried, chase = lock_mode(gait.weight, gait.plants, user, lock, s, acting)
+            if gait.weight > 0.5 and s.touch_height > 0.0:
+                contacts = contacts | touching(anim, lock.previous, sole_height, s.touch_height)
+        return contacts, (carried, chase, np.radians(s.straighten_deg))
 
     def lock_feet(self, locking: list, skel: Skeleton, g_rot: np.ndarray, g_pos: np.ndarray, out: list,
                   dt: float, carried: list | None = None, chase: list | None = None,

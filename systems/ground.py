@@ -35,7 +35,7 @@ from components.contact import Contact
 from components.puppet import Grounding, Puppet
 from components.skeleton import Skeleton
 from game.motion import kernels, quat
-from systems.footlock import FootLockSystem
+from systems.footlock import NO_FEET, FootLockSystem
 
 if TYPE_CHECKING:
     from game.config import FootLockSettings
@@ -93,7 +93,6 @@ class GroundSystem(FootLockSystem):
         return hit[1]
 
 
-NO_FEET = np.zeros(2, dtype=bool)
 BOTH_FEET = np.ones(2, dtype=bool)
 
 

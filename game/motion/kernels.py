@@ -1049,10 +1049,10 @@ def foot_lock(g_rot, g_pos, hips, knees, feet, knee_off, foot_off, below, side, 
                 target[f, 2] += pull * vz
                 n_anchor[c, f, 0] += pull * (anim[0] - n_anchor[c, f, 0])
                 n_anchor[c, f, 2] += pull * (anim[2] - n_anchor[c, f, 2])
-            h = anim[1] - sole[c, f]
+            h = target[f, 1] - sole[c, f]            # (a target the reach raised is floored as raised)
             if ground and h < 0.0:            # ik.soft_floor
                 target[f, 1] = sole[c, f] + (-allowance * -math.expm1(h / allowance) if allowance > 0.0 else 0.0)
-                on = on or target[f, 1] > anim[1]
+            on = on or target[f, 1] > anim[1]
             n_previous[c, f] = anim
             on = on or n_weight[c, f] > 1e-4
         if on:

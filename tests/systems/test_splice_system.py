@@ -223,7 +223,8 @@ def test_footlock_system_lifts_a_sole_below_the_ground_onto_the_floor_by_bending
     ent = esper.create_entity(sk, pose, GlobalPose(quat.identity((j,)), np.zeros((j, 3))), FootLock(),
                               Gait(weight=1.0), Character("t", spec.feet, spec.hips, spec.knees, spec.sole_height,
                                                           spec.lower_body))
-    esper.add_processor(FootLockSystem(FootLockSettings()))
+    # (no touch-down lock: the ground contact alone, for a foot no lock holds)
+    esper.add_processor(FootLockSystem(FootLockSettings(touch_height=0.0)))
     esper.process(DT)
     gp = esper.component_for_entity(ent, GlobalPose)
     rest = gp.positions[spec.feet].copy()

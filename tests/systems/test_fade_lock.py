@@ -1,0 +1,119 @@
+"""When the foot lock holds a foot: through the splice's fades, the feet both sources plant
+(systems.footlock.lock_mode, FootLockSettings.fade_lock); walking, with touch_height set (off by
+default), a foot from the moment it comes down onto the ground (systems.footlock.touching). Known answers,
+and on the shipped `straight` walk the held feet standing still and the walking foot sliding
+each takes off."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from components.splice import FootLock
+from game.config import FootLockSettings
+from game.motion import metrics
+from game.scenario import load_scenario, run_scenario
+from systems.footlock import CAUGHT_UP, SINKING, lock_mode, touching
+
+T, F = True, False
+
+
+def _lock(locked=(F, F), anchor=((0.0, 0.0, 0.0), (0.3, 0.0, 0.0)), previous=None, weight=(1.0, 1.0)) -> FootLock:
+    anchor = np.array(anchor, dtype=float)
+    previous = anchor.copy() if previous is None else np.array(previous, dtype=float)
+    return FootLock(np.array(locked), anchor, np.array(weight, dtype=float), np.zeros(2), previous, np.zeros(2, bool))
+
+
+def _mode(weight, plants, user, lock, **settings):
+    return [m.tolist() for m in lock_mode(weight, np.array(plants), np.array(user), lock, FootLockSettings(**settings))]
+
+
+def test_walking_locks_the_mocaps_stance_feet():
+    assert _mode(0.8, (T, F), (F, T), _lock()) == [[T, F], [F, F], [F, F]]
+
+
+def test_fading_locks_only_the_feet_both_sources_plant():
+    assert _mode(0.3, (T, T), (T, F), _lock()) == [[T, F], [F, T], [T, F]]
+    assert _mode(0.3, (T, T), (T, F), _lock(), fade_lock=False) == [[F, F], [T, T], [F, F]]
+
+
+def test_a_foot_held_as_the_fade_ends_stays_held_until_the_user_lifts_it():
+    held = _lock(locked=(T, T))
+    assert _mode(0.0, (F, F), (T, F), held) == [[T, F], [F, T], [T, F]]
+    assert _mode(0.0, (F, F), (T, F), held, grounded=False) == [[F, F], [T, T], [F, F]]
+    # puppetry starts no lock of its own: grounding holds the puppet's feet
+    assert _mode(0.0, (F, F), (T, T), _lock()) == [[F, F], [T, T], [F, F]]
+
+
+def test_a_released_foot_chases_until_it_has_caught_up():
+    behind = _lock(previous=((0.1, 0.0, 0.0), (0.3 + 0.5 * CAUGHT_UP, 0.0, 0.0)))
+    assert _mode(0.0, (F, F), (F, F), behind) == [[F, F], [F, T], [T, F]]
+    # fading, it is carried: the fade's joints are held to its sources' speeds, and a chase's IK is not
+    assert _mode(0.3, (F, F), (F, F), behind) == [[F, F], [T, T], [F, F]]
+    # the offset already blended out (weight 0): nothing to chase
+    assert _mode(0.0, (F, F), (F, F), _lock(previous=((0.1, 0, 0), (0.3, 0, 0)), weight=(0.0, 0.0)))[2] == [F, F]
+
+
+def test_no_locking_no_mode():
+    assert _mode(0.8, (T, T), (T, T), _lock(), enabled=False) == [[F, F], [T, T], [F, F]]
+
+
+def test_a_foot_touches_down_when_its_sole_comes_under_the_touch_height():
+    sole = np.array([0.04, 0.04])
+    anim = np.array([[0.1, 0.049, 0.0], [0.1, 0.049, 0.0]])        # both soles 9 mm up
+    prev = np.array([[0.0, 0.055, 0.0], [0.0, 0.049 + 0.5 * SINKING, 0.0]])
+    assert touching(anim, prev, sole, 0.01).tolist() == [T, F]     # the second is all but still
+    assert touching(anim, prev[::-1], sole, 0.01).tolist() == [F, T]
+    assert touching(anim + [0, 0.002, 0], prev + [0, 0.002, 0], sole, 0.01).tolist() == [F, F]   # 11 mm up
+    assert touching(anim, anim - [0, 0.004, 0], sole, 0.01).tolist() == [F, F]                  # rising
+    assert touching(anim, np.full((2, 3), np.nan), sole, 0.01).tolist() == [F, F]              # no last tick
+
+
+VARIANTS = {"shipped": {}, "no fade lock": {"fade_lock": False}, "touch lock": {"touch_height": 0.01}}
+
+
+@pytest.fixture(scope="module")
+def straight() -> dict:
+    sc = load_scenario("straight")
+    out = {}
+    for name, kw in VARIANTS.items():
+        cfg = dataclasses.replace(sc.config, footlock=dataclasses.replace(sc.config.footlock, **kw))
+        r = run_scenario(sc.replace(config=cfg))
+        out[name] = (r.trace, r.metrics)
+    return out
+
+
+def _fading_both_down(trace) -> np.ndarray:
+    """(F, 2) the fade ticks (splice weight in (0, 0.5]) whose foot both the user and the mocap have
+    down on that tick and the one before."""
+    both = np.asarray(trace.in_contact, bool) & np.asarray(trace.mocap_contacts, bool)
+    fading = (trace.weight > 0.0) & (trace.weight <= 0.5)
+    pick = both & fading[:, None]
+    pick[1:] &= both[:-1] & fading[:-1, None]
+    pick[0] = False
+    return pick
+
+
+def test_the_fades_hold_the_feet_both_sources_plant(straight):
+    speeds = {k: metrics.horizontal_speed(tr.feet, tr.dt)[_fading_both_down(tr)] for k, (tr, _) in straight.items()}
+    assert len(speeds["shipped"]) >= 10
+    assert speeds["shipped"].max() < 0.002, speeds["shipped"]
+    assert np.median(speeds["no fade lock"]) > 0.05      # unheld: the root's start and the blend's drift
+
+
+def test_each_lock_lowers_the_walking_foot_sliding_and_keeps_the_seams(straight):
+    sliding = {k: m["foot_sliding_mps"]["walking"] for k, (_, m) in straight.items()}
+    assert sliding["shipped"] < sliding["no fade lock"] - 0.001, sliding
+    assert sliding["touch lock"] < sliding["shipped"] - 0.01, sliding
+    assert sliding["touch lock"] < straight["shipped"][1]["clip_foot_sliding_mps"]["walking"] - 0.01
+    for _, m in straight.values():
+        assert m["seam_ratio"] <= 1.0, m
+        assert m["transition_ratio"] <= 1.0, m
+    for tr, _ in straight.values():             # the standing feet after the fades still stand still
+        pup = tr.state == "puppetry"
+        held = np.asarray(tr.in_contact, bool) & pup[:, None]
+        held[1:] &= held[:-1]
+        held[0] = False
+        assert np.percentile(metrics.horizontal_speed(tr.feet, tr.dt)[held], 95) < 0.03
