@@ -230,14 +230,18 @@ def lock_mode(weight: float, plants: np.ndarray, user: np.ndarray, lock: FootLoc
 SINKING = 1e-4          # m a tick: a foot lower than last tick by more than this is coming down
 
 
-def touching(anim: np.ndarray, previous: np.ndarray, sole_height, touch_height: float) -> np.ndarray:
-    """(2,) bool: the animated feet (their foot joints `anim` (2, 3), last tick's `previous`)
-    coming down onto the ground: the sole (foot joint less `sole_height`) under `touch_height`
-    and lower than last tick (by SINKING: a foot standing still is not landing, however the
-    rounding goes)."""
+def touching(anim: np.ndarray, previous: np.ndarray, sole_height, touch_height: float,
+             locked: np.ndarray | None = None) -> np.ndarray:
+    """(2,) bool: the animated feet (their foot joints `anim` (2, 3), last tick's `previous`) on
+    the ground: the sole (foot joint less `sole_height`) under `touch_height`, and coming down
+    (lower than last tick by SINKING: a foot standing still is not landing, however the rounding
+    goes) or already `locked` (2,) (a foot that touched down stays down while its sole is low,
+    until the mocap's plant takes over: released in between, it would lock again where the
+    animation had slid it)."""
     sole = anim[:, 1] - np.asarray(sole_height, dtype=float)
+    held = np.zeros(2, dtype=bool) if locked is None else np.asarray(locked, dtype=bool)
     with np.errstate(invalid="ignore"):
-        return (sole < touch_height) & (previous[:, 1] - anim[:, 1] > SINKING)
+        return (sole < touch_height) & ((previous[:, 1] - anim[:, 1] > SINKING) | held)
 
 
 def _stacked(arrays: list[np.ndarray]) -> np.ndarray:
@@ -327,7 +331,7 @@ class FootLockSystem(esper.Processor):
         else:
             contacts, carried, chase = lock_mode(gait.weight, gait.plants, user, lock, s, acting)
             if gait.weight > 0.5 and s.touch_height > 0.0:
-                contacts = contacts | touching(anim, lock.previous, sole_height, s.touch_height)
+                contacts = contacts | touching(anim, lock.previous, sole_height, s.touch_height, lock.locked)
         return contacts, (carried, chase, np.radians(s.straighten_deg))
 
     def lock_feet(self, locking: list, skel: Skeleton, g_rot: np.ndarray, g_pos: np.ndarray, out: list,
