@@ -202,6 +202,15 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     return scenario_from_dict(data, source=path, base_dir=path.parent, text=text)
 
 
+def scenario_for(name: str, level: str = "corridor", duration: float = 60.0) -> Scenario:
+    """A shipped scenario by name, a scenario file by path, or "replay:FILE": that recording
+    replayed in `level` for at most `duration` seconds (what the analysis tools take)."""
+    if name.startswith("replay:"):
+        return scenario_from_dict({"format": 1, "name": "replay", "level": level, "duration": duration,
+                                   "source": {"spec": name}})
+    return load_scenario(name)
+
+
 def scenario_from_dict(data: dict[str, Any], source: str | Path = "<dict>", base_dir: Path | None = None,
                        text: str | None = None) -> Scenario:
     """Validate a scenario given as the dict tomllib returns (`text`, the file, locates error lines)."""

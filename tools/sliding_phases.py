@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Where a scenario's walking foot sliding comes from (issue 21's unmet target).
 
-    .venv/bin/python tools/sliding_phases.py [SCENARIO ...]      (default: every shipped one)
+    .venv/bin/python tools/sliding_phases.py [SCENARIO | replay:FILE ...]      (default: every shipped one)
 
 Runs each scenario headless and splits metrics.json's `foot_sliding_mps["walking"]` (SPEC §4 (b),
 game.motion.metrics.foot_sliding) by where it is made:
@@ -28,7 +28,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from game.motion import metrics  # noqa: E402
-from game.scenario import load_scenario, run_scenario, shipped_scenarios  # noqa: E402
+from game.scenario import run_scenario, scenario_for, shipped_scenarios  # noqa: E402
 
 BEFORE = 4      # ticks before a plant counted as its approach
 
@@ -54,7 +54,11 @@ def ticks_to_plant(planted: np.ndarray) -> np.ndarray:
 
 def phases(name: str) -> dict[str, float]:
     """The split of one scenario's walking foot sliding (m/s; see the module docstring)."""
-    tr = run_scenario(load_scenario(name)).trace
+    return phases_of(run_scenario(scenario_for(name)).trace)
+
+
+def phases_of(tr) -> dict[str, float]:
+    """The split of a run's walking foot sliding (m/s), from its trace."""
     walking = tr.state == "walking"
     walking[0] = False
     n = 2 * walking.sum()
@@ -85,12 +89,14 @@ def phases(name: str) -> dict[str, float]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("scenarios", nargs="*", help="shipped scenario names or files (default: all shipped)")
+    ap.add_argument("scenarios", nargs="*",
+                    help="shipped scenario names, files, or replay:FILE (a recording in the corridor; "
+                         "default: all shipped)")
     names = ap.parse_args(argv).scenarios or shipped_scenarios()
     rows = {name: phases(name) for name in names}
     keys = list(next(iter(rows.values())))
     lines = ["| scenario | " + " | ".join(keys) + " |", "|---|" + "---:|" * len(keys)]
-    lines += [f"| {name} | " + " | ".join(f"{r[k]:.4g}" for k in keys) + " |" for name, r in rows.items()]
+    lines += [f"| {Path(name).name} | " + " | ".join(f"{r[k]:.4g}" for k in keys) + " |" for name, r in rows.items()]
     sys.stdout.write("\n".join(lines) + "\n")
     return 0
 

@@ -15,7 +15,7 @@ from game.config import FootLockSettings, SimConfig
 from game.motion.gesture import WalkSettings
 from components.skeleton import Skeleton
 from game.motion import kernels, kinematics, quat
-from game.scenario import run_scenario, scenario_from_dict
+from game.scenario import run_scenario, scenario_for
 from game.sensor.sources import open_source
 from game.simulation import Simulation
 from systems.footlock import chase_step, reach_limit
@@ -168,9 +168,7 @@ def test_real_kinect_standing_feet_stand_still(name):
     (median <= 0.5 cm/s, 95th percentile <= 3; 1.7-8.3 and 5-29 cm/s before grounding on the
     walking recordings), the upper body exact."""
     path = shared("kinect", "kinder-gator-dev", name)
-    sc = scenario_from_dict({"format": 1, "name": "replay", "level": "corridor", "duration": 60.0,
-                             "source": {"spec": f"replay:{path}"}})
-    m = run_scenario(sc).metrics
+    m = run_scenario(scenario_for(f"replay:{path}")).metrics
     assert m["puppetry_foot_slide_cmps"]["median"] <= 0.5
     assert m["puppetry_foot_slide_cmps"]["p95"] <= 3.0
     assert m["upper_body_max_error_deg"] <= 0.1
