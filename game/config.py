@@ -228,7 +228,7 @@ class FootLockSettings:
                      sole skims the floor at 1-2 m/s. At 0.01 it takes a quarter off the shipped
                      walks' foot sliding (`straight` 0.085 -> 0.062 m/s), but the ankle held
                      through the heel's roll turns the knee faster than the clip does: a real
-                     Kinect walk's transition 1.27x the clip's 99th percentile, Bandai's seams
+                     Kinect walk's transition 1.13x the clip's 99th percentile, Bandai's seams
                      1.09x (docs/splicing.md, "Foot locking"). A lock that pivots on the heel is
                      what it wants; until then it is off
     """

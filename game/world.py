@@ -19,8 +19,8 @@
 | locomotion | LocomotionSystem             | Pose, Puppet, Navigation, Gait         | Locomotion, Pose (root)   |
 | perform    | ActionPerformer              | Action, ActionClips, Pose, Locomotion, | Action, Pose, Locomotion, |
 |            |                              | Character                              | Gait.plants, contacts (cleared) |
-| footlock   | FootLockSystem               | Pose, Skeleton, Character, Gait        | GlobalPose (only writer), |
-|            |                              |                                        | FootLock                  |
+| footlock   | FootLockSystem               | Pose, Skeleton, Character, Gait,       | GlobalPose (only writer), |
+|            |                              | Contact, Action                        | FootLock                  |
 | output     | VmcOutSystem (with --vmc)    | GlobalPose, Locomotion, SensorInput    | - (a datagram: VMC out)   |
 
 Everything within one tick sees this tick's sensor frame: there is no one-frame lag between
