@@ -181,6 +181,7 @@ def chase_step(offset: np.ndarray, step: np.ndarray) -> np.ndarray:
 
 
 NO_FEET = np.zeros(2, dtype=bool)
+BOTH_FEET = np.ones(2, dtype=bool)
 CAUGHT_UP = 1e-3        # m: a chasing foot this close to its animation has caught up
 
 
@@ -212,19 +213,22 @@ def lock_mode(weight: float, plants: np.ndarray, user: np.ndarray, lock: FootLoc
     s = settings
     plants, user = np.asarray(plants, dtype=bool), np.asarray(user, dtype=bool)
     if not s.enabled:
-        return NO_FEET, ~NO_FEET, NO_FEET
+        return NO_FEET, BOTH_FEET, NO_FEET
     if weight > 0.5:
         return plants, NO_FEET, NO_FEET
     if not s.fade_lock or acting:
-        return NO_FEET, ~NO_FEET, NO_FEET
-    held = plants & user if weight > 0.0 else (np.asarray(lock.locked, dtype=bool) & user if s.grounded else NO_FEET)
+        return NO_FEET, BOTH_FEET, NO_FEET
+    if weight > 0.0:
+        held = plants & user
+        return held, ~held, held
+    locked = np.asarray(lock.locked, dtype=bool)
+    if not s.grounded or not (locked.any() or (np.asarray(lock.weight) > 1e-4).any()):
+        return NO_FEET, BOTH_FEET, NO_FEET          # (puppetry's every tick: nothing held or left to close)
+    held = locked & user
     seen = np.isfinite(lock.previous).all(axis=-1)
     offset = np.linalg.norm(((lock.anchor - lock.previous) * GROUND_PLANE)[..., [0, 2]], axis=-1)
     behind = ~held & seen & (np.asarray(lock.weight) > 1e-4) & (np.where(seen, offset, 0.0) > CAUGHT_UP)
-    if weight > 0.0:
-        behind = NO_FEET
-    chase = behind | held
-    return held, ~held & ~behind, chase
+    return held, ~held & ~behind, behind | held
 
 
 SINKING = 1e-4          # m a tick: a foot lower than last tick by more than this is coming down

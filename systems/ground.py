@@ -35,7 +35,7 @@ from components.contact import Contact
 from components.puppet import Grounding, Puppet
 from components.skeleton import Skeleton
 from game.motion import kernels, quat
-from systems.footlock import NO_FEET, FootLockSystem
+from systems.footlock import BOTH_FEET, NO_FEET, FootLockSystem
 
 if TYPE_CHECKING:
     from game.config import FootLockSettings
@@ -93,7 +93,6 @@ class GroundSystem(FootLockSystem):
         return hit[1]
 
 
-BOTH_FEET = np.ones(2, dtype=bool)
 
 
 def grounded_locals(rotations: np.ndarray, g_rot: np.ndarray, parents: np.ndarray, joints: np.ndarray) -> np.ndarray:
