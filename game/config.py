@@ -229,8 +229,7 @@ class FootLockSettings:
                      walks' foot sliding (`straight` 0.085 -> 0.062 m/s), but the ankle held
                      through the heel's roll turns the knee faster than the clip does: a real
                      Kinect walk's transition 1.13x the clip's 99th percentile, Bandai's seams
-                     1.09x (docs/splicing.md, "Foot locking"). A lock that pivots on the heel is
-                     what it wants; until then it is off
+                     1.09x (docs/splicing.md, "Foot locking"); so it is off
     """
 
     enabled: bool = True
