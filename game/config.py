@@ -222,7 +222,7 @@ class FootLockSettings:
                      sources plant slid 0.1-0.6 m/s with the root's start and the blend's drift
                      toward the puppet's (two fifths of the fades' foot sliding on the shipped walks)
     touch_height:    m, 0 for off (the default): with the lower body mostly the mocap's, a foot
-                     coming down whose sole is under this (SPEC's "on the floor" is 1 cm) locks
+                     coming down whose sole is under this (1 cm: the skin's planted-sole bound) locks
                      then, before the mocap's plant (`touching`): the clips' plants begin once the
                      ankle is slow (blend.PLANT_SPEED), and from the heel's touch until then the
                      sole skims the floor at 1-2 m/s. At 0.01 it takes a quarter off the shipped
