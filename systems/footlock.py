@@ -225,9 +225,8 @@ def lock_mode(weight: float, plants: np.ndarray, user: np.ndarray, lock: FootLoc
     if not s.grounded or not (locked.any() or (np.asarray(lock.weight) > 1e-4).any()):
         return NO_FEET, BOTH_FEET, NO_FEET          # (puppetry's every tick: nothing held or left to close)
     held = locked & user
-    seen = np.isfinite(lock.previous).all(axis=-1)
-    offset = np.linalg.norm(((lock.anchor - lock.previous) * GROUND_PLANE)[..., [0, 2]], axis=-1)
-    behind = ~held & seen & (np.asarray(lock.weight) > 1e-4) & (np.where(seen, offset, 0.0) > CAUGHT_UP)
+    offset = np.linalg.norm((lock.anchor - lock.previous)[..., [0, 2]], axis=-1)    # (NaN before a first tick)
+    behind = ~held & (np.asarray(lock.weight) > 1e-4) & (offset > CAUGHT_UP)
     return held, ~held & ~behind, behind | held
 
 
@@ -243,7 +242,7 @@ def touching(anim: np.ndarray, previous: np.ndarray, sole_height, touch_height: 
     until the mocap's plant takes over: released in between, it would lock again where the
     animation had slid it)."""
     sole = anim[:, 1] - np.asarray(sole_height, dtype=float)
-    held = np.zeros(2, dtype=bool) if locked is None else np.asarray(locked, dtype=bool)
+    held = NO_FEET if locked is None else np.asarray(locked, dtype=bool)
     with np.errstate(invalid="ignore"):
         return (sole < touch_height) & ((previous[:, 1] - anim[:, 1] > SINKING) | held)
 
@@ -326,10 +325,11 @@ class FootLockSystem(esper.Processor):
         splice weight, the mocap's and the user's stance feet and its lock)."""
         s = self.settings
         gait = esper.try_component(ent, Gait)
-        contact = esper.try_component(ent, Contact)
-        user = np.asarray(contact.in_contact, dtype=bool) if contact is not None else NO_FEET
-        action = esper.try_component(ent, Action)
-        acting = action is not None and action.weight > 0.0
+        user, acting = NO_FEET, False
+        if gait is None or gait.weight <= 0.5:      # (above it lock_mode reads neither: walking's ticks skip them)
+            contact, action = esper.try_component(ent, Contact), esper.try_component(ent, Action)
+            user = np.asarray(contact.in_contact, dtype=bool) if contact is not None else NO_FEET
+            acting = action is not None and action.weight > 0.0
         if gait is None:
             contacts, carried, chase = lock_mode(0.0, NO_FEET, user, lock, s, acting)
         else:

@@ -93,8 +93,6 @@ class GroundSystem(FootLockSystem):
         return hit[1]
 
 
-
-
 def grounded_locals(rotations: np.ndarray, g_rot: np.ndarray, parents: np.ndarray, joints: np.ndarray) -> np.ndarray:
     """(J, 4) the puppet's local rotations with those of `joints` (the legs the IK solved) taken
     from the solved world rotations `g_rot` (J, 4); every other joint's local kept bit for bit.

@@ -69,8 +69,19 @@ def figures(trace, m: dict) -> dict:
     return out
 
 
+def scenario_of(name: str):
+    """game.scenario.scenario_for's, written out: the commits this script also measures
+    (PYTHONPATH=TREE, the docs' "before") predate it."""
+    from game.scenario import load_scenario, scenario_from_dict
+
+    if name.startswith("replay:"):
+        return scenario_from_dict({"format": 1, "name": "replay", "level": "corridor", "duration": 60.0,
+                                   "source": {"spec": name}})
+    return load_scenario(name)
+
+
 def main(argv: list[str]) -> int:
-    from game.scenario import run_scenario, scenario_for, shipped_scenarios
+    from game.scenario import run_scenario, shipped_scenarios
 
     if not argv or argv[0].startswith("-"):
         print(__doc__, file=sys.stderr)  # noqa: T201
@@ -81,7 +92,7 @@ def main(argv: list[str]) -> int:
         names = shipped_scenarios() + [f"replay:{p}" for p in sorted(dev.glob("*/*in-place*.csv"))]
     results = {}
     for name in names:
-        sc = scenario_for(name)
+        sc = scenario_of(name)
         if "--ungrounded" in argv:
             cfg = sc.config
             sc = sc.replace(config=dataclasses.replace(cfg, footlock=dataclasses.replace(cfg.footlock, grounded=False)))
