@@ -26,8 +26,9 @@ def _lock(locked=(F, F), anchor=((0.0, 0.0, 0.0), (0.3, 0.0, 0.0)), previous=Non
     return FootLock(np.array(locked), anchor, np.array(weight, dtype=float), np.zeros(2), previous, np.zeros(2, bool))
 
 
-def _mode(weight, plants, user, lock, **settings):
-    return [m.tolist() for m in lock_mode(weight, np.array(plants), np.array(user), lock, FootLockSettings(**settings))]
+def _mode(weight, plants, user, lock, acting=False, **settings):
+    return [m.tolist() for m in lock_mode(weight, np.array(plants), np.array(user), lock, FootLockSettings(**settings),
+                                          acting)]
 
 
 def test_walking_locks_the_mocaps_stance_feet():
@@ -36,6 +37,10 @@ def test_walking_locks_the_mocaps_stance_feet():
 
 def test_fading_locks_only_the_feet_both_sources_plant():
     assert _mode(0.3, (T, T), (T, F), _lock()) == [[T, F], [F, T], [T, F]]
+    assert _mode(0.5, (T, T), (T, F), _lock()) == [[T, F], [F, T], [T, F]]      # 0.5 still fades
+    assert _mode(0.55, (T, T), (T, F), _lock()) == [[T, T], [F, F], [F, F]]     # above it the mocap's plants
+    # while an action plays over the pose, its clip has the legs: nothing held
+    assert _mode(0.3, (T, T), (T, T), _lock(), acting=True) == [[F, F], [T, T], [F, F]]
     assert _mode(0.3, (T, T), (T, F), _lock(), fade_lock=False) == [[F, F], [T, T], [F, F]]
 
 
@@ -54,6 +59,9 @@ def test_a_released_foot_chases_until_it_has_caught_up():
     assert _mode(0.3, (F, F), (F, F), behind) == [[F, F], [T, T], [F, F]]
     # the offset already blended out (weight 0): nothing to chase
     assert _mode(0.0, (F, F), (F, F), _lock(previous=((0.1, 0, 0), (0.3, 0, 0)), weight=(0.0, 0.0)))[2] == [F, F]
+    # ... beside a foot still held (so the mode looks at the lock's offsets at all)
+    spent = _lock(locked=(T, F), previous=((0.0, 0, 0), (0.4, 0, 0)), weight=(1.0, 0.0))
+    assert _mode(0.0, (F, F), (T, F), spent) == [[T, F], [F, T], [T, F]]
 
 
 def test_no_locking_no_mode():
@@ -69,6 +77,9 @@ def test_a_foot_touches_down_when_its_sole_comes_under_the_touch_height():
     assert touching(anim + [0, 0.002, 0], prev + [0, 0.002, 0], sole, 0.01).tolist() == [F, F]   # 11 mm up
     assert touching(anim, anim - [0, 0.004, 0], sole, 0.01).tolist() == [F, F]                  # rising
     assert touching(anim, np.full((2, 3), np.nan), sole, 0.01).tolist() == [F, F]              # no last tick
+    # a foot that touched down stays down while its sole is low, sinking or not
+    assert touching(anim, anim, sole, 0.01, locked=np.array([T, F])).tolist() == [T, F]
+    assert touching(anim, anim, sole, 0.01).tolist() == [F, F]
 
 
 VARIANTS = {"shipped": {}, "no fade lock": {"fade_lock": False}, "touch lock": {"touch_height": 0.01}}
