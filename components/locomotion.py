@@ -25,9 +25,10 @@ class Locomotion:
     speed_state, accel: the reported speed smoothed by a spring, and its rate (m/s, m/s^2)
     turn_rate:     the turn rate the heading mapping asks for this tick (rad/s; + turns left);
                    SpliceSystem blends curved clips for it on the next tick
-    brake:         the quick stop's brake on the root: Navigation.brake while navigating, held from
-                   the last navigating tick through the fade out (the root does not speed up again
-                   once the user was seen to stand), 1 again when walking fades in
+    brake:         the quick stop's brake on the root: Navigation.brake while walking is blended in
+                   (after a stop it falls on to 0 within LocomotionSettings.stop_s, so the root does
+                   not drift on through the fade out; held while an action plays), 1 again when
+                   walking fades in
     blocked:       an obstacle ahead stops walking along the heading (a probe step would make
                    less than a third of its way): SpliceSystem returns to puppetry until it clears
     """

@@ -16,7 +16,9 @@ class Navigation:
     landed:       foot the user landed this tick (0 left, 1 right, -1 none): the splice starts a
                   cycle led by that foot (step sync)
     since:        time the current navigation started (s), NaN when idle
-    brake:        the winning gesture's quick-stop ramp (GestureActivity.brake), 1 when idle
+    brake:        the root's brake: the winning gesture's quick-stop ramp (GestureActivity.brake);
+                  once navigation ends, falling on to 0 within LocomotionSettings.stop_s
+                  (lm.stopping_brake), or held while an action plays; 1 before any navigation
     """
 
     gesture: str = ""

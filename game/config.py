@@ -67,6 +67,10 @@ class LocomotionSettings:
     flip_accept_s:  ... unless it stays there this long: then it is the user's (s)
     speed_halflife: smoothing of the reported speed (s)
     radius:         the character's collision radius (m)
+    stop_s:         once walking has stopped (no action taking over), the root's brake falls on to
+                    zero at 1/stop_s per second: from full speed the character halts within this
+                    long (s). Held instead through the splice's fade out (0.3-0.8 s), it drifted on
+                    0.1-0.3 s after the user was seen to stand (docs/recogniser.md, "Stopping")
     """
 
     heading_mode: str = "absolute"
@@ -80,8 +84,11 @@ class LocomotionSettings:
     flip_accept_s: float = 1.0
     speed_halflife: float = 0.2
     radius: float = 0.25
+    stop_s: float = 0.1
 
     def __post_init__(self) -> None:
+        if not self.stop_s >= 0:
+            raise ValueError(f"stop_s must be zero or more, not {self.stop_s!r}")
         if self.heading_mode not in ("absolute", "rate"):
             raise ValueError(f"heading_mode must be 'absolute' or 'rate', not {self.heading_mode!r}")
 

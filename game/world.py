@@ -96,7 +96,7 @@ def default_systems(clock: Clock, config: SimConfig, level=None) -> list[esper.P
     return [TickSystem(clock), SensorSystem(clock, config.sensor), RetargetSystem(clock),
             ContactSystem(clock, config.contact), WalkInPlaceSystem(clock, config.walk, lift),
             RunInPlaceSystem(clock, config.run), *(load_gesture(g) for g in config.actions.gestures),
-            ActionDirector(clock), NavigationSystem(), GroundSystem(config.footlock),
+            ActionDirector(clock), NavigationSystem(config.locomotion.stop_s), GroundSystem(config.footlock),
             SpliceSystem(config.splice, clock), LocomotionSystem(config.locomotion, level),
             ActionPerformer(config.splice, level, config.locomotion.radius), FootLockSystem(config.footlock)]
 

@@ -81,9 +81,9 @@ class LocomotionSystem(esper.Processor):
             dx, _, dz = gait.root_delta.tolist()
             dx, dz = lm.clip_delta_to_world_floats(dx, dz, heading0)
             # the quick stop's brake slows the root with the user seen to stand still (the legs go on
-            # stepping, the stance foot locked): the character halts as the user does
-            if nav.active:
-                loc.brake = nav.brake if loc.state != "puppetry" else 1.0
+            # stepping, the stance foot locked), and after the stop halts it within stop_s
+            # (NavigationSystem): the character stops as the user does
+            loc.brake = nav.brake if loc.state != "puppetry" else 1.0
             b = w * loc.brake
             disp = [b * dx, 0.0, b * dz]
         else:

@@ -7,6 +7,9 @@ on for step sync. While an action plays (a jump, a kick: components.action.Actio
 ActionDirector this tick or before) no gesture wins, and afterwards neither does one that started
 with it (`Action.quiets`: a jump's take-off or a kick's swing can look like a step to the walking
 recogniser); one that started before it, the user walking on, wins again (docs/actions.md).
+When navigation ends with no action to take over (the user stopped, or a false start was
+undone), the root's brake falls on to zero within `stop_s` (lm.stopping_brake): the character
+halts with the user instead of drifting on through the splice's fade out; an action holds it.
 """
 
 from __future__ import annotations
@@ -16,6 +19,8 @@ import esper
 from components.action import Action
 from components.gesture import Gestures
 from components.navigation import Navigation
+from game.config import LocomotionSettings
+from game.motion import locomotion as lm
 
 
 def choose(active: dict) -> tuple[str, object] | None:
@@ -30,15 +35,21 @@ def choose(active: dict) -> tuple[str, object] | None:
 class NavigationSystem(esper.Processor):
     stage = "navigation"
 
-    def process(self, dt: float) -> None:  # noqa: ARG002 (esper's signature)
+    def __init__(self, stop_s: float | None = None) -> None:
+        self.stop_s = LocomotionSettings().stop_s if stop_s is None else stop_s
+
+    def process(self, dt: float) -> None:
         for ent, (gestures, nav) in esper.get_components(Gestures, Navigation):
             best = choose(gestures.active)
             action = esper.try_component(ent, Action)
-            if best is not None and action is not None and (action.playing or action.quiets(best[1].since)):
+            acting = best is not None and action is not None and (action.playing or action.quiets(best[1].since))
+            if acting:
                 best = None                   # the action plays first (module docstring)
             if best is None:
                 nav.gesture, nav.gait, nav.target_speed, nav.cadence = "", "", 0.0, 0.0
-                nav.since, nav.brake = float("nan"), 1.0
+                nav.since = float("nan")
+                if not (acting or (action is not None and action.playing)):
+                    nav.brake = lm.stopping_brake(nav.brake, dt, self.stop_s)
             else:
                 name, act = best
                 if not nav.gesture:

@@ -165,14 +165,14 @@ def test_cross_validated_kinder_gator_dev(cross_validated):
     """Kinder-Gator's 8 dev participants, each scored without having been fitted on. Measured:
     walking 29/32 detected (p577 2/4: soles up 0.5-1.2 cm; the issue asks >= 98% of everybody's),
     1/64 no-motion false start (target 0), 1/48 hard (target <= 3%), start latency 0.60 s median
-    (target 0.45 s), stop 0.48 s (target 0.35 s)."""
+    (target 0.45 s), stop 0.33 s (target 0.35 s; 0.48 s before the root's stop, LocomotionSettings.stop_s)."""
     s = an.summarize(_of(cross_validated, "kinder-gator-dev"))
     assert s.detected.n == 32
     assert s.detected.k >= 29
     assert s.still.k <= 1
     assert s.hard.rate <= an.TARGET_HARD_FALSE
     assert s.latency_median <= 0.65
-    assert s.stop_median <= 0.52
+    assert s.stop_median <= an.TARGET_STOP_S
     assert s.faster >= s.pairs * 0.7
 
 

@@ -133,6 +133,13 @@ def speed_damper(x: float, accel: float, target: float, dt: float, halflife: flo
     return float(e * (j0 + j1 * dt) + target), float(e * (accel - j1 * y * dt))
 
 
+def stopping_brake(brake: float, dt: float, stop_s: float) -> float:
+    """The root's brake on a tick after navigation ended with the user standing: it falls on from
+    where the quick stop left it to 0 at 1/stop_s per second, so from full speed the character
+    halts within stop_s (s), not at the end of the splice's fade out (transition_s or longer)."""
+    return max(brake - dt / stop_s, 0.0) if stop_s > 0 else 0.0
+
+
 def ground_displacement(heading: float, distance: float) -> np.ndarray:
     """(3,) displacement of `distance` metres along the heading, in the ground plane."""
     return np.array([math.sin(heading) * distance, 0.0, math.cos(heading) * distance])

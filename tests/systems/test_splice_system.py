@@ -316,6 +316,33 @@ def test_braking_is_followed_and_stopping_never_speeds_up(spec):
     assert np.all(np.diff(v[fading[0] - 1:]) <= 1e-3)
 
 
+def test_the_character_halts_within_stop_s_of_the_stop_while_the_legs_still_fade(spec):
+    """Once walking stops, the root's brake falls on to zero within LocomotionSettings.stop_s
+    (lm.stopping_brake). Held through the fade out instead (0.3-0.8 s), the character drifted on:
+    on the Kinder-Gator walks 0.1-0.3 s past the stop at over 0.05 m/s. Here the user is lost
+    mid-walk, so no quick-stop ramp has slowed the root before the stop."""
+    from game.faults import Fault, FaultySource
+    from game.sensor.sources import open_source
+    from game.simulation import Simulation
+
+    src = FaultySource(open_source("performer:3", timeline=[{"t": 0.0, "action": "stand"},
+                                                            {"t": 0.5, "action": "walk"}]),
+                       [Fault("dropout", at=7.0, duration=1.0)])
+    speeds, navigating, weights = [], [], []
+    with Simulation(src, character=spec) as sim:
+        for _ in range(int(8.0 / DT)):
+            sim.tick(DT)
+            speeds.append(sim.get(Locomotion).speed)
+            navigating.append(sim.get(Navigation).active)
+            weights.append(sim.get(Gait).weight)
+    v, nav, w = np.array(speeds), np.array(navigating), np.array(weights)
+    stop = int(np.flatnonzero(nav)[-1]) + 1
+    halted = stop + int(np.ceil(LocomotionSettings().stop_s / DT))
+    assert v[stop - 1] > 0.5                                # at walking speed when it stopped
+    assert w[halted] > 0.5                                  # the legs are still fading out ...
+    assert np.all(v[halted:] < 1e-6)                        # ... the root has stopped
+
+
 def test_a_dropout_stop_never_speeds_the_character_up(spec):
     """The user lost mid-step: phase sync gives way when the next landing is overdue and the fade
     keeps the last rate, never the (higher) rate for the target speed (0.9 -> 1.0 m/s before)."""
