@@ -194,10 +194,11 @@ def test_walking_and_running_in_place_navigate(dev_set):
 @pytest.mark.slow
 def test_start_and_stop_latencies_against_spec_references(dev_set):
     """SPEC §4's references (raw foot joints). Measured on the shipped verifier: start 0.70 s median
-    (the issue's target is 0.45 s: not met, see docs/recogniser.md), stop 0.50 s (target 0.35 s)."""
+    (the issue's target is 0.45 s: not met, see docs/recogniser.md), stop 0.36 s (target 0.35 s,
+    met cross-validated: 0.33 s; 0.50 s before the root's stop, LocomotionSettings.stop_s)."""
     s = an.summarize(dev_set)
     assert s.latency_median <= 0.75
-    assert s.stop_median <= 0.55
+    assert s.stop_median <= 0.40
     lat = [o.start_latency for o in dev_set if o.category == "walking" and o.navigated]
     assert min(v for v in lat if np.isfinite(v)) > -1.0     # never long before the reference
 
