@@ -42,13 +42,14 @@ class NavigationSystem(esper.Processor):
         for ent, (gestures, nav) in esper.get_components(Gestures, Navigation):
             best = choose(gestures.active)
             action = esper.try_component(ent, Action)
-            acting = best is not None and action is not None and (action.playing or action.quiets(best[1].since))
+            # an action plays, or the winner is a gesture it began: the action first (module docstring)
+            acting = action is not None and (action.playing or (best is not None and action.quiets(best[1].since)))
             if acting:
-                best = None                   # the action plays first (module docstring)
+                best = None
             if best is None:
                 nav.gesture, nav.gait, nav.target_speed, nav.cadence = "", "", 0.0, 0.0
                 nav.since = float("nan")
-                if not (acting or (action is not None and action.playing)):
+                if not acting:                # (an action holds the brake)
                     nav.brake = lm.stopping_brake(nav.brake, dt, self.stop_s)
             else:
                 name, act = best
