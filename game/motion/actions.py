@@ -39,6 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
+from game.motion import kernels
 from game.motion import verifier as vf
 
 FORMAT = "wipnav-action-models"
@@ -168,7 +169,10 @@ def frame_cues(frame: ActionFrame) -> np.ndarray:
     form of the same arithmetic on (2, 3) arrays cost about four times as long per frame."""
     (hl, hr), (kl, kr), (fl, fr) = frame.hips.tolist(), frame.knees.tolist(), frame.feet.tolist()
     lx, lz = hl[0] - hr[0], hl[2] - hr[2]
-    n = math.hypot(lx, lz)
+    # (a square root, not math.hypot: CPython's hypot and the C library's, which the compiled
+    # cues call, differ in the last bit in about 1 case in 160, and kernels.action_frames must
+    # give these values bit for bit)
+    n = math.sqrt(lx * lx + lz * lz)
     lx, lz = (lx / n, lz / n) if n > 1e-9 else (1.0, 0.0)
     fx, fz = -lz, lx                                          # forward: the left turned a quarter right
     dx, dz = fl[0] - fr[0], fl[2] - fr[2]
@@ -300,6 +304,42 @@ def cues_update(cues: ActionCues, frame: ActionFrame, settings: ActionSettings, 
     swings, episodes = _swings_update(cues, c, down, t, dt, rest_root, episodes, settings, dps)
     new = ActionCues(recent, standing, rest_root, t, lifts, landings, flight, swings, episodes, down, up_since)
     return new, tuple(dps)
+
+
+def cue_rows(n: int) -> np.ndarray:
+    """(n, kernels.ACTION_STATE) fresh ActionCues as the rows `cues_update_many` keeps (the kernel's
+    layout: kernels.action_frames)."""
+    return kernels.action_rows(n)
+
+
+def frame_row(frame: ActionFrame) -> list[float]:
+    """An ActionFrame as the kernel's row (kernels.ACTION_FRAME values)."""
+    return [float(frame.t), *np.asarray(frame.in_contact, dtype=float).tolist(), *frame.height.tolist(),
+            float(frame.airborne), *frame.feet.ravel().tolist(), *frame.knees.ravel().tolist(),
+            *frame.hips.ravel().tolist(), *frame.root.tolist(), *frame.top.tolist(), *frame.raw.tolist(),
+            float(frame.ratio), float(frame.facing)]
+
+
+def cues_update_many(rows: np.ndarray, frames: list[ActionFrame], settings: ActionSettings, gate: float
+                     ) -> tuple[np.ndarray, list[tuple]]:
+    """`cues_update` of several characters' fresh frames in one compiled call (kernels.action_frames;
+    the reference is cues_update, which tests/motion/test_actions.py checks it against on real
+    recordings): rows (C, ACTION_STATE) their cues (`cue_rows`), frames their ActionFrames. Returns
+    the new rows and each character's decision points, as cues_update gives them."""
+    new, jump, kick = kernels.action_frames(
+        np.ascontiguousarray(rows, dtype=float), np.array([frame_row(f) for f in frames], dtype=float),
+        float(gate), float(settings.standing_halflife), float(settings.min_swing), JUMP_BEFORE, KICK_BEFORE)
+    dps: list[tuple] = []
+    for c in range(len(frames)):
+        out = []
+        if jump[c, 0]:
+            out.append(("jump", -1, int(jump[c, 1]), float(jump[c, 2]), jump[c, 4:].copy(), float(jump[c, 3])))
+        for f in (0, 1):
+            if kick[c, f, 0]:
+                out.append(("kick", f, int(kick[c, f, 1]), float(kick[c, f, 2]), kick[c, f, 4:].copy(),
+                            float(kick[c, f, 3])))
+        dps.append(tuple(out))
+    return new, dps
 
 
 def _flight_update(cues: ActionCues, c: list, rise: list, lift: float, gate: float, t: float,

@@ -43,10 +43,10 @@ def _njit(fn):
     return numba.njit(cache=True, nogil=True, error_model="numpy")(fn)
 
 
-# kernels every walking tick calls (the splice, foot locking, contacts, the walk gesture): loading a
+# kernels every walking tick calls (the splice, foot locking, contacts, the walk and action gestures): loading a
 # scenario already compiles others (forward kinematics, the retargeting solver)
 TICK_KERNELS = ("sample_blend", "decay_and_apply", "foot_lock", "place_legs", "contact_update", "swing_update",
-                "local_rows", "mocap_feet_heights")
+                "local_rows", "mocap_feet_heights", "action_frames")
 
 
 def compiled_on_disk(dirs: list[Path] | None = None, names: tuple[str, ...] = TICK_KERNELS) -> bool:
@@ -1437,3 +1437,300 @@ def blend_candidates(turn, grid, centres, a, r, alpha, lo, hi, normals, offsets,
             T += w[c, m] * duration[m]
         steps[c], times[c] = L, T
     return p, w, steps, times
+
+
+# -- the action gestures' cues (game.motion.actions) ---------------------------------------------
+# One character's ActionCues as a flat float64 row (ACTION_STATE columns), so that every character's
+# cues of a tick are one call: actions.cues_update (the reference) keeps tuples and dicts per
+# character, which cost ~20 us a frame in Python. The layout (offsets below):
+#   0          n_recent: how many frame_cues rows `recent` holds (0..3)
+#   1..63      recent: three rows of 21 (oldest first)
+#   64..66     standing levels (raw hip centre, left foot, right foot); 67 rest_root; 68 t
+#   69         n_lifts; 70..70+2*ACTION_LIFTS: (t, hip rise) of the lifts of the last JUMP_BEFORE s
+#   then       n_landings; ACTION_LANDINGS landing times of the last KICK_BEFORE s
+#   then       the flight: active, episode, start, crouch, then its 9 peaks (JUMP peaks' order below)
+#   then       per foot, the swing: active, episode, start, steps, frames, carried, 14 peaks, last fwd
+#   then       episodes, was_down (2), up_since (2)
+# The rings are bounded: ACTION_LIFTS frames cover JUMP_BEFORE (0.6 s) up to 106 frames/s (a faster
+# sensor's crouch looks back over its last ACTION_LIFTS frames), ACTION_LANDINGS landings are more
+# than a landing every 3 frames (min_swing) of both feet for KICK_BEFORE at 30 frames/s.
+ACTION_ROW = 21
+ACTION_LIFTS = 64
+ACTION_LANDINGS = 64
+_A_REC = 1
+_A_STAND = 64
+_A_REST = 67
+_A_T = 68
+_A_NLIFT = 69
+_A_LIFT = 70
+_A_NLAND = _A_LIFT + 2 * ACTION_LIFTS
+_A_LAND = _A_NLAND + 1
+_A_FLIGHT = _A_LAND + ACTION_LANDINGS
+_A_SWING = _A_FLIGHT + 13
+_A_SW = 21                                      # columns of one foot's swing
+_A_EP = _A_SWING + 2 * _A_SW
+_A_WAS = _A_EP + 1
+_A_UP = _A_WAS + 2
+ACTION_STATE = _A_UP + 2
+ACTION_EPISODES, ACTION_NLIFTS = _A_EP, _A_NLIFT      # (columns the tests read)
+# an ActionFrame as a row: t, in_contact (2), height (2), airborne, feet (6), knees (6), hips (6),
+# root (3), top (3), raw (3), ratio, facing
+ACTION_FRAME = 35
+ACTION_JUMP_FEATURES = 11
+ACTION_KICK_FEATURES = 17
+
+
+@_njit
+def _pymax(a, b):
+    """Python's max(a, b): a unless b > a (NaN handling included)."""
+    return b if b > a else a
+
+
+@_njit
+def _pymin(a, b):
+    """Python's min(a, b): a unless b < a."""
+    return b if b < a else a
+
+
+@_njit
+def _npmaximum(a, b):
+    """np.maximum of two floats: NaN if either is."""
+    if math.isnan(a) or math.isnan(b):
+        return math.nan
+    return a if a >= b else b
+
+
+@_njit
+def _npminimum(a, b):
+    """np.minimum of two floats: NaN if either is."""
+    if math.isnan(a) or math.isnan(b):
+        return math.nan
+    return a if a <= b else b
+
+
+@_njit
+def _action_row(fr, out):
+    """actions.frame_cues of one ActionFrame row (ACTION_FRAME columns) into out (ACTION_ROW,)."""
+    hlx, hlz, hrx, hrz = fr[18], fr[20], fr[21], fr[23]
+    lx, lz = hlx - hrx, hlz - hrz
+    n = math.sqrt(lx * lx + lz * lz)               # (as frame_cues: not math.hypot)
+    if n > 1e-9:
+        lx, lz = lx / n, lz / n
+    else:
+        lx, lz = 1.0, 0.0
+    fx, fz = -lz, lx
+    flx, flz, frx, frz = fr[6], fr[8], fr[9], fr[11]
+    dx, dz = flx - frx, flz - frz
+    ahead = dx * fx + dz * fz
+    side = abs(dx * lx + dz * lz)
+    for i in range(4):
+        # (hl, kl), (hr, kr), (kl, fl), (kr, fr): bone i from joint a to joint b
+        a = (18, 21, 12, 15)[i]
+        b = (12, 15, 6, 9)[i]
+        vx, vy, vz = fr[b] - fr[a], fr[b + 1] - fr[a + 1], fr[b + 2] - fr[a + 2]
+        norm = _pymax(math.sqrt(vx * vx + vy * vy + vz * vz), 1e-9)
+        out[12 + i] = math.atan2(vx * fx + vz * fz, -vy)
+        if i < 2:
+            out[16 + i] = math.asin(_pymin(abs(vx * lx + vz * lz) / norm, 1.0))
+    rx, ry, rz = fr[24], fr[25], fr[26]
+    vx, vy, vz = fr[27] - rx, fr[28] - ry, fr[29] - rz
+    r = math.sqrt(vx * vx + vy * vy + vz * vz)
+    tilt = math.acos(_pymin(_pymax(vy / r, -1.0), 1.0)) if r > 1e-9 else 0.0
+    out[0], out[1], out[2] = fr[30], fr[31], fr[32]
+    out[3], out[4], out[5] = fr[5], tilt, ry
+    out[6], out[7] = fr[3], fr[4]
+    out[8], out[9], out[10], out[11] = ahead, -ahead, side, side
+    out[18], out[19] = flx * fx + flz * fz, frx * fx + frz * fz
+    out[20] = abs(fr[34])
+
+
+@_njit
+def _action_smooth(s, o, row, c_):
+    """The recent rows with this one (o), and their causal median into c_ (actions._median)."""
+    n = int(s[0])
+    if n < 3:
+        for k in range(ACTION_ROW):
+            o[_A_REC + n * ACTION_ROW + k] = row[k]
+        n += 1
+    else:
+        for k in range(2 * ACTION_ROW):
+            o[_A_REC + k] = s[_A_REC + ACTION_ROW + k]
+        for k in range(ACTION_ROW):
+            o[_A_REC + 2 * ACTION_ROW + k] = row[k]
+    o[0] = n
+    for k in range(ACTION_ROW):
+        if n < 3:
+            c_[k] = row[k]
+        else:
+            a, b, c = o[_A_REC + k], o[_A_REC + ACTION_ROW + k], o[_A_REC + 2 * ACTION_ROW + k]
+            c_[k] = _npmaximum(_npminimum(a, b), _npminimum(_npmaximum(a, b), c))
+
+
+@_njit
+def _action_keep(s, o, count, first, width, capacity, t, window, add, values):
+    """A time-ordered ring of `capacity` entries of `width` (time first) at column `first` with its
+    count at `count`: the entries of the last `window` s before t (actions._recent), then `add`
+    copies of `values` (the oldest dropped when full)."""
+    n = int(s[count])
+    k0 = 0
+    while k0 < n and t - s[first + width * k0] > window:
+        k0 += 1
+    m = 0
+    for i in range(k0, n):
+        for j in range(width):
+            o[first + width * m + j] = s[first + width * i + j]
+        m += 1
+    for _ in range(add):
+        if m == capacity:
+            for i in range(1, m):
+                for j in range(width):
+                    o[first + width * (i - 1) + j] = o[first + width * i + j]
+            m -= 1
+        for j in range(width):
+            o[first + width * m + j] = values[j]
+        m += 1
+    o[count] = m
+
+
+@_njit
+def _action_flight(s, o, c_, rise, lift, t, gate, episodes, dp):
+    """actions._flight_update: the flight one frame on in o, its DP into dp; the episodes so far.
+    Peaks: lift, hip_rise, feet_rise, asym, air, tilt, foot_h, spread, facing."""
+    F = _A_FLIGHT
+    if lift < gate:
+        for k in range(13):
+            o[F + k] = 0.0
+        return episodes
+    if s[F] == 0.0:
+        # the crouch: the hips' lowest rise over the last frame's lifts (before this one pruned them)
+        low = 0.0
+        for i in range(int(s[_A_NLIFT])):
+            r = s[_A_LIFT + 2 * i + 1]
+            low = r if i == 0 else _pymin(low, r)
+        o[F], o[F + 1], o[F + 2], o[F + 3] = 1.0, episodes, t, _pymax(0.0, -low)
+        for k in range(9):
+            o[F + 4 + k] = -math.inf
+        episodes += 1.0
+    now = (lift, rise[0], _pymin(rise[1], rise[2]), abs(rise[1] - rise[2]), c_[3], c_[4], _pymax(c_[6], c_[7]),
+           c_[10], c_[20])
+    for k in range(9):
+        o[F + 4 + k] = _pymax(o[F + 4 + k], now[k])
+    start = o[F + 2]
+    if t > start:
+        dp[0], dp[1], dp[2], dp[3] = 1.0, o[F + 1], o[F + 4], start
+        # JUMP_FEATURES: lift, hip_rise, feet_rise, asym, dur, crouch, air, tilt, foot_h, spread, facing
+        for k in range(4):
+            dp[4 + k] = o[F + 4 + k]
+        dp[8], dp[9] = t - start, o[F + 3]
+        for k in range(5):
+            dp[10 + k] = o[F + 8 + k]
+    return episodes
+
+
+@_njit
+def _action_swing(s, o, c_, f, down, other_down, t, dt, rest_root, steps_before, min_swing, episodes, dp):
+    """actions._swings_update of foot f: its swing one frame on in o, its DP into dp; the episodes
+    so far. Peaks: ahead, height, thigh, shank, side, lat, air, tilt, drop, other_h, speed,
+    facing, then shank_at and bend."""
+    S = _A_SWING + f * _A_SW
+    if down:
+        for k in range(_A_SW):
+            o[S + k] = 0.0
+        return episodes
+    fwd = c_[18 + f]
+    if s[S] == 0.0:
+        o[S], o[S + 1], o[S + 2], o[S + 3], o[S + 4], o[S + 5] = 1.0, episodes, t, steps_before, 0.0, 0.0
+        for k in range(14):
+            o[S + 6 + k] = -math.inf
+        o[S + 20] = fwd
+        episodes += 1.0
+    o[S + 4] += 1.0
+    o[S + 5] += 1.0 if other_down else 0.0
+    speed = (fwd - o[S + 20]) / dt if dt > 0 else 0.0
+    ahead, thigh, shank = c_[8 + f], c_[12 + f], c_[14 + f]
+    now = (ahead, c_[6 + f], thigh, shank, c_[16 + f], c_[10 + f], c_[3], c_[4], _pymax(0.0, rest_root - c_[5]),
+           c_[7 - f], speed, c_[20])
+    farther = ahead > o[S + 6]
+    for k in range(12):
+        o[S + 6 + k] = _pymax(o[S + 6 + k], now[k])
+    if farther:
+        o[S + 18], o[S + 19] = shank, thigh - shank
+    o[S + 20] = fwd
+    start = o[S + 2]
+    if t - start >= min_swing - 1e-9 and other_down:
+        dp[0], dp[1], dp[2], dp[3] = 1.0, o[S + 1], o[S + 6], start
+        # KICK_FEATURES: ahead, height, thigh, shank, shank_at, side, lat, dur, support, air, steps,
+        # tilt, drop, other_h, speed, bend, facing
+        for k in range(4):
+            dp[4 + k] = o[S + 6 + k]
+        dp[8], dp[9], dp[10], dp[11], dp[12] = o[S + 18], o[S + 10], o[S + 11], t - start, o[S + 5] / o[S + 4]
+        dp[13], dp[14], dp[15], dp[16], dp[17] = o[S + 12], o[S + 3], o[S + 13], o[S + 14], o[S + 15]
+        dp[18], dp[19], dp[20] = o[S + 16], o[S + 19], o[S + 17]
+    return episodes
+
+
+@_njit
+def _finite3(x0, x1, x2):
+    return math.isfinite(x0) and math.isfinite(x1) and math.isfinite(x2)
+
+
+@_njit
+def action_frames(state, frames, gate, halflife, min_swing, jump_before, kick_before):
+    """actions.cues_update (the reference) of C characters' fresh frames in one call: state
+    (C, ACTION_STATE) their cues (the layout above), frames (C, ACTION_FRAME) their ActionFrames.
+    Returns the new states, the jump DPs (C, 4 + 11): [has, episode, size, start, features...] and
+    the kick DPs (C, 2, 4 + 17) per foot, in the reference's order (the jump, then left, right)."""
+    C = state.shape[0]
+    new = state.copy()
+    jump = np.zeros((C, 4 + ACTION_JUMP_FEATURES))
+    kick = np.zeros((C, 2, 4 + ACTION_KICK_FEATURES))
+    row, c_, rise, one = np.empty(ACTION_ROW), np.empty(ACTION_ROW), np.empty(3), np.empty(2)
+    for ch in range(C):
+        s, o, fr = state[ch], new[ch], frames[ch]
+        t = fr[0]
+        dt = t - s[_A_T] if (math.isfinite(s[_A_T]) and t > s[_A_T]) else 0.0
+        _action_row(fr, row)
+        _action_smooth(s, o, row, c_)
+        seen = _finite3(c_[0], c_[1], c_[2])
+        st0, st1, st2 = s[_A_STAND], s[_A_STAND + 1], s[_A_STAND + 2]
+        if not _finite3(st0, st1, st2) and seen:
+            st0, st1, st2 = c_[0], c_[1], c_[2]
+        known = seen and _finite3(st0, st1, st2)
+        rise[0], rise[1], rise[2] = (c_[0] - st0) * fr[33], (c_[1] - st1) * fr[33], (c_[2] - st2) * fr[33]
+        lift = _pymin(_pymin(rise[0], rise[1]), rise[2]) if known else -math.inf
+        rest_root = s[_A_REST] if math.isfinite(s[_A_REST]) else c_[5]
+        down_l, down_r = fr[1] != 0.0, fr[2] != 0.0
+        if down_l and down_r and lift < gate and dt > 0 and known:
+            a = 1.0 - 2.0 ** (-dt / halflife)
+            st0, st1, st2 = st0 + a * (c_[0] - st0), st1 + a * (c_[1] - st1), st2 + a * (c_[2] - st2)
+            rest_root += a * (c_[5] - rest_root)
+        one[0], one[1] = t, rise[0]
+        _action_keep(s, o, _A_NLIFT, _A_LIFT, 2, ACTION_LIFTS, t, jump_before, 1 if known else 0, one)
+        # landings of swings that lasted min_swing (those before this frame: a new swing's steps)
+        was_l, was_r, up_l, up_r = s[_A_WAS] != 0.0, s[_A_WAS + 1] != 0.0, s[_A_UP], s[_A_UP + 1]
+        stepped = int(down_l and not was_l and t - up_l >= min_swing - 1e-9) + \
+            int(down_r and not was_r and t - up_r >= min_swing - 1e-9)
+        steps_before = 0.0
+        for i in range(int(s[_A_NLAND])):
+            steps_before += 1.0 if t - s[_A_LAND + i] <= kick_before else 0.0
+        _action_keep(s, o, _A_NLAND, _A_LAND, 1, ACTION_LANDINGS, t, kick_before, stepped, one)
+        o[_A_UP] = t if (not down_l and was_l) else (math.nan if down_l else up_l)
+        o[_A_UP + 1] = t if (not down_r and was_r) else (math.nan if down_r else up_r)
+        o[_A_WAS], o[_A_WAS + 1] = 1.0 if down_l else 0.0, 1.0 if down_r else 0.0
+        o[_A_STAND], o[_A_STAND + 1], o[_A_STAND + 2], o[_A_REST], o[_A_T] = st0, st1, st2, rest_root, t
+        episodes = _action_flight(s, o, c_, rise, lift, t, gate, s[_A_EP], jump[ch])
+        episodes = _action_swing(s, o, c_, 0, down_l, down_r, t, dt, rest_root, steps_before, min_swing, episodes,
+                                 kick[ch, 0])
+        episodes = _action_swing(s, o, c_, 1, down_r, down_l, t, dt, rest_root, steps_before, min_swing, episodes,
+                                 kick[ch, 1])
+        o[_A_EP] = episodes
+    return new, jump, kick
+
+
+def action_rows(n: int) -> np.ndarray:
+    """(n, ACTION_STATE) fresh cues (as actions.ActionCues()): nothing seen yet, both feet down."""
+    rows = np.zeros((n, ACTION_STATE))
+    rows[:, _A_STAND:_A_T + 1] = np.nan          # standing levels, rest_root, t
+    rows[:, _A_WAS:_A_WAS + 2] = 1.0
+    rows[:, _A_UP:_A_UP + 2] = np.nan
+    return rows

@@ -190,3 +190,130 @@ def test_the_shipped_models_load_with_thresholds_at_least_the_models_own_boundar
         assert 0.5 <= m.threshold <= 1.0
         assert m.fitted["command"].startswith("wipnav fit-recogniser")
     assert ac.models_of(ac.ActionSettings(model=ac.NO_MODEL)) is None
+
+
+# -- the compiled cues (kernels.action_frames) against the reference --------------------------------
+
+def same_dps(a: tuple, b: tuple) -> bool:
+    """Two frames' decision points equal, bit for bit (NaN equal to NaN)."""
+    if len(a) != len(b):
+        return False
+    return all(x[:4] == y[:4] and x[5] == y[5] and np.array_equal(x[4], y[4], equal_nan=True)
+               for x, y in zip(a, b, strict=True))
+
+
+def kick_and_jump(fps=30.0):
+    """Constructed frames: standing, a left kick thrown ahead and up, standing, a crouch and a jump."""
+    out = [frame(k / fps) for k in range(int(fps))]
+    n = len(out)
+    for k in range(int(0.4 * fps)):                         # the left foot swung ahead and up
+        s = math.sin(math.pi * k / (0.4 * fps))
+        feet = [[0.09, 0.06 + 0.3 * s, 0.5 * s], [-0.09, 0.06, 0.0]]
+        out.append(frame((n + k) / fps, (0.0, 0.3 * s, 0.0), feet=feet, down=(False, True), height=(0.3 * s, 0.0)))
+    n = len(out)
+    out += [frame((n + k) / fps) for k in range(int(fps))]
+    n = len(out)
+    for k in range(int(0.3 * fps)):                          # the crouch
+        out.append(frame((n + k) / fps, (-0.1 * math.sin(math.pi * k / (0.3 * fps)), 0.0, 0.0)))
+    n = len(out)
+    for k in range(int(0.3 * fps)):                          # the flight
+        r = 0.15 * math.sin(math.pi * k / (0.3 * fps))
+        out.append(frame((n + k) / fps, (r, r, r), down=(r < 0.02, r < 0.02)))
+    n = len(out)
+    return out + [frame((n + k) / fps) for k in range(int(fps))]
+
+
+def test_the_compiled_cues_equal_the_reference_frame_by_frame_on_a_kick_and_a_jump():
+    frames = kick_and_jump()
+    cues, rows, kinds = ac.ActionCues(), ac.cue_rows(1), set()
+    for f in frames:
+        cues, ref = ac.cues_update(cues, f, SETTINGS, GATE)
+        rows, (got,) = ac.cues_update_many(rows, [f], SETTINGS, GATE)
+        assert same_dps(ref, got), f"t={f.t}: {ref} != {got}"
+        kinds |= {d[0] for d in ref}
+    assert kinds == {"jump", "kick"}                  # (both paths exercised, not only standing)
+    assert int(rows[0, ac.kernels.ACTION_EPISODES]) == cues.episodes
+
+
+def test_several_characters_in_one_call_each_get_what_they_get_alone():
+    a, b = kick_and_jump(), kick_and_jump()[5:]       # two users out of step
+    b = [ac.ActionFrame(**{**vars(f), "ratio": 1.3}) for f in b]          # and one of them smaller
+    alone = []
+    for seq in (a, b):
+        rows, out = ac.cue_rows(1), []
+        for f in seq:
+            rows, (d,) = ac.cues_update_many(rows, [f], SETTINGS, GATE)
+            out.append(d)
+        alone.append(out)
+    rows, together = ac.cue_rows(2), ([], [])
+    for k in range(len(b)):
+        rows, (da, db) = ac.cues_update_many(rows, [a[k], b[k]], SETTINGS, GATE)
+        together[0].append(da)
+        together[1].append(db)
+    assert all(same_dps(x, y) for x, y in zip(alone[0], together[0], strict=False))
+    assert all(same_dps(x, y) for x, y in zip(alone[1], together[1], strict=True))
+    assert any(alone[1])
+    assert not all(same_dps(x, y) for x, y in zip(alone[0], alone[1], strict=False))   # (the batch kept them apart)
+
+
+def test_a_sensor_faster_than_the_lift_ring_still_jumps_with_the_crouch_of_its_last_frames():
+    # 200 frames/s: JUMP_BEFORE holds 120 lifts, the ring ACTION_LIFTS (64). The flight and its
+    # features are the reference's; the crouch looks back over the last 64 frames (0.32 s), which
+    # hold this crouch's deepest frame, so it is the reference's too
+    frames = kick_and_jump(fps=200.0)
+    cues, rows = ac.ActionCues(), ac.cue_rows(1)
+    jumps = 0
+    for f in frames:
+        cues, ref = ac.cues_update(cues, f, SETTINGS, GATE)
+        rows, (got,) = ac.cues_update_many(rows, [f], SETTINGS, GATE)
+        assert same_dps(ref, got), f"t={f.t}"
+        jumps += sum(d[0] == "jump" for d in got)
+    assert jumps
+    assert int(rows[0, ac.kernels.ACTION_NLIFTS]) == ac.kernels.ACTION_LIFTS
+
+
+@pytest.mark.realdata
+def test_the_compiled_cues_equal_the_reference_on_real_recordings(monkeypatch):
+    """The ActionFrames the pipeline builds from four Kinder-Gator recordings (two jumps, a kick and
+    jumping jacks, three participants), through both: bit for bit, alone and together."""
+    from tests.conftest import kinder_gator
+
+    import systems.actions as sa
+    from game.motion.contact import ContactSettings
+    from game.scenario import run_scenario, scenario_for
+
+    files = kinder_gator("p565_21", "p565_49", "p169_23", "p290_56")
+    seen: list = []
+    build = sa.action_frame
+
+    def recorded(view):
+        f = build(view)
+        if f is not None:
+            seen[-1].append(f)
+        return f
+
+    monkeypatch.setattr(sa, "action_frame", recorded)
+    for path in files:
+        seen.append([])
+        run_scenario(scenario_for(f"replay:{path}"))
+    gate = ContactSettings().flight_height
+    kinds, refs = set(), []
+    for frames in seen:
+        cues, out = ac.ActionCues(), []
+        for f in frames:
+            cues, d = ac.cues_update(cues, f, SETTINGS, gate)
+            out.append(d)
+            kinds |= {x[0] for x in d}
+        refs.append(out)
+    assert kinds == {"jump", "kick"}
+    n = min(len(s) for s in seen)
+    rows = ac.cue_rows(len(seen))
+    for k in range(n):
+        rows, dps = ac.cues_update_many(rows, [s[k] for s in seen], SETTINGS, gate)
+        for c, d in enumerate(dps):
+            assert same_dps(refs[c][k], d), f"{files[c].name} frame {k}"
+    for c, frames in enumerate(seen):               # and each alone to its end
+        row = ac.cue_rows(1)
+        for k, f in enumerate(frames):
+            row, (d,) = ac.cues_update_many(row, [f], SETTINGS, gate)
+            assert same_dps(refs[c][k], d), f"{files[c].name} frame {k}"
