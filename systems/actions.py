@@ -47,6 +47,7 @@ from components.skeleton import Skeleton
 from components.splice import Gait
 from game.motion import actions as ac
 from game.motion import contact as ct
+from game.motion import kernels
 from game.motion import kinematics, quat
 from game.motion import splice as sp
 from systems.gesture import GestureSystem, GestureView
@@ -83,17 +84,49 @@ def action_frame(view: GestureView) -> ac.ActionFrame | None:
 
 def shared_cues(view: GestureView, settings: ac.ActionSettings, gate: float) -> tuple:
     """This fresh frame's action decision points (game.motion.actions.cues_update), measured once
-    per frame for every action gesture of the character (kept in GestureState under CUES_KEY)."""
+    per frame for every action gesture of the character (kept in GestureState under CUES_KEY;
+    `measure_cues` has usually measured them already, for every character at once)."""
     states = esper.component_for_entity(view.entity, GestureState).states
-    t, cues, dps = states.get(CUES_KEY, (math.nan, ac.ActionCues(), ()))
+    t, cues, dps = states.get(CUES_KEY, (math.nan, None, ()))
     if t == view.puppet.t:
         return dps
     frame = action_frame(view)
     if frame is None:
         return ()
-    cues, dps = ac.cues_update(cues, frame, settings, gate)
-    states[CUES_KEY] = (view.puppet.t, cues, dps)
+    if kernels.AVAILABLE:
+        rows, (dps,) = ac.cues_update_many(ac.cue_rows(1) if cues is None else cues[None], [frame], settings, gate)
+        states[CUES_KEY] = (view.puppet.t, rows[0], dps)
+    else:
+        cues, dps = ac.cues_update(ac.ActionCues() if cues is None else cues, frame, settings, gate)
+        states[CUES_KEY] = (view.puppet.t, cues, dps)
     return dps
+
+
+def measure_cues(views: list[GestureView], settings: ac.ActionSettings, gate: float) -> None:
+    """`shared_cues` of every character with a fresh frame not yet measured, in one compiled call
+    (ac.cues_update_many; per character, Python on tuples cost ~20 us a frame). Without numba it
+    leaves them to shared_cues (the Python reference, one character at a time)."""
+    if not kernels.AVAILABLE:
+        return
+    todo, frames, rows = [], [], []
+    for view in views:
+        if not view.fresh:
+            continue
+        states = esper.component_for_entity(view.entity, GestureState).states
+        t, cues, _ = states.get(CUES_KEY, (math.nan, None, ()))
+        if t == view.puppet.t:
+            continue
+        frame = action_frame(view)
+        if frame is None:
+            continue
+        todo.append((view, states))
+        frames.append(frame)
+        rows.append(ac.cue_rows(1)[0] if cues is None else cues)
+    if not todo:
+        return
+    new, dps = ac.cues_update_many(np.array(rows), frames, settings, gate)
+    for c, (view, states) in enumerate(todo):
+        states[CUES_KEY] = (view.puppet.t, new[c], dps[c])
 
 
 class ActionGesture(GestureSystem):
@@ -125,6 +158,9 @@ class ActionGesture(GestureSystem):
         if getattr(self, "_models_for", None) != key:
             self._models_for, self._loaded = key, ac.models_of(self.settings)
         return self._loaded
+
+    def prepare(self, views: list[GestureView]) -> None:
+        measure_cues(views, self.settings, self.gate)
 
     def update(self, view: GestureView) -> None:
         if not view.fresh:

@@ -114,9 +114,18 @@ class GestureSystem(esper.Processor):
     # -- the loop ------------------------------------------------------------------------------
     def process(self, dt: float) -> None:
         t = self.clock.t
-        for ent, (puppet, contact, sensor, gestures) in esper.get_components(Puppet, Contact, SensorInput,
-                                                                             Gestures):
-            self.update(GestureView(ent, t, dt, puppet, contact, sensor, gestures, puppet.updated))
+        views = [GestureView(ent, t, dt, puppet, contact, sensor, gestures, puppet.updated)
+                 for ent, (puppet, contact, sensor, gestures) in esper.get_components(Puppet, Contact, SensorInput,
+                                                                                     Gestures)]
+        self.prepare(views)
+        for view in views:
+            self.update(view)
+
+    def prepare(self, views: list[GestureView]) -> None:
+        """Called each tick with every character's view before `update` is called on each: a
+        gesture whose per-frame measures can be taken for all characters at once (one vectorised or
+        compiled call, as the action gestures' cues are: systems.actions) takes them here and keeps
+        them in each character's GestureState for `update`. Nothing by default."""
 
     def update(self, view: GestureView) -> None:
         raise NotImplementedError
