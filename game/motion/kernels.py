@@ -1481,26 +1481,6 @@ ACTION_KICK_FEATURES = 17
 
 
 @_njit
-def _pymax(a, b):
-    """Python's max(a, b): a unless b > a (NaN handling included)."""
-    return b if b > a else a
-
-
-@_njit
-def _pymin(a, b):
-    """Python's min(a, b): a unless b < a."""
-    return b if b < a else a
-
-
-@_njit
-def _npmaximum(a, b):
-    """np.maximum of two floats: NaN if either is."""
-    if math.isnan(a) or math.isnan(b):
-        return math.nan
-    return a if a >= b else b
-
-
-@_njit
 def _npminimum(a, b):
     """np.minimum of two floats: NaN if either is."""
     if math.isnan(a) or math.isnan(b):
@@ -1528,14 +1508,14 @@ def _action_row(fr, out):
         a = (18, 21, 12, 15)[i]
         b = (12, 15, 6, 9)[i]
         vx, vy, vz = fr[b] - fr[a], fr[b + 1] - fr[a + 1], fr[b + 2] - fr[a + 2]
-        norm = _pymax(math.sqrt(vx * vx + vy * vy + vz * vz), 1e-9)
+        norm = _pmax(math.sqrt(vx * vx + vy * vy + vz * vz), 1e-9)
         out[12 + i] = math.atan2(vx * fx + vz * fz, -vy)
         if i < 2:
-            out[16 + i] = math.asin(_pymin(abs(vx * lx + vz * lz) / norm, 1.0))
+            out[16 + i] = math.asin(_pmin(abs(vx * lx + vz * lz) / norm, 1.0))
     rx, ry, rz = fr[24], fr[25], fr[26]
     vx, vy, vz = fr[27] - rx, fr[28] - ry, fr[29] - rz
     r = math.sqrt(vx * vx + vy * vy + vz * vz)
-    tilt = math.acos(_pymin(_pymax(vy / r, -1.0), 1.0)) if r > 1e-9 else 0.0
+    tilt = math.acos(_pmin(_pmax(vy / r, -1.0), 1.0)) if r > 1e-9 else 0.0
     out[0], out[1], out[2] = fr[30], fr[31], fr[32]
     out[3], out[4], out[5] = fr[5], tilt, ry
     out[6], out[7] = fr[3], fr[4]
@@ -1563,7 +1543,7 @@ def _action_smooth(s, o, row, c_):
             c_[k] = row[k]
         else:
             a, b, c = o[_A_REC + k], o[_A_REC + ACTION_ROW + k], o[_A_REC + 2 * ACTION_ROW + k]
-            c_[k] = _npmaximum(_npminimum(a, b), _npminimum(_npmaximum(a, b), c))
+            c_[k] = _nmax(_npminimum(a, b), _npminimum(_nmax(a, b), c))
 
 
 @_njit
@@ -1606,15 +1586,15 @@ def _action_flight(s, o, c_, rise, lift, t, gate, episodes, dp):
         low = 0.0
         for i in range(int(s[_A_NLIFT])):
             r = s[_A_LIFT + 2 * i + 1]
-            low = r if i == 0 else _pymin(low, r)
-        o[F], o[F + 1], o[F + 2], o[F + 3] = 1.0, episodes, t, _pymax(0.0, -low)
+            low = r if i == 0 else _pmin(low, r)
+        o[F], o[F + 1], o[F + 2], o[F + 3] = 1.0, episodes, t, _pmax(0.0, -low)
         for k in range(9):
             o[F + 4 + k] = -math.inf
         episodes += 1.0
-    now = (lift, rise[0], _pymin(rise[1], rise[2]), abs(rise[1] - rise[2]), c_[3], c_[4], _pymax(c_[6], c_[7]),
+    now = (lift, rise[0], _pmin(rise[1], rise[2]), abs(rise[1] - rise[2]), c_[3], c_[4], _pmax(c_[6], c_[7]),
            c_[10], c_[20])
     for k in range(9):
-        o[F + 4 + k] = _pymax(o[F + 4 + k], now[k])
+        o[F + 4 + k] = _pmax(o[F + 4 + k], now[k])
     start = o[F + 2]
     if t > start:
         dp[0], dp[1], dp[2], dp[3] = 1.0, o[F + 1], o[F + 4], start
@@ -1648,11 +1628,11 @@ def _action_swing(s, o, c_, f, down, other_down, t, dt, rest_root, steps_before,
     o[S + 5] += 1.0 if other_down else 0.0
     speed = (fwd - o[S + 20]) / dt if dt > 0 else 0.0
     ahead, thigh, shank = c_[8 + f], c_[12 + f], c_[14 + f]
-    now = (ahead, c_[6 + f], thigh, shank, c_[16 + f], c_[10 + f], c_[3], c_[4], _pymax(0.0, rest_root - c_[5]),
+    now = (ahead, c_[6 + f], thigh, shank, c_[16 + f], c_[10 + f], c_[3], c_[4], _pmax(0.0, rest_root - c_[5]),
            c_[7 - f], speed, c_[20])
     farther = ahead > o[S + 6]
     for k in range(12):
-        o[S + 6 + k] = _pymax(o[S + 6 + k], now[k])
+        o[S + 6 + k] = _pmax(o[S + 6 + k], now[k])
     if farther:
         o[S + 18], o[S + 19] = shank, thigh - shank
     o[S + 20] = fwd
@@ -1697,7 +1677,7 @@ def action_frames(state, frames, gate, halflife, min_swing, jump_before, kick_be
             st0, st1, st2 = c_[0], c_[1], c_[2]
         known = seen and _finite3(st0, st1, st2)
         rise[0], rise[1], rise[2] = (c_[0] - st0) * fr[33], (c_[1] - st1) * fr[33], (c_[2] - st2) * fr[33]
-        lift = _pymin(_pymin(rise[0], rise[1]), rise[2]) if known else -math.inf
+        lift = _pmin(_pmin(rise[0], rise[1]), rise[2]) if known else -math.inf
         rest_root = s[_A_REST] if math.isfinite(s[_A_REST]) else c_[5]
         down_l, down_r = fr[1] != 0.0, fr[2] != 0.0
         if down_l and down_r and lift < gate and dt > 0 and known:
