@@ -57,29 +57,33 @@ CUES_KEY = "actions:cues"           # GestureState entry of the cues both action
 RAW_JOINTS = (9, 10, 13, 14)        # sensor joints: left and right hip, left and right foot (game.sensor.frame)
 
 
-def _joints(char: Character, sk: Skeleton) -> tuple[np.ndarray, int]:
-    """The puppet rows an ActionFrame reads: feet, knees, hips (left, right), then the spine top
-    (made once per skeleton and joint arrays: systems.static.remembered)."""
-    return remembered("action joints", (char.feet, char.knees, char.hips, sk), lambda: (
-        np.array([*char.feet.tolist(), *char.knees.tolist(), *char.hips.tolist()]),
-        ct.spine_top(sk.parents, sk.offsets)))
+def _joints(char: Character, sk: Skeleton) -> np.ndarray:
+    """The puppet rows an ActionFrame reads: feet, knees, hips (left, right), the root and the spine
+    top (made once per skeleton and joint arrays: systems.static.remembered)."""
+    return remembered("action joints", (char.feet, char.knees, char.hips, sk), lambda: np.array(
+        [*char.feet.tolist(), *char.knees.tolist(), *char.hips.tolist(), 0, ct.spine_top(sk.parents, sk.offsets)]))
+
+
+def action_row(view: GestureView) -> list[float] | None:
+    """This tick's ActionFrame of a character as the kernel's row (ac.frame_row's layout; None
+    without a sensor frame): what measure_cues gathers for every character without building the
+    frame itself."""
+    frame = view.sensor.frame
+    if frame is None:
+        return None
+    rows = _joints(esper.component_for_entity(view.entity, Character),
+                   esper.component_for_entity(view.entity, Skeleton))
+    p, c, puppet = frame.positions, view.contact, view.puppet
+    (down_l, down_r), (h_l, h_r) = np.asarray(c.in_contact, dtype=bool).tolist(), np.asarray(c.height).tolist()
+    return [float(view.t), float(down_l), float(down_r), float(h_l), float(h_r), float(puppet.airborne),
+            *puppet.positions[rows].ravel().tolist(), 0.5 * (float(p[RAW_JOINTS[0], 1]) + float(p[RAW_JOINTS[1], 1])),
+            float(p[RAW_JOINTS[2], 1]), float(p[RAW_JOINTS[3], 1]), float(puppet.ratio), float(puppet.facing_yaw)]
 
 
 def action_frame(view: GestureView) -> ac.ActionFrame | None:
     """This tick's ActionFrame of a character (None without a sensor frame)."""
-    frame = view.sensor.frame
-    if frame is None:
-        return None
-    rows, top = _joints(esper.component_for_entity(view.entity, Character),
-                        esper.component_for_entity(view.entity, Skeleton))
-    pos = view.puppet.positions
-    legs = pos[rows].reshape(3, 2, 3)
-    p = frame.positions
-    raw = np.array([0.5 * (p[RAW_JOINTS[0], 1] + p[RAW_JOINTS[1], 1]), p[RAW_JOINTS[2], 1], p[RAW_JOINTS[3], 1]])
-    c = view.contact
-    return ac.ActionFrame(view.t, np.asarray(c.in_contact, dtype=bool), np.asarray(c.height, dtype=float),
-                          float(view.puppet.airborne), legs[0], legs[1], legs[2], pos[0], pos[top], raw,
-                          float(view.puppet.ratio), float(view.puppet.facing_yaw))
+    row = action_row(view)
+    return None if row is None else ac.ActionFrame.from_row(row)
 
 
 def shared_cues(view: GestureView, settings: ac.ActionSettings, gate: float) -> tuple:
@@ -90,14 +94,15 @@ def shared_cues(view: GestureView, settings: ac.ActionSettings, gate: float) -> 
     t, cues, dps = states.get(CUES_KEY, (math.nan, None, ()))
     if t == view.puppet.t:
         return dps
-    frame = action_frame(view)
-    if frame is None:
+    row = action_row(view)
+    if row is None:
         return ()
     if kernels.AVAILABLE:
-        rows, (dps,) = ac.cues_update_many(ac.cue_rows(1) if cues is None else cues[None], [frame], settings, gate)
+        rows, (dps,) = ac.cues_update_many(ac.cue_rows(1) if cues is None else cues[None], [row], settings, gate)
         states[CUES_KEY] = (view.puppet.t, rows[0], dps)
     else:
-        cues, dps = ac.cues_update(ac.ActionCues() if cues is None else cues, frame, settings, gate)
+        cues, dps = ac.cues_update(ac.ActionCues() if cues is None else cues, ac.ActionFrame.from_row(row),
+                                   settings, gate)
         states[CUES_KEY] = (view.puppet.t, cues, dps)
     return dps
 
@@ -116,11 +121,11 @@ def measure_cues(views: list[GestureView], settings: ac.ActionSettings, gate: fl
         t, cues, _ = states.get(CUES_KEY, (math.nan, None, ()))
         if t == view.puppet.t:
             continue
-        frame = action_frame(view)
-        if frame is None:
+        row = action_row(view)
+        if row is None:
             continue
         todo.append((view, states))
-        frames.append(frame)
+        frames.append(row)
         rows.append(ac.cue_rows(1)[0] if cues is None else cues)
     if not todo:
         return
@@ -159,19 +164,45 @@ class ActionGesture(GestureSystem):
             self._models_for, self._loaded = key, ac.models_of(self.settings)
         return self._loaded
 
+    def _mine(self, view: GestureView) -> tuple:
+        """This frame's decision points of this gesture's kind."""
+        return tuple(d for d in shared_cues(view, self.settings, self.gate) if d[0] == self.kind)
+
     def prepare(self, views: list[GestureView]) -> None:
+        """Every character's cues in one call (measure_cues), then the model's probability of
+        every character's decision points that `update` will score, in one more."""
         measure_cues(views, self.settings, self.gate)
+        self._scored: dict[int, tuple[float, np.ndarray]] = {}
+        models = self._models()
+        model = None if models is None else models.get(self.kind)
+        if model is None:
+            return
+        asked = []
+        for view in views:
+            if view.fresh and view.t - (self.state(view) or {"last": -math.inf})["last"] >= self.settings.refractory:
+                mine = self._mine(view)
+                if mine:
+                    asked.append((view, mine))
+        if not asked:
+            return
+        p = model.probability(np.array([d[4] for _, mine in asked for d in mine]))
+        k = 0
+        for view, mine in asked:
+            self._scored[view.entity] = (view.t, p[k:k + len(mine)])
+            k += len(mine)
 
     def update(self, view: GestureView) -> None:
         if not view.fresh:
             return
-        mine = tuple(d for d in shared_cues(view, self.settings, self.gate) if d[0] == self.kind)
+        mine = self._mine(view)
         st = self.state(view) or {"dps": (), "last": -math.inf}
         st["dps"] = mine
         models = self._models() if mine else None
         if models is not None and self.kind in models and view.t - st["last"] >= self.settings.refractory:
             model = models[self.kind]
-            p = model.probability(np.array([d[4] for d in mine]))
+            scored = getattr(self, "_scored", {}).get(view.entity)
+            p = scored[1] if scored is not None and scored[0] == view.t else \
+                model.probability(np.array([d[4] for d in mine]))
             hit = np.flatnonzero(p >= model.threshold)
             if len(hit):
                 d = mine[int(hit[0])]

@@ -154,6 +154,14 @@ class ActionFrame:
     ratio: float = 1.0
     facing: float = 0.0
 
+    @classmethod
+    def from_row(cls, row) -> ActionFrame:
+        """The frame of a kernel row (`frame_row`'s layout, kernels.ACTION_FRAME values)."""
+        r = np.asarray(row, dtype=float)
+        return cls(float(r[0]), r[1:3] != 0.0, r[3:5].copy(), float(r[5]), r[6:12].reshape(2, 3).copy(),
+                   r[12:18].reshape(2, 3).copy(), r[18:24].reshape(2, 3).copy(), r[24:27].copy(), r[27:30].copy(),
+                   r[30:33].copy(), float(r[33]), float(r[34]))
+
 
 # A bone's angles (frame_cues): its forward elevation in the sagittal plane from straight down (0
 # hanging, pi/2 horizontal ahead), and its angle out of that plane (0 in it, pi/2 straight out to the
@@ -320,14 +328,15 @@ def frame_row(frame: ActionFrame) -> list[float]:
             float(frame.ratio), float(frame.facing)]
 
 
-def cues_update_many(rows: np.ndarray, frames: list[ActionFrame], settings: ActionSettings, gate: float
+def cues_update_many(rows: np.ndarray, frames, settings: ActionSettings, gate: float
                      ) -> tuple[np.ndarray, list[tuple]]:
     """`cues_update` of several characters' fresh frames in one compiled call (kernels.action_frames;
     the reference is cues_update, which tests/motion/test_actions.py checks it against on real
-    recordings): rows (C, ACTION_STATE) their cues (`cue_rows`), frames their ActionFrames. Returns
-    the new rows and each character's decision points, as cues_update gives them."""
+    recordings): rows (C, ACTION_STATE) their cues (`cue_rows`), frames (C, ACTION_FRAME) their
+    frames as rows (`frame_row`). Returns the new rows and each character's decision points, as
+    cues_update gives them."""
     new, jump, kick = kernels.action_frames(
-        np.ascontiguousarray(rows, dtype=float), np.array([frame_row(f) for f in frames], dtype=float),
+        np.ascontiguousarray(rows, dtype=float), np.array(frames, dtype=float),
         float(gate), float(settings.standing_halflife), float(settings.min_swing), JUMP_BEFORE, KICK_BEFORE)
     dps: list[tuple] = []
     for c in range(len(frames)):

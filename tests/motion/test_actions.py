@@ -228,7 +228,7 @@ def test_the_compiled_cues_equal_the_reference_frame_by_frame_on_a_kick_and_a_ju
     cues, rows, kinds = ac.ActionCues(), ac.cue_rows(1), set()
     for f in frames:
         cues, ref = ac.cues_update(cues, f, SETTINGS, GATE)
-        rows, (got,) = ac.cues_update_many(rows, [f], SETTINGS, GATE)
+        rows, (got,) = ac.cues_update_many(rows, [ac.frame_row(f)], SETTINGS, GATE)
         assert same_dps(ref, got), f"t={f.t}: {ref} != {got}"
         kinds |= {d[0] for d in ref}
     assert kinds == {"jump", "kick"}                  # (both paths exercised, not only standing)
@@ -242,12 +242,12 @@ def test_several_characters_in_one_call_each_get_what_they_get_alone():
     for seq in (a, b):
         rows, out = ac.cue_rows(1), []
         for f in seq:
-            rows, (d,) = ac.cues_update_many(rows, [f], SETTINGS, GATE)
+            rows, (d,) = ac.cues_update_many(rows, [ac.frame_row(f)], SETTINGS, GATE)
             out.append(d)
         alone.append(out)
     rows, together = ac.cue_rows(2), ([], [])
     for k in range(len(b)):
-        rows, (da, db) = ac.cues_update_many(rows, [a[k], b[k]], SETTINGS, GATE)
+        rows, (da, db) = ac.cues_update_many(rows, [ac.frame_row(a[k]), ac.frame_row(b[k])], SETTINGS, GATE)
         together[0].append(da)
         together[1].append(db)
     assert all(same_dps(x, y) for x, y in zip(alone[0], together[0], strict=False))
@@ -265,7 +265,7 @@ def test_a_sensor_faster_than_the_lift_ring_still_jumps_with_the_crouch_of_its_l
     jumps = 0
     for f in frames:
         cues, ref = ac.cues_update(cues, f, SETTINGS, GATE)
-        rows, (got,) = ac.cues_update_many(rows, [f], SETTINGS, GATE)
+        rows, (got,) = ac.cues_update_many(rows, [ac.frame_row(f)], SETTINGS, GATE)
         assert same_dps(ref, got), f"t={f.t}"
         jumps += sum(d[0] == "jump" for d in got)
     assert jumps
@@ -284,15 +284,16 @@ def test_the_compiled_cues_equal_the_reference_on_real_recordings(monkeypatch):
 
     files = kinder_gator("p565_21", "p565_49", "p169_23", "p290_56")
     seen: list = []
-    build = sa.action_frame
+    build = sa.action_row
 
     def recorded(view):
-        f = build(view)
-        if f is not None:
-            seen[-1].append(f)
-        return f
+        row = build(view)
+        if row is not None:
+            seen[-1].append(ac.ActionFrame.from_row(row))
+            assert ac.frame_row(seen[-1][-1]) == row            # (the frame and its row say the same)
+        return row
 
-    monkeypatch.setattr(sa, "action_frame", recorded)
+    monkeypatch.setattr(sa, "action_row", recorded)
     for path in files:
         seen.append([])
         run_scenario(scenario_for(f"replay:{path}"))
@@ -309,11 +310,11 @@ def test_the_compiled_cues_equal_the_reference_on_real_recordings(monkeypatch):
     n = min(len(s) for s in seen)
     rows = ac.cue_rows(len(seen))
     for k in range(n):
-        rows, dps = ac.cues_update_many(rows, [s[k] for s in seen], SETTINGS, gate)
+        rows, dps = ac.cues_update_many(rows, [ac.frame_row(s[k]) for s in seen], SETTINGS, gate)
         for c, d in enumerate(dps):
             assert same_dps(refs[c][k], d), f"{files[c].name} frame {k}"
     for c, frames in enumerate(seen):               # and each alone to its end
         row = ac.cue_rows(1)
         for k, f in enumerate(frames):
-            row, (d,) = ac.cues_update_many(row, [f], SETTINGS, gate)
+            row, (d,) = ac.cues_update_many(row, [ac.frame_row(f)], SETTINGS, gate)
             assert same_dps(refs[c][k], d), f"{files[c].name} frame {k}"

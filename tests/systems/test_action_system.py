@@ -232,3 +232,28 @@ def test_on_the_real_jump_and_kick_recordings_the_blends_keep_within_the_clips_o
         worst = max(worst, ratio or 0.0)
     assert played >= 29
     assert worst <= 1.0 + 1e-6
+
+
+def _asked(seeds, seconds, monkeypatch=None):
+    """Each performer's action events [(t, action, foot, p)] and the action gestures' decision
+    points per tick, with every seed's character in one simulation."""
+    sources = [open_source(f"performer:{s}", timeline=TIMELINE) for s in seeds]
+    with Simulation(sources[0], level="corridor") as sim:
+        ents = [sim.entities[0]] + [sim.add_character(src, position=np.array([2.0 * k, 0.0, 0.0]))
+                               for k, src in enumerate(sources[1:], 1)]
+        asked = {e: [] for e in ents}
+        for _ in range(int(seconds / sim.config.dt)):
+            sim.tick()
+            for e in ents:
+                asked[e] += [(round(ev.t, 6), ev.data["action"], ev.data.get("foot"), ev.data["p"])
+                             for ev in sim.events(e) if ev.kind == "action"]
+    return [asked[e] for e in ents]
+
+
+def test_characters_scored_together_ask_for_what_each_asks_for_alone():
+    # prepare() scores every character's decision points in one model call; alone, each character
+    # is one row of it. Three performers jumping and kicking at their own times
+    together = _asked([0, 3, 5], 9.0)
+    alone = [_asked([s], 9.0)[0] for s in (0, 3, 5)]
+    assert together == alone
+    assert all({a[1] for a in asked} == {"jump", "kick"} for asked in together)
