@@ -237,6 +237,17 @@ class FootLockSettings:
                      through the heel's roll turns the knee faster than the clip does: a real
                      Kinect walk's transition 1.13x the clip's 99th percentile, Bandai's seams
                      1.09x (docs/splicing.md, "Foot locking"); so it is off
+    fade_low:        m, 0 for off: fading out of a walk (the walk stopped), a foot whose animated
+                     sole is under this counts as one the mocap has down, for `fade_lock`. The
+                     playback slows to a halt as the fade goes on and can stop at a phase whose
+                     contact labels plant neither foot with both on the floor (the left's plant
+                     ended, the right's not begun): unheld, the blend then slid both to the user's
+                     feet at 0.6-1.5 m/s for the fade's last 6-8 ticks (`jump_and_kick`, every stop)
+    chase_share:     a chasing foot closes its offset by this share of the most that keeps its step
+                     within the animated foot's (`chase_step`): at 1, a foot held 20 cm from the
+                     user's as a fade out ended, chased as the user lifted it to kick, turned the
+                     knee 1.26x faster than either source (`jump_and_kick`'s transition ratio); at
+                     0.5 the chase takes about twice the ticks and no joint outruns its sources
     """
 
     enabled: bool = True
@@ -251,10 +262,16 @@ class FootLockSettings:
     grounded: bool = True
     fade_lock: bool = True
     touch_height: float = 0.0
+    fade_low: float = 0.01
+    chase_share: float = 0.5
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.touch_height < 0.05:
             raise ValueError(f"touch_height must be in [0, 0.05) m, not {self.touch_height!r}")
+        if not 0.0 <= self.fade_low < 0.05:
+            raise ValueError(f"fade_low must be in [0, 0.05) m, not {self.fade_low!r}")
+        if not 0.0 < self.chase_share <= 1.0:
+            raise ValueError(f"chase_share must be in (0, 1], not {self.chase_share!r}")
         if not 0.0 <= self.straighten_deg <= 180.0:
             raise ValueError(f"straighten_deg must be in [0, 180] degrees, not {self.straighten_deg!r}")
         if not 0.0 <= self.carry_from < self.carry_full:

@@ -40,6 +40,7 @@ import numpy as np
 from components.action import Action
 from components.character import Character
 from components.contact import Contact
+from components.navigation import Navigation
 from components.pose import GlobalPose, Pose
 from components.skeleton import Skeleton
 from components.splice import FootLock, Gait
@@ -87,7 +88,7 @@ def reach_limit(target: np.ndarray, anim: np.ndarray, anchor: np.ndarray, hips: 
 def foot_lock_update(lock: FootLock, contacts: np.ndarray, anim: np.ndarray, dt: float,
                      settings: FootLockSettings, sole_height: np.ndarray | None = None,
                      carried: np.ndarray | None = None, reach: tuple | None = None,
-                     chase: np.ndarray | None = None) -> tuple[FootLock, np.ndarray]:
+                     chase: np.ndarray | None = None, share=None) -> tuple[FootLock, np.ndarray]:
     """Pure: the new lock state and the (2, 3) foot targets, from the stance feet `contacts` (2,)
     (the mocap's; the user's in grounded puppetry) and the animated foot joint positions `anim`
     (2, 3); or of C characters at once (a FootLock of (C, 2) arrays, contacts (C, 2), anim (C, 2, 3)).
@@ -107,7 +108,8 @@ def foot_lock_update(lock: FootLock, contacts: np.ndarray, anim: np.ndarray, dt:
     the anchor moves with the animated foot and closes the offset it holds as fast as keeps the
     foot shown no faster than the animated one (`chase_step`), so it reaches the user's foot
     without a pop, its leg moving as the user's; the lock's weight stays 1 meanwhile, and once
-    caught up the foot simply follows.
+    caught up the foot simply follows. `share` (a float, or per foot (2,) or (C, 2)): of the
+    closing move (`chase_step`), default settings.chase_share.
     `reach` (hips (..., 2, 3), thigh and shin lengths (..., 2), and optionally the knee bend (rad)
     below which no lock straightens a leg, (..., 2) or a float, default settings.straighten_deg,
     and whether an unreachable target is raised rather than pulled, (..., 2) bool): the lock
@@ -137,7 +139,8 @@ def foot_lock_update(lock: FootLock, contacts: np.ndarray, anim: np.ndarray, dt:
     # its own (horizontal) step within the animation's (3-D) step this tick: never faster than the
     # user's foot, and the leg moves as the user's does, the offset shrinking as the foot moves
     anchor = anchor + step * GROUND_PLANE * chasing[..., None]
-    anchor = anchor + chase_step(anchor - anim, step) * chasing[..., None]
+    share = settings.chase_share if share is None else share
+    anchor = anchor + chase_step(anchor - anim, step, share) * chasing[..., None]
     # an anchor left further than unlock_distance behind is dragged along (by the excess only):
     # the leg never stretches, and the foot slides only as much as the animation insists. Not a
     # grounded foot the user has down: the user's foot is where it was (the puppet's has wandered
@@ -164,20 +167,30 @@ def foot_lock_update(lock: FootLock, contacts: np.ndarray, anim: np.ndarray, dt:
     return FootLock(locked, anchor, weight, velocity, anim.copy(), spent), target
 
 
-def chase_step(offset: np.ndarray, step: np.ndarray) -> np.ndarray:
+def chase_step(offset: np.ndarray, step: np.ndarray, share: float = 1.0) -> np.ndarray:
     """(..., 3) the horizontal move that closes a chasing foot's `offset` (its anchor less the
     animated foot, (..., 3), already carried by the animation's `step`) the most while the foot's
     own step this tick (step's horizontal part plus the move) stays within |step| (3-D): the
-    largest c with |step_h + c u| <= |step|, u the unit vector against the offset, at most the
-    offset's length (the root of a quadratic; |step| >= |step_h|, so it is real)."""
+    largest c with |step_h + c u| <= |step|, u the unit vector against the offset, times `share`
+    (FootLockSettings.chase_share), at most the offset's length (the root of a quadratic;
+    |step| >= |step_h|, so it is real)."""
     o = offset * GROUND_PLANE
     d = np.linalg.norm(o, axis=-1)
     u = -o / np.maximum(d, 1e-12)[..., None]
     a = step * GROUND_PLANE
     au = np.sum(a * u, axis=-1)
     room = np.sum(step * step, axis=-1) - np.sum(a * a, axis=-1)
-    c = np.clip(-au + np.sqrt(np.maximum(au * au + room, 0.0)), 0.0, d)
+    c = np.clip((-au + np.sqrt(np.maximum(au * au + room, 0.0))) * share, 0.0, d)
     return u * c[..., None]
+
+
+def fading_stance(plants: np.ndarray, sole: np.ndarray, fade_low: float) -> np.ndarray:
+    """Pure: (2,) bool, the feet the mocap has down fading out of a walk (FootLockSettings.fade_low):
+    its plants (Gait.plants), and the feet whose animated sole `sole` (2,) (m over the floor) is
+    under fade_low (none at 0). The halting playback can freeze at a phase whose labels plant
+    neither foot with both on the floor."""
+    with np.errstate(invalid="ignore"):
+        return np.asarray(plants, dtype=bool) | (np.asarray(sole, dtype=float) < fade_low)
 
 
 NO_FEET = np.zeros(2, dtype=bool)
@@ -321,8 +334,9 @@ class FootLockSystem(esper.Processor):
             gpose.rotations, gpose.positions = rot, pos
 
     def _mode(self, ent: int, lock: FootLock, anim: np.ndarray, sole_height) -> tuple[np.ndarray, tuple]:
-        """(contacts, (carried, chase, straighten)) of one character this tick (`lock_mode` of its
-        splice weight, the mocap's and the user's stance feet and its lock)."""
+        """(contacts, (carried, chase, straighten, share)) of one character this tick (`lock_mode` of
+        its splice weight, the mocap's and the user's stance feet and its lock; `share` (2,) of a
+        chase's closing move)."""
         s = self.settings
         gait = esper.try_component(ent, Gait)
         user, acting = NO_FEET, False
@@ -333,20 +347,29 @@ class FootLockSystem(esper.Processor):
         if gait is None:
             contacts, carried, chase = lock_mode(0.0, NO_FEET, user, lock, s, acting)
         else:
-            contacts, carried, chase = lock_mode(gait.weight, gait.plants, user, lock, s, acting)
+            plants = gait.plants
+            if s.fade_low > 0.0 and 0.0 < gait.weight < 1.0 and gait.gait == "walk":
+                nav = esper.try_component(ent, Navigation)
+                if nav is not None and not nav.active:              # fading out: the walk has stopped
+                    plants = fading_stance(plants, anim[:, 1] - np.asarray(sole_height, dtype=float), s.fade_low)
+            contacts, carried, chase = lock_mode(gait.weight, plants, user, lock, s, acting)
             if gait.weight > 0.5 and s.touch_height > 0.0:
                 contacts = contacts | touching(anim, lock.previous, sole_height, s.touch_height, lock.locked)
-        return contacts, (carried, chase, np.radians(s.straighten_deg))
+        # a chasing foot closes its offset only while the user has the foot up: on the ground, the
+        # puppet's foot all but still, the closing move would slide it a centimetre or so a second
+        return contacts, (carried, chase, np.radians(s.straighten_deg), s.chase_share * ~user)
 
     def lock_feet(self, locking: list, skel: Skeleton, g_rot: np.ndarray, g_pos: np.ndarray, out: list,
                   dt: float, carried: list | None = None, chase: list | None = None,
-                  straighten: list | None = None, ground: bool | None = None) -> None:
+                  straighten: list | None = None, share: list | float | None = None,
+                  ground: bool | None = None) -> None:
         """The lock update of every locking character at once (foot_lock_update over (L, 2)), then
         the legs of those with a lock in force or a sole lifted off the ground's soft floor solved
         onto their targets (ik.place_legs). Per locking character: `carried`, (2,) bool, released
         feet carried in full; `chase`, (2,) bool, released feet chasing the animation (grounded
         puppetry); `straighten`, the knee bend (rad) below which a lock yields (default
-        settings.straighten_deg). `ground`: the ground contact (default settings.ground)."""
+        settings.straighten_deg); `share`, (2,) or one for all, of a chase's closing move (default
+        settings.chase_share). `ground`: the ground contact (default settings.ground)."""
         s = self.settings
         fields = ("locked", "anchor", "weight", "velocity", "previous", "spent")
         n = len(locking)
@@ -355,6 +378,7 @@ class FootLockSystem(esper.Processor):
         bend = (np.array(straighten, dtype=float) if straighten is not None
                 else np.full(n, np.radians(s.straighten_deg)))
         ground = s.ground if ground is None else ground
+        share = np.broadcast_to(np.asarray(s.chase_share if share is None else share, dtype=float), (n, 2)).copy()
         if kernels.AVAILABLE:                  # the same step in one compiled call (kernels.foot_lock)
             if len(locking) == 1:               # _stacked of one: each array with the batch axis
                 lock, c = locking[0][1], locking[0][3]
@@ -365,7 +389,7 @@ class FootLockSystem(esper.Processor):
                 batch = FootLock(*(_stacked([getattr(lock, f) for _, lock, _, _ in locking]) for f in fields))
                 contacts = _stacked([np.asarray(c, dtype=bool) for *_, c in locking])
             self._lock_feet_compiled(locking, skel, g_rot, g_pos, out, dt, batch, contacts, carry, chasing, bend,
-                                     ground)
+                                     ground, share)
             return
         batch = FootLock(*(np.array([getattr(lock, f) for _, lock, _, _ in locking]) for f in fields))
         contacts = np.array([c for *_, c in locking], dtype=bool)
@@ -377,7 +401,7 @@ class FootLockSystem(esper.Processor):
         shin = np.array([leg[9] for leg in legs])
         lift = chasing.any(axis=-1, keepdims=True) & np.ones((1, 2), dtype=bool)       # grounded characters
         new, target = foot_lock_update(batch, contacts, anim, dt, s, sole if ground else None, carry,
-                                       (hips, thigh, shin, bend[:, None], lift), chasing)
+                                       (hips, thigh, shin, bend[:, None], lift), chasing, share)
         weight_on = ((new.weight > 1e-4) | (target[..., 1] > anim[..., 1])).any(axis=-1).tolist()
         for i, (k, lock, char, _) in enumerate(locking):
             lock.locked, lock.anchor, lock.weight = new.locked[i], new.anchor[i], new.weight[i]
@@ -390,7 +414,7 @@ class FootLockSystem(esper.Processor):
 
     def _lock_feet_compiled(self, locking: list, skel: Skeleton, g_rot: np.ndarray, g_pos: np.ndarray, out: list,
                             dt: float, batch: FootLock, contacts: np.ndarray, carried: np.ndarray, chase: np.ndarray,
-                            straighten: np.ndarray, ground: bool) -> None:
+                            straighten: np.ndarray, ground: bool, share: np.ndarray) -> None:
         """`lock_feet` by kernels.foot_lock: foot_lock_update and ik.place_legs of every locking
         character in one call (tests/motion/test_kernels.py checks it against them)."""
         s = self.settings
@@ -404,7 +428,7 @@ class FootLockSystem(esper.Processor):
             batch.locked, batch.anchor, batch.weight, batch.velocity, batch.previous, batch.spent,
             contacts, float(dt), float(s.settle_speed), float(s.unlock_distance), float(s.halflife),
             sole, bool(ground), float(s.ground_allowance), float(s.carry_from), float(s.carry_full), carried,
-            chase, np.ascontiguousarray(straighten, dtype=float))
+            chase, np.ascontiguousarray(straighten, dtype=float), share)
         locked, anchor, weight, velocity, previous, spent = state
         for i, (k, lock, _, _) in enumerate(locking):
             lock.locked, lock.anchor, lock.weight = locked[i], anchor[i], weight[i]

@@ -78,7 +78,10 @@ class GroundSystem(FootLockSystem):
         n = len(locking)
         # no sole lifted onto the floor here: the puppet already stands on it (RetargetSystem), and the
         # final pose's ground contact is FootLockSystem's
-        self.lock_feet(locking, skel, g_rot, g_pos, out, dt, [NO_FEET] * n, [BOTH_FEET] * n, [0.0] * n, ground=False)
+        # its chase closes at the full share: the puppet's own feet, which no fade's joints are held to
+        # (FootLockSettings.chase_share is for the shown legs after a fade)
+        self.lock_feet(locking, skel, g_rot, g_pos, out, dt, [NO_FEET] * n, [BOTH_FEET] * n, [0.0] * n, 1.0,
+                       ground=False)
         parents = np.asarray(skel.parents, dtype=np.int64)
         for (_, puppet, ground, _), char, (rot, pos) in zip(rows, chars, out, strict=True):
             ground.rotations = grounded_locals(puppet.rotations, rot, parents, self._solved(char))

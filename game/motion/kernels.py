@@ -944,7 +944,7 @@ def mocap_feet_heights(rotations, offsets, parents, joints, feet, legs, prot, pp
 @_njit
 def foot_lock(g_rot, g_pos, hips, knees, feet, knee_off, foot_off, below, side, locked, anchor, weight, velocity,
               previous, spent, contacts, dt, settle_speed, unlock_distance, halflife, sole, ground, allowance,
-              carry_from, carry_full, carried, chase, straighten):
+              carry_from, carry_full, carried, chase, straighten, chase_share):
     """systems.footlock's lock step for C characters of one skeleton (its NumPy reference is
     foot_lock_update then ik.place_legs): each stance foot locks once slower than settle_speed,
     its anchor dragged after the animation beyond unlock_distance (not a held foot of a character
@@ -952,7 +952,7 @@ def foot_lock(g_rot, g_pos, hips, knees, feet, knee_off, foot_off, below, side, 
     carried along by the animation as the foot leaves faster than carry_from m/s, in full from
     carry_full, and always where `carried` (C, 2) bool), or, where `chase` (C, 2) bool, the anchor
     carried and closing on the animated foot as fast as keeps the foot's step within the
-    animation's (systems.footlock.chase_step), at full weight; with `ground`, a
+    animation's, times chase_share (C, 2) (systems.footlock.chase_step), at full weight; with `ground`, a
     target whose sole (the foot joint less `sole`) is below y = 0 raised onto ik.soft_floor
     (`allowance`); a target pulled toward the animated foot where it would straighten the knee
     below `straighten` (C,) (rad; the animation's bend if less; raised instead, where it can be,
@@ -1009,7 +1009,7 @@ def foot_lock(g_rot, g_pos, hips, knees, feet, knee_off, foot_off, below, side, 
                 d = math.sqrt(ox * ox + oz * oz)
                 ux, uz = -ox / max(d, 1e-12), -oz / max(d, 1e-12)
                 au = sx * ux + sz * uz
-                k = min(max(-au + math.sqrt(max(au * au + sy * sy, 0.0)), 0.0), d)
+                k = min(max((-au + math.sqrt(max(au * au + sy * sy, 0.0))) * chase_share[c, f], 0.0), d)
                 n_anchor[c, f, 0] += ux * k
                 n_anchor[c, f, 2] += uz * k
             dx, dz = n_anchor[c, f, 0] - anim[0], n_anchor[c, f, 2] - anim[2]

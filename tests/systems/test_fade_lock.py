@@ -1,8 +1,10 @@
 """When the foot lock holds a foot: through the splice's fades, the feet both sources plant
-(systems.footlock.lock_mode, FootLockSettings.fade_lock); walking, with touch_height set (off by
-default), a foot from the moment it comes down onto the ground (systems.footlock.touching). Known answers,
-and on the shipped `straight` walk the held feet standing still and the walking foot sliding
-each takes off."""
+(systems.footlock.lock_mode, FootLockSettings.fade_lock), fading out counting the feet the
+halted animation has on the floor (fade_low); walking, with touch_height set (off by default), a
+foot from the moment it comes down onto the ground (systems.footlock.touching). Known answers;
+on the shipped `straight` walk the held feet standing still and the walking foot sliding each
+takes off; on `jump_and_kick` the stops' fade outs, and the chase's share (chase_share) that keeps
+the joints within their sources after them."""
 
 from __future__ import annotations
 
@@ -15,7 +17,7 @@ from components.splice import FootLock
 from game.config import FootLockSettings
 from game.motion import metrics
 from game.scenario import load_scenario, run_scenario
-from systems.footlock import CAUGHT_UP, SINKING, lock_mode, touching
+from systems.footlock import CAUGHT_UP, SINKING, fading_stance, lock_mode, touching
 
 T, F = True, False
 
@@ -62,6 +64,19 @@ def test_a_released_foot_chases_until_it_has_caught_up():
     # ... beside a foot still held (so the mode looks at the lock's offsets at all)
     spent = _lock(locked=(T, F), previous=((0.0, 0, 0), (0.4, 0, 0)), weight=(1.0, 0.0))
     assert _mode(0.0, (F, F), (T, F), spent) == [[T, F], [F, T], [T, F]]
+
+
+def test_fading_out_a_foot_the_halted_animation_has_on_the_floor_counts_as_the_mocaps():
+    assert fading_stance([F, F], [0.004, 0.02], 0.01).tolist() == [T, F]
+    assert fading_stance([F, T], [0.004, 0.02], 0.01).tolist() == [T, T]       # its plants stay
+    assert fading_stance([F, F], [0.004, 0.02], 0.0).tolist() == [F, F]        # off
+    assert fading_stance([F, F], [np.nan, -0.001], 0.01).tolist() == [F, T]    # (a sole under the floor is on it)
+
+
+def test_the_settings_refuse_a_share_or_a_height_out_of_range():
+    for bad in ({"fade_low": -0.01}, {"fade_low": 0.05}, {"chase_share": 0.0}, {"chase_share": 1.5}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            FootLockSettings(**bad)
 
 
 def test_no_locking_no_mode():
@@ -128,3 +143,59 @@ def test_each_lock_lowers_the_walking_foot_sliding_and_keeps_the_seams(straight)
         held[1:] &= held[:-1]
         held[0] = False
         assert np.percentile(metrics.horizontal_speed(tr.feet, tr.dt)[held], 95) < 0.03
+
+
+STOPS = {"shipped": {}, "no fade_low": {"fade_low": 0.0}, "full chase": {"chase_share": 1.0}}
+
+
+@pytest.fixture(scope="module")
+def jump_and_kick() -> dict:
+    sc = load_scenario("jump_and_kick")
+    out = {}
+    for name, kw in STOPS.items():
+        cfg = dataclasses.replace(sc.config, footlock=dataclasses.replace(sc.config.footlock, **kw))
+        out[name] = run_scenario(sc.replace(config=cfg)).metrics
+    return out
+
+
+def test_the_stops_fade_outs_hold_the_feet_and_the_chase_after_them_keeps_the_joints_within_their_sources(
+        jump_and_kick):
+    # measured: 0.124 m/s without fade_low (its six stops' fade outs slid both feet at 0.6-1.5 m/s
+    # for 6-8 ticks each), 0.096 with it; chased at the full share after a stop, the foot the user
+    # lifts to kick turned the knee 1.26x faster than either source
+    sliding = {k: m["foot_sliding_mps"]["walking"] for k, m in jump_and_kick.items()}
+    assert sliding["shipped"] < sliding["no fade_low"] - 0.015, sliding
+    assert jump_and_kick["shipped"]["transition_ratio"] <= 1.0
+    assert jump_and_kick["no fade_low"]["transition_ratio"] <= 1.0
+    assert jump_and_kick["full chase"]["transition_ratio"] > 1.1
+    for m in jump_and_kick.values():
+        assert m["puppetry_foot_slide_cmps"]["p95"] <= 3.0
+        assert m["actions"] == {"jump": 1, "kick": 2}
+
+
+def test_a_chasing_foot_closes_only_while_the_user_has_it_up():
+    from systems.footlock import foot_lock_update
+
+    lock = _lock(previous=((0.0, 0.0, 0.0), (0.0, 0.0, 0.0)), anchor=((0.1, 0.0, 0.0), (0.1, 0.0, 0.0)))
+    anim = np.array([[0.0, 0.002, 0.0], [0.0, 0.002, 0.0]])      # both animated feet risen 2 mm this tick
+    new, _ = foot_lock_update(lock, np.array([F, F]), anim, 1 / 30, FootLockSettings(), chase=np.array([T, T]),
+                              share=np.array([0.5, 0.0]))
+    closed = 0.1 - new.anchor[:, 0]
+    assert closed[0] == pytest.approx(0.5 * 0.002, abs=1e-12)   # half the room the animated step leaves
+    assert closed[1] == 0.0                                     # a foot the user has down holds its offset
+    assert new.weight.tolist() == [1.0, 1.0]                    # (both still chasing: held at full weight)
+
+
+@pytest.mark.realdata
+def test_grounded_puppetry_no_longer_slides_a_chasing_foot_along_the_floor():
+    # p290's climbing of an imaginary ladder: a false start's fade leaves a foot behind, which then
+    # chased the puppet's foot on every tick, on the ground too (the closing move from the grounded
+    # foot's jitter): its standing feet's 95th percentile was 2.2 cm/s; 0.006 closing only while up
+    from tests.conftest import kinder_gator
+
+    from game.scenario import scenario_for
+
+    (path,) = kinder_gator("p290_25")
+    m = run_scenario(scenario_for(f"replay:{path}")).metrics
+    assert m["puppetry_foot_slide_cmps"]["p95"] <= 0.5
+    assert m["puppetry_foot_slide_cmps"]["median"] <= 0.5

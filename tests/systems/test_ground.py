@@ -142,6 +142,15 @@ def test_chase_step_closes_the_most_within_the_animations_step(rng):
             np.linalg.norm(own) == pytest.approx(np.linalg.norm(step), abs=1e-12)
 
 
+def test_a_chase_share_closes_that_share_of_the_room(rng):
+    for _ in range(200):
+        offset = rng.normal(scale=0.2, size=3) * np.array([1.0, 0.0, 1.0])     # far: the room binds, not the offset
+        step = rng.normal(scale=0.02, size=3)
+        full, half = chase_step(offset, step), chase_step(offset, step, 0.5)
+        if np.linalg.norm(full) < np.linalg.norm(offset) - 1e-9:
+            np.testing.assert_allclose(half, 0.5 * full, atol=1e-15)
+
+
 def test_an_unreachable_held_foot_is_raised_not_slid():
     """reach_limit with `lift`: a leg of 0.45 + 0.45 m whose hip rose to 0.95 m over its held foot
     (0.1 m to the side): the target rises to where the leg reaches, its ground position kept;
