@@ -100,15 +100,20 @@ def test_a_foot_touches_down_when_its_sole_comes_under_the_touch_height():
 VARIANTS = {"shipped": {}, "no fade lock": {"fade_lock": False}, "touch lock": {"touch_height": 0.01}}
 
 
-@pytest.fixture(scope="module")
-def straight() -> dict:
-    sc = load_scenario("straight")
+def _variants(scenario: str, variants: dict) -> dict:
+    """{variant: (trace, metrics)} of a shipped scenario run with each variant's FootLockSettings."""
+    sc = load_scenario(scenario)
     out = {}
-    for name, kw in VARIANTS.items():
+    for name, kw in variants.items():
         cfg = dataclasses.replace(sc.config, footlock=dataclasses.replace(sc.config.footlock, **kw))
         r = run_scenario(sc.replace(config=cfg))
         out[name] = (r.trace, r.metrics)
     return out
+
+
+@pytest.fixture(scope="module")
+def straight() -> dict:
+    return _variants("straight", VARIANTS)
 
 
 def _fading_both_down(trace) -> np.ndarray:
@@ -150,12 +155,7 @@ STOPS = {"shipped": {}, "no fade_low": {"fade_low": 0.0}, "full chase": {"chase_
 
 @pytest.fixture(scope="module")
 def jump_and_kick() -> dict:
-    sc = load_scenario("jump_and_kick")
-    out = {}
-    for name, kw in STOPS.items():
-        cfg = dataclasses.replace(sc.config, footlock=dataclasses.replace(sc.config.footlock, **kw))
-        out[name] = run_scenario(sc.replace(config=cfg)).metrics
-    return out
+    return {name: m for name, (_, m) in _variants("jump_and_kick", STOPS).items()}
 
 
 def test_the_stops_fade_outs_hold_the_feet_and_the_chase_after_them_keeps_the_joints_within_their_sources(
