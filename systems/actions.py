@@ -80,30 +80,21 @@ def action_row(view: GestureView) -> list[float] | None:
             float(p[RAW_JOINTS[2], 1]), float(p[RAW_JOINTS[3], 1]), float(puppet.ratio), float(puppet.facing_yaw)]
 
 
-def action_frame(view: GestureView) -> ac.ActionFrame | None:
-    """This tick's ActionFrame of a character (None without a sensor frame)."""
-    row = action_row(view)
-    return None if row is None else ac.ActionFrame.from_row(row)
-
-
 def shared_cues(view: GestureView, settings: ac.ActionSettings, gate: float) -> tuple:
     """This fresh frame's action decision points (game.motion.actions.cues_update), measured once
     per frame for every action gesture of the character (kept in GestureState under CUES_KEY;
     `measure_cues` has usually measured them already, for every character at once)."""
     states = esper.component_for_entity(view.entity, GestureState).states
+    if kernels.AVAILABLE:
+        measure_cues([view], settings, gate)            # (nothing to do when measured already)
     t, cues, dps = states.get(CUES_KEY, (math.nan, None, ()))
     if t == view.puppet.t:
         return dps
-    row = action_row(view)
-    if row is None:
+    row = None if kernels.AVAILABLE else action_row(view)
+    if row is None:                     # no sensor frame (or not a fresh one: measure_cues skipped it)
         return ()
-    if kernels.AVAILABLE:
-        rows, (dps,) = ac.cues_update_many(ac.cue_rows(1) if cues is None else cues[None], [row], settings, gate)
-        states[CUES_KEY] = (view.puppet.t, rows[0], dps)
-    else:
-        cues, dps = ac.cues_update(ac.ActionCues() if cues is None else cues, ac.ActionFrame.from_row(row),
-                                   settings, gate)
-        states[CUES_KEY] = (view.puppet.t, cues, dps)
+    cues, dps = ac.cues_update(ac.ActionCues() if cues is None else cues, ac.ActionFrame.from_row(row), settings, gate)
+    states[CUES_KEY] = (view.puppet.t, cues, dps)
     return dps
 
 
@@ -150,6 +141,7 @@ class ActionGesture(GestureSystem):
         super().__init__(clock)
         self.settings = settings or ac.ActionSettings()
         self.gate = ct.ContactSettings().flight_height if gate is None else float(gate)
+        self._scored: dict[int, tuple[float, np.ndarray]] = {}     # prepare's probabilities, per entity
 
     def configure(self, config) -> None:
         """Take the simulation's settings: [settings.actions] and the contacts' flight height."""
@@ -172,7 +164,7 @@ class ActionGesture(GestureSystem):
         """Every character's cues in one call (measure_cues), then the model's probability of
         every character's decision points that `update` will score, in one more."""
         measure_cues(views, self.settings, self.gate)
-        self._scored: dict[int, tuple[float, np.ndarray]] = {}
+        self._scored = {}
         models = self._models()
         model = None if models is None else models.get(self.kind)
         if model is None:
@@ -200,7 +192,7 @@ class ActionGesture(GestureSystem):
         models = self._models() if mine else None
         if models is not None and self.kind in models and view.t - st["last"] >= self.settings.refractory:
             model = models[self.kind]
-            scored = getattr(self, "_scored", {}).get(view.entity)
+            scored = self._scored.get(view.entity)
             p = scored[1] if scored is not None and scored[0] == view.t else \
                 model.probability(np.array([d[4] for d in mine]))
             hit = np.flatnonzero(p >= model.threshold)
