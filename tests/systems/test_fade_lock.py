@@ -199,3 +199,17 @@ def test_grounded_puppetry_no_longer_slides_a_chasing_foot_along_the_floor():
     m = run_scenario(scenario_for(f"replay:{path}")).metrics
     assert m["puppetry_foot_slide_cmps"]["p95"] <= 0.5
     assert m["puppetry_foot_slide_cmps"]["median"] <= 0.5
+
+
+@pytest.mark.realdata
+def test_a_runs_fade_out_holds_only_what_the_run_plants():
+    # fade_low is for a walk's stop: with a run's fade outs too, p103's run in place skated planted
+    # feet (skating_ratio_planted 0 -> 0.0056): a running clip's low foot is not a stance
+    from tests.conftest import kinder_gator
+
+    from game.scenario import scenario_for
+
+    (path,) = kinder_gator("p103_54")
+    m = run_scenario(scenario_for(f"replay:{path}")).metrics
+    assert m["foot_sliding_mps"]["running"] is not None
+    assert m["skating_ratio_planted"] == 0.0
