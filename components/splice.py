@@ -33,6 +33,8 @@ class Gait:
     phase_error: step phase error to the user, in steps (+: avatar ahead), NaN if unknown
     landed:      the foot the avatar landed this tick (0 left, 1 right, -1 none), for step sync
                  metrics; landed_t its (sub-tick) time (s)
+    stride:      the stride warp k of this tick (SpliceState.stride): root_delta and clip_speed
+                 include it; FootLockSystem places the feet k x as far from the hips
     """
 
     weight: float = 0.0
@@ -52,6 +54,7 @@ class Gait:
     phase_error: float = float("nan")
     landed: int = -1
     landed_t: float = float("nan")
+    stride: float = 1.0
 
 
 @dataclass(eq=False)
@@ -97,6 +100,8 @@ class SpliceState:
     xfade_from:  the gait a walk <-> run crossfade comes from (its BlendSpace), None when none runs;
                  xfade_t its time so far (s); xfade_weights that gait's blend weights per lead
                  (None until its cycle of that lead comes); xfade_speed the speed they are for
+    stride:      the stride warp in force (sp.stride_scale, smoothed; 1 = the clips' own steps);
+                 stride_vel its spring's velocity
     """
 
     ramp: float = 0.0
@@ -128,6 +133,8 @@ class SpliceState:
     track_key: tuple = ()
     user_landing: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
     fade_t: float = 0.0
+    stride: float = 1.0
+    stride_vel: float = 0.0
     held_s: float = 0.0
     last: tuple | None = None
     xfade_from: object | None = None

@@ -144,6 +144,17 @@ class SpliceSettings:
                     both its sources' own speeds (game.motion.splice.governed_weight)
     transition_hold_s: a transition is held back this long in all at most (s), then goes on
                     as the ramp has it
+    stride_gaits:   the gaits whose strides are shortened to the target speed (sp.stride_scale):
+                    the root covers k x the clip's step, and FootLockSystem places each foot k x as
+                    far ahead of or behind the pelvis, so a stance foot stays put. For a gait whose
+                    blend space has one step length at a cadence (the shipped run is one clip: 1.39
+                    m at 2.53 steps/s), the only way a user stepping in step with it can ask for a
+                    slower speed; the walks blend their step lengths instead
+    min_stride_scale: the shortest stride, k in [min_stride_scale, 1]; 1 turns the warp off. Strides
+                    are never lengthened: the run's legs are all but straight at toe-off and
+                    landing, and a lengthened stride solved them straight there (its knee then
+                    snapped back: seams 1.1-1.4 on a child's fast run); lengthening wants the pelvis
+                    lowered as well, which is not built
     """
 
     transition_s: float = 0.3
@@ -163,8 +174,15 @@ class SpliceSettings:
     query_halflife: float = 0.15
     transition_governor: bool = True
     transition_hold_s: float = 0.3
+    stride_gaits: tuple[str, ...] = ("run",)
+    min_stride_scale: float = 0.8
 
     def __post_init__(self) -> None:
+        if isinstance(self.stride_gaits, str) or not all(isinstance(g, str) for g in self.stride_gaits):
+            raise ValueError(f"stride_gaits must be a list of gait names, not {self.stride_gaits!r}")
+        object.__setattr__(self, "stride_gaits", tuple(self.stride_gaits))     # (a TOML list)
+        if not 0.0 < self.min_stride_scale <= 1.0:
+            raise ValueError(f"min_stride_scale must be in (0, 1], not {self.min_stride_scale!r}")
         if not self.transition_s > 0:
             raise ValueError(f"transition_s must be positive, not {self.transition_s!r}")
         if not self.transition_hold_s >= 0:

@@ -94,8 +94,8 @@ def default_systems(clock: Clock, config: SimConfig, level=None) -> list[esper.P
 
     lift = "knee" if config.contact.mode == "adaptive" and config.contact.knee else "height"
     return [TickSystem(clock), SensorSystem(clock, config.sensor), RetargetSystem(clock),
-            ContactSystem(clock, config.contact), WalkInPlaceSystem(clock, config.walk, lift),
-            RunInPlaceSystem(clock, config.run), *(load_gesture(g) for g in config.actions.gestures),
+            ContactSystem(clock, config.contact), WalkInPlaceSystem(clock, config.walk, lift, config.splice),
+            RunInPlaceSystem(clock, config.run, config.splice), *(load_gesture(g) for g in config.actions.gestures),
             ActionDirector(clock), NavigationSystem(config.locomotion.stop_s), GroundSystem(config.footlock),
             SpliceSystem(config.splice, clock), LocomotionSystem(config.locomotion, level),
             ActionPerformer(config.splice, level, config.locomotion.radius), FootLockSystem(config.footlock)]

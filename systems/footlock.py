@@ -40,6 +40,7 @@ import numpy as np
 from components.action import Action
 from components.character import Character
 from components.contact import Contact
+from components.locomotion import Locomotion
 from components.navigation import Navigation
 from components.pose import GlobalPose, Pose
 from components.skeleton import Skeleton
@@ -260,6 +261,20 @@ def touching(anim: np.ndarray, previous: np.ndarray, sole_height, touch_height: 
         return (sole < touch_height) & ((previous[:, 1] - anim[:, 1] > SINKING) | held)
 
 
+def stride_targets(feet: np.ndarray, centre: np.ndarray, forward: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """Each foot (..., 2, 3) moved along the ground direction `forward` (..., 3, unit) so that it is
+    `scale` (...,) times as far ahead of (or behind) `centre` (..., 2, 3; the pelvis) as it was: the
+    legs' half of the splice's stride warp (game.motion.splice.stride_scale), whose root covers
+    `scale` x the clip's step. Height and sideways placement are kept.
+
+    About the pelvis, not each hip: a stance foot goes back from the pelvis at the root's speed,
+    so scaled with it that foot stands exactly still; from a hip, which swings about the pelvis
+    as it turns, it would move by (scale - 1) x the hip's swing."""
+    f = np.asarray(forward, dtype=float)[..., None, :]
+    along = np.sum((feet - centre) * f, axis=-1, keepdims=True)
+    return feet + (np.asarray(scale, dtype=float)[..., None, None] - 1.0) * along * f
+
+
 def _stacked(arrays: list[np.ndarray]) -> np.ndarray:
     """np.array(arrays) with the characters' batch axis; for one character a view with that axis
     (no copy: kernels.foot_lock only reads its inputs)."""
@@ -317,6 +332,7 @@ class FootLockSystem(esper.Processor):
             g_rot, g_pos = kernels.forward(local_rot, local_pos, offsets[2])
         else:
             g_rot, g_pos = kinematics.forward(local_rot, local_pos.copy(), skel.parents, skel.levels)
+        self._warp_strides(rows, skel, g_rot, g_pos)
         out = [(g_rot[k], g_pos[k]) for k in range(len(rows))]
         if s.enabled or s.ground:
             locking, modes = [], []
@@ -332,6 +348,26 @@ class FootLockSystem(esper.Processor):
                 self.lock_feet(locking, skel, g_rot, g_pos, out, dt, *(list(m) for m in zip(*modes, strict=True)))
         for (_, _, _, gpose), (rot, pos) in zip(rows, out, strict=True):
             gpose.rotations, gpose.positions = rot, pos
+
+    def _warp_strides(self, rows: list, skel: Skeleton, g_rot: np.ndarray, g_pos: np.ndarray) -> None:
+        """The legs of every character whose splice warps its stride (Gait.stride, by its weight:
+        the puppet's legs are not warped) solved onto `stride_targets` by two-bone IK, in place,
+        before the lock: the lock then holds the warped stance feet, which stand still."""
+        for k, (ent, *_) in enumerate(rows):
+            gait = esper.try_component(ent, Gait)
+            if gait is None or gait.stride == 1.0 or gait.weight <= 0.0:
+                continue
+            loc = esper.try_component(ent, Locomotion)
+            char = esper.component_for_entity(ent, Character)
+            heading = loc.heading if loc is not None else 0.0
+            forward = np.array([np.sin(heading), 0.0, np.cos(heading)])
+            hips = skel.parents[char.knees]
+            scale = 1.0 + (gait.stride - 1.0) * gait.weight
+            anim = g_pos[k, char.feet]
+            target = stride_targets(anim, np.broadcast_to(g_pos[k, 0], anim.shape), forward, np.asarray(scale))
+            below, side = self._subtrees(skel, char.feet)
+            g_rot[k], g_pos[k] = ik.place_legs(g_rot[k], g_pos[k], hips, char.knees, char.feet, skel.offsets,
+                                               target, below, side)
 
     def _mode(self, ent: int, lock: FootLock, anim: np.ndarray, sole_height) -> tuple[np.ndarray, tuple]:
         """(contacts, (carried, chase, straighten, share)) of one character this tick (`lock_mode` of

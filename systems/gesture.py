@@ -31,7 +31,7 @@ from components.sensor import SensorInput
 from components.splice import Motion
 from components.skeleton import Skeleton
 from game.clock import Clock
-from game.config import RunSettings  # noqa: TC001 (constructor annotation)
+from game.config import RunSettings, SpliceSettings  # noqa: TC001 (constructor annotations)
 from game.motion import contact as ct
 from game.motion import gesture as gs
 from game.motion import splice as sp
@@ -188,10 +188,12 @@ class WalkInPlaceSystem(GestureSystem):
     locomotion = True
     precedence = 1
 
-    def __init__(self, clock: Clock, settings: gs.WalkSettings, lift_source: str = "knee") -> None:
+    def __init__(self, clock: Clock, settings: gs.WalkSettings, lift_source: str = "knee",
+                 splice: SpliceSettings | None = None) -> None:
         super().__init__(clock)
         self.settings = settings
         self.lift_source = lift_source     # "knee" (adaptive contacts) or "height" (faithful)
+        self.stride = stride_bound(splice, "walk")
 
     def process(self, dt: float) -> None:
         """Every character's tick, the numeric part of all of them first: the verifier's joint
@@ -241,7 +243,8 @@ class WalkInPlaceSystem(GestureSystem):
         stepping.brake = gs.brake_factor(w, view.t, self.settings)
         if w.phase == "walking":
             wanted = gs.speed_from_cadence(stepping.cadence or gs.PREFERRED_CADENCE, stepping.user_height, "walk")
-            stepping.target_speed = stepping.brake * in_step_speed(view, "walk", stepping.cadence, wanted)
+            stepping.target_speed = stepping.brake * in_step_speed(view, "walk", stepping.cadence, wanted,
+                                                                   self.stride)
         else:
             stepping.target_speed = 0.0         # not walking: no speed is asked for
         if w.event == "start" and w.last_step is not None and w.last_step.t == view.t:
@@ -275,7 +278,15 @@ def stepping_cadence(w: gs.WalkState, t: float, settings: gs.WalkSettings) -> fl
     return 1.0 / period if math.isfinite(period) and period > 0 else 0.0
 
 
-def in_step_speed(view: GestureView, gait: str, cadence: float, wanted: float) -> float:
+def stride_bound(splice: SpliceSettings | None, gait: str) -> float:
+    """How far the splice may shorten `gait`'s strides (SpliceSettings.min_stride_scale where the gait
+    is one of its stride_gaits, else 1): the low speed bound of `in_step_speed` falls by it."""
+    if splice is None or gait not in splice.stride_gaits:
+        return 1.0
+    return float(splice.min_stride_scale)
+
+
+def in_step_speed(view: GestureView, gait: str, cadence: float, wanted: float, stride: float = 1.0) -> float:
     """The speed asked for, bounded to what the character's own clips can walk while stepping with
     the user at the turn rate it walks (speed = cadence x step length, within the step lengths
     and time scales of the blends at that turn rate: `BlendSpace.speed_bounds`).
@@ -286,6 +297,11 @@ def in_step_speed(view: GestureView, gait: str, cadence: float, wanted: float) -
     the one LocomotionSystem asked for on the last tick, which the splice blends for: a turning
     blend takes shorter steps, and a bound that ignored the turn asked a weaving walk for the
     straight walk's speed (slalom: 0.113 m/s steady RMSE).
+
+    `stride`: the shortest stride the splice may warp the gait's to (`stride_bound`): the bounds
+    widen to [stride x lo, hi]. The shipped run is one clip, so without the warp its bounds are
+    one speed at each cadence (1.39 m x the cadence, time-scaled within 1.3): every run stepped
+    faster than 3.29 steps/s asked for the same 4.56 m/s, whatever the user's height.
     """
     motion = esper.try_component(view.entity, Motion)
     lib = getattr(motion, "library", None)
@@ -294,7 +310,7 @@ def in_step_speed(view: GestureView, gait: str, cadence: float, wanted: float) -
         return wanted
     loc = esper.try_component(view.entity, Locomotion)
     lo, hi = _speed_bounds(space, cadence, loc.turn_rate if loc is not None else 0.0)
-    return float(min(max(wanted, lo), hi))
+    return float(min(max(wanted, lo * stride), hi))
 
 
 # the time scale the bound allows: the splice's max_time_scale less a margin for the phase lock
@@ -381,10 +397,11 @@ class RunInPlaceSystem(GestureSystem):
     locomotion = True
     precedence = 2
 
-    def __init__(self, clock: Clock, settings: RunSettings) -> None:
+    def __init__(self, clock: Clock, settings: RunSettings, splice: SpliceSettings | None = None) -> None:
         super().__init__(clock)
         self.settings = settings
         self.precedence = settings.precedence
+        self.stride = stride_bound(splice, "run")
 
     def update(self, view: GestureView) -> None:
         s = self.settings
@@ -412,7 +429,7 @@ class RunInPlaceSystem(GestureSystem):
         if running:
             stepping = esper.component_for_entity(view.entity, Stepping)
             wanted = gs.speed_from_cadence(walk.cadence, stepping.user_height, "run")
-            speed = stepping.brake * in_step_speed(view, "run", walk.cadence, wanted)
+            speed = stepping.brake * in_step_speed(view, "run", walk.cadence, wanted, self.stride)
             self.set_active(view, GestureActivity(True, "run", speed, walk.cadence, walk.since, self.precedence,
                                                   stepping.brake))
         else:

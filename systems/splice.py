@@ -109,6 +109,12 @@ def grounded(puppet: Puppet, ground: Grounding | None) -> Puppet:
     return shown
 
 
+# the stride warp's halflife (s): a step's worth, so that a target that changes at each landing
+# moves it smoothly (at the blend query's 0.15 s a child's run read seams of 1.03 from the warp's
+# own turn of the hips)
+STRIDE_HALFLIFE = 0.3
+
+
 class SpliceSystem(esper.Processor):
     stage = "splice"
 
@@ -180,7 +186,16 @@ class SpliceSystem(esper.Processor):
         # the rate follows the target itself (the smoothed query only picks the weights); fading
         # out, the last query, and never faster than the last tick: stopping never speeds up
         target = nav.target_speed if navigating else state.speed
-        rate = sp.playback_rate(target, S, D, cadence, err, max_time_scale=s.max_time_scale,
+        # the stride warp the target asks for at the user's cadence (SpliceSettings.stride_gaits):
+        # the step the clip has at the rate the cadence asks for (not this tick's rate, which the
+        # phase lock moves for a step or two) taken to the step the target asks for; none over a
+        # gait crossfade, whose root covers the mixed step. The rate is then chosen for the warped
+        # clip's speed, so the phase lock keeps the user's cadence: held to the unwarped clip's, a
+        # target below it held the rate under the cadence (issue 5's phase, pooled over the 16
+        # real recordings, went from 1.0 to 1.4 frames)
+        nominal = min(max(cadence * D, 1.0 / s.max_time_scale), s.max_time_scale) if cadence > 0 else 1.0
+        k_goal = self._stride_goal(space.gait, target if navigating and not mixing else 0.0, nominal * S)
+        rate = sp.playback_rate(target, S * k_goal, D, cadence, err, max_time_scale=s.max_time_scale,
                                 sync_band=s.sync_band, horizon=horizon, sync=s.step_sync and navigating,
                                 priority=s.sync_priority, phase_band=s.phase_band,
                                 chosen_for_step=not state.by_speed)
@@ -230,15 +245,20 @@ class SpliceSystem(esper.Processor):
         # else from the same heading frames blend.sample_track(ex, g, knots) gives, unless set above
         # (a gait crossfade's: the new gait's path, as long as the mix's step)
         ratio = self._length_ratio(state, lead, D * S, alpha)
-        if keep_root:
+        k = self._stride(state, k_goal, dt)
+        if keep_root:            # (last tick's root motion: its stride warp in it already)
             delta, yaw = np.array(gait.root_delta, dtype=float), float(gait.yaw_delta)
         else:
             delta, yaw = blend.track_delta(track_a, state.track, w) if delta is None else (delta, yaw)
             delta = delta * ratio if alpha < 1.0 else delta
+            # by the weight, as FootLockSystem warps the blended legs: the root's share of the
+            # mocap's step and the stance foot's go back by the same factor, so it stands still
+            delta = delta * (1.0 + (k - 1.0) * gait.weight) if k != 1.0 else delta
         gait.lead, gait.phase, gait.weights = lead, g, w
         gait.crossfade = state.xfade_from.gait if state.xfade_from is not None else ""
         gait.root_delta, gait.yaw_delta = delta, yaw
-        gait.rate, gait.clip_speed, gait.phase_error = rate, rate * S * ratio, err
+        gait.rate, gait.clip_speed, gait.phase_error = rate, rate * S * ratio * k, err
+        gait.stride = k
         gait.plants = planted
         state.mocap, state.pelvis_rot, state.pelvis_pos = springs.decay_and_apply(   # (the offsets in place)
             state.offset_rot, state.offset_vel, state.offset_pos, state.offset_pos_vel,
@@ -395,6 +415,28 @@ class SpliceSystem(esper.Processor):
             return 1.0
         return float(sp.smoothstep(state.xfade_t / self.settings.gait_crossfade))
 
+    def _stride_goal(self, gait: str, target: float, clip_speed: float) -> float:
+        """The stride warp the target asks for (sp.stride_scale of the target and the cycle's root
+        speed `clip_speed`) for a gait of SpliceSettings.stride_gaits; 1 otherwise, and without a
+        target (fading out: the stride goes back to the clip's own as the legs go to the user's)."""
+        s = self.settings
+        if not (target > 0.0 and gait in s.stride_gaits and s.min_stride_scale < 1.0):
+            return 1.0
+        return sp.stride_scale(target, clip_speed, s.min_stride_scale)
+
+    @staticmethod
+    def _stride(state: SpliceState, goal: float, dt: float) -> float:
+        """This tick's stride warp (SpliceState.stride): toward `goal` with STRIDE_HALFLIFE. Smoothed
+        because the target changes in steps at the user's landings, and a step in the warp would
+        move a swinging foot by a few cm in a tick."""
+        if goal == 1.0 and state.stride == 1.0:
+            return 1.0
+        state.stride, state.stride_vel = springs.spring_to_float(state.stride, state.stride_vel, goal,
+                                                                 STRIDE_HALFLIFE, dt)
+        if goal == 1.0 and abs(state.stride - 1.0) < 1e-6:
+            state.stride, state.stride_vel = 1.0, 0.0
+        return state.stride
+
     def _crossfade_alpha(self, state: SpliceState, dt: float) -> float:
         """The gait crossfade one tick on: the new gait's weight this tick (1 once it is over)."""
         if state.xfade_from is None:
@@ -484,7 +526,7 @@ class SpliceSystem(esper.Processor):
         state.active, state.xfade_from = False, None
         state.track_key, state.blend_continues = (), False
         gait.gait, gait.root_delta, gait.yaw_delta, gait.clip_speed = "", np.zeros(3), 0.0, 0.0
-        gait.crossfade = ""
+        gait.crossfade, gait.stride, state.stride, state.stride_vel = "", 1.0, 1.0, 0.0
         gait.plants = gait.contacts = np.zeros(2, dtype=bool)
         gait.phase_error = float("nan")
         pose.rotations = puppet.rotations

@@ -914,7 +914,12 @@ PREFERRED_CADENCE = 1.6      # steps/s stepping in place at a normal pace (measu
 REFERENCE_HEIGHT = 1.75      # m
 WALK_MAX_SPEED = 2.0         # the walk-run transition (m/s)
 RUN_STEP_LENGTH = 0.6        # x height
-RUN_MAX_SPEED = 4.0          # m/s for REFERENCE_HEIGHT
+# a fast run (21.6 km/h) for REFERENCE_HEIGHT: 0.6 H c reaches it at 5.7 steps/s, past the
+# in-place runs of the Kinder-Gator recordings (3.3-6 steps/s), so faster stepping asks for more
+# speed over their range. It was 4.0, reached at 3.8 steps/s: while the run was one clip of one
+# step length (in_step_speed without the splice's stride warp) nothing asked for less than the
+# clip's 4.56 m/s anyway, and the bound hid it
+RUN_MAX_SPEED = 6.0          # m/s for REFERENCE_HEIGHT
 
 
 def speed_from_cadence(cadence: float, height: float, gait: str = "walk",
@@ -922,7 +927,7 @@ def speed_from_cadence(cadence: float, height: float, gait: str = "walk",
     """The walking (or running) speed that stepping in place at `cadence` steps/s asks for (m/s).
 
     Walking: v = 1.35 (H / 1.75) (c / 1.6)^2, clamped to [min_speed, 2.0]; running:
-    v = 0.6 H c, clamped to [2.0, 4.0 H / 1.75]. H is the user's height (m).
+    v = 0.6 H c, clamped to [2.0, 6.0 H / 1.75]. H is the user's height (m).
     In-place stepping moves the foot mostly up and down, so its own travel D/Δt is an order of
     magnitude off a walking foot's and is reported, not used.
     """

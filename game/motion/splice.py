@@ -306,6 +306,22 @@ def playback_rate(speed_target: float, blend_speed: float, duration: float, cade
     return float(min(r, r_free * (1.0 + band)))
 
 
+def stride_scale(target: float, clip_speed: float, min_scale: float) -> float:
+    """The stride warp k that takes a cycle played at the root speed `clip_speed` (rate x S(w), m/s)
+    down to the target speed: k = target / clip_speed, within [min_scale, 1]; 1 without a target
+    or a clip speed.
+
+    Stride warping (as games do it past a clip's play-rate range) changes the step length at the
+    cadence played: the root covers k x the clip's step, each foot is placed k x as far ahead of or
+    behind the pelvis (systems.footlock.stride_targets), and a stance foot, going back from the
+    pelvis at k x the clip's speed as the root goes on at k x, stays where it landed. The playback
+    rate keeps the user's cadence (the phase lock), so the speed follows the user's stepping where
+    one clip has one step length. Only shortened (SpliceSettings.min_stride_scale says why)."""
+    if not (target > 0.0 and clip_speed > 1e-6):
+        return 1.0
+    return float(min(max(target / clip_speed, min_scale), 1.0))
+
+
 def crossfade_length_ratio(old_length: float, length: float, alpha: float) -> float:
     """A gait crossfade's root path over the new gait's: the two gaits' blends play at one generic
     time (the new gait's timing), so a step of the mix at weight `alpha` on the new gait covers

@@ -251,9 +251,11 @@ def test_speed_from_cadence_hand_worked():
     assert gs.speed_from_cadence(1.6, 1.4) == pytest.approx(1.35 * 0.8)
     assert gs.speed_from_cadence(3.0, 1.75) == pytest.approx(2.0)          # the walk-run transition
     assert gs.speed_from_cadence(0.5, 1.75) == pytest.approx(0.4)
-    # running: 0.6 H c, clamped to [2.0, 4.0 H / 1.75]
+    # running: 0.6 H c, clamped to [2.0, 6.0 H / 1.75]
     assert gs.speed_from_cadence(3.0, 1.75, "run") == pytest.approx(3.15)
-    assert gs.speed_from_cadence(5.0, 1.75, "run") == pytest.approx(4.0)
+    assert gs.speed_from_cadence(5.0, 1.75, "run") == pytest.approx(5.25)
+    assert gs.speed_from_cadence(6.0, 1.75, "run") == pytest.approx(6.0)
+    assert gs.speed_from_cadence(6.0, 1.4, "run") == pytest.approx(6.0 * 0.8)
     assert gs.speed_from_cadence(1.5, 1.75, "run") == pytest.approx(2.0)
     assert gs.speed_from_cadence(0.0, 1.75) == 0.0
     assert gs.speed_from_cadence(np.nan, 1.75) == 0.0
