@@ -161,6 +161,39 @@ def test_analyze_unreadable_file_is_one_line_and_exit_2(tmp_path, capsys):
     assert capsys.readouterr().err.count("\n") == 1
 
 
+@pytest.mark.realdata
+def test_analyze_a_folder_runs_every_recording_under_it_in_path_order(tmp_path, capsys):
+    import shutil
+
+    walk, wave = kg("p565_17-Walk-in-place"), kg("p565_03-Wave")
+    (tmp_path / "b").mkdir()
+    shutil.copy(walk, tmp_path / "b" / walk.name)
+    shutil.copy(wave, tmp_path / wave.name)
+    (tmp_path / "README.md").write_text("# not a recording\n")
+    (tmp_path / ".hidden").mkdir()
+    shutil.copy(wave, tmp_path / ".hidden" / wave.name)
+    assert main(["analyze", "--json", "--jobs", "1", str(tmp_path)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert [o["file"] for o in out] == [str(tmp_path / wave.name), str(tmp_path / "b" / walk.name)]
+    assert main(["analyze", "--json", "--jobs", "1", str(wave), str(walk)]) == 0
+    direct = json.loads(capsys.readouterr().out)
+    assert [{k: v for k, v in o.items() if k != "file"} for o in out] == \
+        [{k: v for k, v in o.items() if k != "file"} for o in direct]
+    # one recording in the folder: still an array (a script over folders reads one shape)
+    shutil.rmtree(tmp_path / "b")
+    assert main(["analyze", "--json", str(tmp_path)]) == 0
+    assert [o["file"] for o in json.loads(capsys.readouterr().out)] == [str(tmp_path / wave.name)]
+
+
+def test_analyze_a_folder_without_recordings_is_one_line_and_exit_2(tmp_path, capsys):
+    (tmp_path / "README.md").write_text("# a folder of notes\n")
+    assert main(["analyze", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert str(tmp_path) in err
+    assert "no recording" in err
+
+
 def test_eval_rejects_a_folder_without_labelled_recordings(tmp_path, capsys):
     assert main(["eval", str(tmp_path)]) == 2
     assert "no labelled recordings" in capsys.readouterr().err

@@ -17,6 +17,8 @@ are seconds from the recording's first frame.
   wipnav analyze --mode faithful A.csv       # the paper's contact rule and start rule
   wipnav analyze --jobs 2 DIR/*.csv          # on 2 worker processes (default: every core); the
                                              # results and their order do not depend on it
+  wipnav analyze ../shared/data/kinect/msr-action3d-dev    # a folder: every recording under it
+                                             # (by content, in path order; READMEs passed over)
   wipnav analyze vmc:39539 --seconds 30      # a VMC tracker's stream (docs/vmc.md): recorded until
                                              # 30 s of it have come or it is silent for 2 s
   wipnav analyze A.csv --gesture my_pkg.moves:Wave    # and a gesture of your own (repeatable)
@@ -24,7 +26,7 @@ are seconds from the recording's first frame.
 The actions the character played (a jump, a kick: docs/actions.md) are listed after the intervals;
 their own root motion is not an interval.
 
-JSON (one file: one object; several: an array, each object with "file" first):
+JSON (one file: one object; several, or a folder: an array, each object with "file" first):
   {"frames": int, "duration_s": float, "landings": [{"foot": "left"|"right", "t": float}, ...],
    "intervals": [{"gesture": "walk_in_place"|"run_in_place", "start": float, "end": float}, ...],
    "mean_target_speed_mps": float,
@@ -38,7 +40,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from game.sensor.formats import FORMATS
 
     parser.add_argument("recordings", nargs="+", metavar="RECORDING",
-                        help="recording files, or vmc:[HOST:]PORT: a VMC Performer's stream to this port")
+                        help="recording files, folders of them, or vmc:[HOST:]PORT: a VMC Performer's stream "
+                             "to this port")
     parser.add_argument("--seconds", type=float, metavar="S",
                         help="vmc: stop after S seconds of the stream (else when it is silent for 2 s)")
     parser.add_argument("--format", choices=FORMATS, default=None, help="force the recording format")
@@ -82,7 +85,8 @@ def run(args: argparse.Namespace) -> int:
     if args.seconds is not None and not streams:
         raise InputError("--seconds", "is for vmc:[HOST:]PORT streams (a recording is analysed whole)")
     jobs = jobs_of(args)
-    files = [p for p in args.recordings if p not in streams]
+    recordings, folder = expand_folders(args.recordings, args.format)
+    files = [p for p in recordings if p not in streams]
     missing = next((p for p in files if not Path(p).is_file()), None)
     if missing is not None:                       # (before any work: the commonest mistake, a path)
         read_recording(missing, format=args.format)
@@ -90,11 +94,11 @@ def run(args: argparse.Namespace) -> int:
     # file that cannot be read: its one line, exit 2, and no results printed)
     seqs = {p: record_stream(p, args.seconds) for p in streams}
     with progress_bar() as bar:
-        results = analyze_sequences([(p, seqs.get(p)) for p in args.recordings], args.mode, jobs,
-                                    bar("recordings") if len(args.recordings) > 1 else None, format=args.format,
+        results = analyze_sequences([(p, seqs.get(p)) for p in recordings], args.mode, jobs,
+                                    bar("recordings") if len(recordings) > 1 else None, format=args.format,
                                     gestures=gestures)
     if args.json:
-        if len(results) == 1:
+        if len(results) == 1 and not folder:
             out = results[0].to_json()
         else:
             out = [a.to_json(with_file=True) for a in results]
@@ -102,6 +106,29 @@ def run(args: argparse.Namespace) -> int:
     else:
         print("\n".join(format_analysis(a) for a in results))  # noqa: T201
     return 0
+
+
+def expand_folders(paths: list[str], format: str | None = None) -> tuple[list[str], bool]:  # noqa: A002
+    """The recordings to analyse: each folder among `paths` replaced by the recordings under it
+    (game.sensor.formats.recordings_in), and whether there was a folder (its results are then an
+    array, however many it holds). A folder with none is an InputError that names it."""
+    from pathlib import Path
+
+    from game.errors import InputError
+    from game.sensor.formats import FORMATS, recordings_in
+
+    out, folder = [], False
+    for p in paths:
+        if p.startswith("vmc:") or not Path(p).is_dir():
+            out.append(p)
+            continue
+        found = recordings_in(p, format)
+        if not found:
+            kind = format or ", ".join(FORMATS)
+            raise InputError(p, f"no recording in this folder (looked for {kind} files by their content)")
+        out.extend(str(f) for f in found)
+        folder = True
+    return out, folder
 
 
 VMC_SILENCE_S = 2.0      # a VMC stream that sends nothing this long has ended

@@ -244,6 +244,26 @@ def _numeric(tokens: list[str]) -> bool:
     return True
 
 
+def recordings_in(folder: str | Path, format: str | None = None) -> list[Path]:  # noqa: A002
+    """Every file under `folder` (recursively, hidden files and folders left out, in sorted path
+    order) whose content looks like a recording (`sniff` of its first 64 KiB; of `format` where
+    one is forced): the files `wipnav analyze DIR` runs. READMEs, label files and the like are
+    passed over; a file that looks like a recording but does not parse is the parser's to report."""
+    root = Path(folder)
+    out = []
+    for path in sorted(root.rglob("*")):
+        if not path.is_file() or any(part.startswith(".") for part in path.relative_to(root).parts):
+            continue
+        try:
+            with path.open("rb") as f:
+                fmt = sniff(f.read(65536))
+        except OSError:
+            continue
+        if fmt is not None and (format is None or fmt == format):
+            out.append(path)
+    return out
+
+
 def detect_format(path: str | Path) -> str:
     """The format of a recording file, from its content (RecordingError if none fits)."""
     data = Path(path).read_bytes()

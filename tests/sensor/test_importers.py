@@ -160,3 +160,18 @@ def test_utk_is_in_the_sensor_frame():
     p = read_recording(utk_file()).positions
     assert np.median(p[:, INDEX["head"], 1] - p[:, INDEX["left_foot"], 1]) > 1.0
     assert np.nanmedian(p[:, INDEX["right_shoulder"], 0] - p[:, INDEX["left_shoulder"], 0]) > 0.1
+
+
+def test_recordings_in_a_folder_are_found_by_content_in_path_order(tmp_path):
+    from game.sensor.formats import recordings_in
+
+    frame = "\n".join("0.1 0.2 2.5 1" for _ in range(20)) + "\n"
+    (tmp_path / "z").mkdir()
+    (tmp_path / "z" / "a01_s01_e01_skeleton3D.txt").write_text(frame * 3)
+    (tmp_path / "b.dat").write_text(frame * 3)                      # any name: the content decides
+    (tmp_path / "README.txt").write_text("MSR Action3D, subjects 1-3\n")
+    (tmp_path / ".cache").mkdir()
+    (tmp_path / ".cache" / "c.txt").write_text(frame)               # hidden folders are passed over
+    assert recordings_in(tmp_path) == [tmp_path / "b.dat", tmp_path / "z" / "a01_s01_e01_skeleton3D.txt"]
+    assert recordings_in(tmp_path, "msr-skeleton") == recordings_in(tmp_path)
+    assert recordings_in(tmp_path, "kinect-v1-csv") == []
