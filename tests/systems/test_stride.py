@@ -122,3 +122,16 @@ def test_running_in_place_faster_than_the_clip_can_step_asks_for_more_speed():
               for k, r in (("slow", slow), ("fast", fast), ("slow_plain", slow_plain), ("fast_plain", fast_plain))}
     assert abs(target["fast_plain"] / target["slow_plain"] - 1.0) <= 0.01
     assert target["fast"] >= 1.02 * target["slow"]
+
+
+def test_the_stride_settings_read_from_a_scenario_table():
+    from game.config import from_dict
+    from game.errors import ScenarioError
+
+    config = from_dict({"splice": {"stride_gaits": ["run", "walk"], "min_stride_scale": 0.9}}, "s.toml")
+    assert config.splice.stride_gaits == ("run", "walk")
+    assert stride_bound(config.splice, "walk") == 0.9
+    with pytest.raises(ScenarioError, match="stride_gaits"):
+        from_dict({"splice": {"stride_gaits": "run"}}, "s.toml")
+    with pytest.raises(ScenarioError, match="min_stride_scale"):
+        from_dict({"splice": {"min_stride_scale": 0.0}}, "s.toml")
