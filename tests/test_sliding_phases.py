@@ -28,6 +28,17 @@ def test_the_sliding_phases_add_up_to_the_walking_foot_sliding():
     assert r["fade ticks"] > 0                                   # stop_and_go fades in and out twice
     assert r["fades"] > 0
     assert r["steady"] + r["fades"] + r["crossfades"] == pytest.approx(r["walking"], abs=1e-12)
+    assert r["fade ins"] + r["fade outs"] == pytest.approx(r["fades"], abs=1e-12)
+    assert r["fade ins"] > r["fade outs"] > 0          # measured: 0.0107 and 0.0024 (the stops hold the feet)
     parts = ("steady planted, held", "steady plant begins", "steady approach", "steady free, other")
     assert sum(r[k] for k in parts) == pytest.approx(r["steady"], abs=1e-12)
     assert r["steady approach"] > r["steady planted, held"]       # the landings slide, the held plants barely
+
+
+def test_the_split_leaves_out_the_ticks_an_action_plays_as_the_metric_does():
+    # jump_and_kick's jump and kicks play their clips over the legs: metrics.json's walking figure
+    # leaves those ticks out (game.trace.acting), and so must its split (0.1012 with them, 0.0965 without)
+    r = _tool().phases("jump_and_kick")
+    metrics = run_scenario(load_scenario("jump_and_kick")).metrics
+    assert r["walking"] == pytest.approx(metrics["foot_sliding_mps"]["walking"], abs=5e-5)
+    assert r["steady"] + r["fades"] + r["crossfades"] == pytest.approx(r["walking"], abs=1e-12)

@@ -5,8 +5,9 @@
 
 Runs each scenario headless and splits metrics.json's `foot_sliding_mps["walking"]` (SPEC §4 (b),
 game.motion.metrics.foot_sliding) by where it is made:
-- steady: the splice weight at 1 and no walk <-> run crossfade, against the fades in and out
-  (weight < 1) and the crossfades;
+- steady: the splice weight at 1 and no walk <-> run crossfade, against the fades (weight < 1),
+  split into the fade ins (a target speed asked for) and the fade outs (none), and the
+  crossfades;
 - on the steady ticks, the feet shown planted (Gait.contacts) and the free ones, the tick a plant
   begins, and the four ticks before one (the landing's approach);
 - the pose before foot locking (Trace.feet_animated) and the clips' own figure as the blend
@@ -29,6 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from game.motion import metrics  # noqa: E402
 from game.scenario import run_scenario, scenario_for, shipped_scenarios  # noqa: E402
+from game.trace import acting  # noqa: E402
 
 BEFORE = 4      # ticks before a plant counted as its approach
 
@@ -59,11 +61,13 @@ def phases(name: str) -> dict[str, float]:
 
 def phases_of(tr) -> dict[str, float]:
     """The split of a run's walking foot sliding (m/s), from its trace."""
-    walking = tr.state == "walking"
+    # (as metrics.json's figure: not the ticks an action's clip plays over the legs)
+    walking = (tr.state == "walking") & ~acting(tr)
     walking[0] = False
     n = 2 * walking.sum()
     s, planted = sliding(tr.feet, tr.dt), np.asarray(tr.mocap_contacts, dtype=bool)
     steady = walking & (tr.weight >= 0.999) & (tr.crossfade == "")
+    fading = walking & (tr.weight < 0.999)
     begins = planted & ~np.vstack([np.zeros((1, 2), bool), planted[:-1]])
     approach = ~planted & (ticks_to_plant(planted) <= BEFORE)
 
@@ -76,14 +80,15 @@ def phases_of(tr) -> dict[str, float]:
 
     return {
         "walking": float(s[walking].sum() / n), "clips": mean(tr.clip_sliding, walking),
-        "steady": share(steady), "fades": share(walking & (tr.weight < 0.999)),
+        "steady": share(steady), "fades": share(fading),
+        "fade ins": share(fading & (tr.target_speed > 0.0)), "fade outs": share(fading & ~(tr.target_speed > 0.0)),
         "crossfades": share(walking & (tr.weight >= 0.999) & (tr.crossfade != "")),
         "steady planted, held": share(steady, planted & ~begins), "steady plant begins": share(steady, begins),
         "steady approach": share(steady, approach), "steady free, other": share(steady, ~planted & ~approach),
         "steady alone": mean(s.mean(axis=1), steady),
         "steady before locking": mean(sliding(tr.feet_animated, tr.dt).mean(axis=1), steady),
         "steady clips": mean(tr.clip_sliding, steady), "steady clips x rate": mean(tr.clip_sliding * tr.rate, steady),
-        "steady rate": mean(tr.rate, steady), "fade ticks": float((walking & (tr.weight < 0.999)).sum()),
+        "steady rate": mean(tr.rate, steady), "fade ticks": float(fading.sum()),
     }
 
 
