@@ -33,8 +33,9 @@ class Gait:
     phase_error: step phase error to the user, in steps (+: avatar ahead), NaN if unknown
     landed:      the foot the avatar landed this tick (0 left, 1 right, -1 none), for step sync
                  metrics; landed_t its (sub-tick) time (s)
-    stride:      the stride warp k of this tick (SpliceState.stride): root_delta and clip_speed
-                 include it; FootLockSystem places the feet k x as far from the hips
+    stride:      the stride warp k of this tick (SpliceState.stride): clip_speed includes it,
+                 root_delta by the weight (1 + (k - 1) w); FootLockSystem places the feet as much
+                 nearer the pelvis along the heading
     """
 
     weight: float = 0.0

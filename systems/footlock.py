@@ -263,7 +263,8 @@ def touching(anim: np.ndarray, previous: np.ndarray, sole_height, touch_height: 
 
 def stride_targets(feet: np.ndarray, centre: np.ndarray, forward: np.ndarray, scale: np.ndarray) -> np.ndarray:
     """Each foot (..., 2, 3) moved along the ground direction `forward` (..., 3, unit) so that it is
-    `scale` (...,) times as far ahead of (or behind) `centre` (..., 2, 3; the pelvis) as it was: the
+    `scale` (...,) times as far ahead of (or behind) `centre` (..., 3, or one per foot; the pelvis)
+    as it was: the
     legs' half of the splice's stride warp (game.motion.splice.stride_scale), whose root covers
     `scale` x the clip's step. Height and sideways placement are kept.
 
@@ -332,7 +333,8 @@ class FootLockSystem(esper.Processor):
             g_rot, g_pos = kernels.forward(local_rot, local_pos, offsets[2])
         else:
             g_rot, g_pos = kinematics.forward(local_rot, local_pos.copy(), skel.parents, skel.levels)
-        self._warp_strides(rows, skel, g_rot, g_pos)
+        gaits = [esper.try_component(ent, Gait) for ent, *_ in rows]      # (the warp's and the lock's)
+        self._warp_strides(rows, gaits, skel, g_rot, g_pos)
         out = [(g_rot[k], g_pos[k]) for k in range(len(rows))]
         if s.enabled or s.ground:
             locking, modes = [], []
@@ -341,7 +343,7 @@ class FootLockSystem(esper.Processor):
                 if lock is None:
                     continue
                 char = esper.component_for_entity(ent, Character)
-                contacts, mode = self._mode(ent, lock, g_pos[k, char.feet], char.sole_height)
+                contacts, mode = self._mode(ent, lock, gaits[k], g_pos[k, char.feet], char.sole_height)
                 locking.append((k, lock, char, contacts))
                 modes.append(mode)
             if locking:
@@ -349,12 +351,11 @@ class FootLockSystem(esper.Processor):
         for (_, _, _, gpose), (rot, pos) in zip(rows, out, strict=True):
             gpose.rotations, gpose.positions = rot, pos
 
-    def _warp_strides(self, rows: list, skel: Skeleton, g_rot: np.ndarray, g_pos: np.ndarray) -> None:
+    def _warp_strides(self, rows: list, gaits: list, skel: Skeleton, g_rot: np.ndarray, g_pos: np.ndarray) -> None:
         """The legs of every character whose splice warps its stride (Gait.stride, by its weight:
         the puppet's legs are not warped) solved onto `stride_targets` by two-bone IK, in place,
         before the lock: the lock then holds the warped stance feet, which stand still."""
-        for k, (ent, *_) in enumerate(rows):
-            gait = esper.try_component(ent, Gait)
+        for k, ((ent, *_), gait) in enumerate(zip(rows, gaits, strict=True)):
             if gait is None or gait.stride == 1.0 or gait.weight <= 0.0:
                 continue
             loc = esper.try_component(ent, Locomotion)
@@ -364,17 +365,17 @@ class FootLockSystem(esper.Processor):
             hips = skel.parents[char.knees]
             scale = 1.0 + (gait.stride - 1.0) * gait.weight
             anim = g_pos[k, char.feet]
-            target = stride_targets(anim, np.broadcast_to(g_pos[k, 0], anim.shape), forward, np.asarray(scale))
+            target = stride_targets(anim, g_pos[k, 0], forward, np.asarray(scale))
             below, side = self._subtrees(skel, char.feet)
             g_rot[k], g_pos[k] = ik.place_legs(g_rot[k], g_pos[k], hips, char.knees, char.feet, skel.offsets,
                                                target, below, side)
 
-    def _mode(self, ent: int, lock: FootLock, anim: np.ndarray, sole_height) -> tuple[np.ndarray, tuple]:
+    def _mode(self, ent: int, lock: FootLock, gait: Gait | None, anim: np.ndarray,
+              sole_height) -> tuple[np.ndarray, tuple]:
         """(contacts, (carried, chase, straighten, share)) of one character this tick (`lock_mode` of
         its splice weight, the mocap's and the user's stance feet and its lock; `share` (2,) of a
         chase's closing move)."""
         s = self.settings
-        gait = esper.try_component(ent, Gait)
         user, acting = NO_FEET, False
         if gait is None or gait.weight <= 0.5:      # (above it lock_mode reads neither: walking's ticks skip them)
             contact, action = esper.try_component(ent, Contact), esper.try_component(ent, Action)

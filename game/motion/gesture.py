@@ -916,9 +916,7 @@ WALK_MAX_SPEED = 2.0         # the walk-run transition (m/s)
 RUN_STEP_LENGTH = 0.6        # x height
 # a fast run (21.6 km/h) for REFERENCE_HEIGHT: 0.6 H c reaches it at 5.7 steps/s, past the
 # in-place runs of the Kinder-Gator recordings (3.3-6 steps/s), so faster stepping asks for more
-# speed over their range. It was 4.0, reached at 3.8 steps/s: while the run was one clip of one
-# step length (in_step_speed without the splice's stride warp) nothing asked for less than the
-# clip's 4.56 m/s anyway, and the bound hid it
+# speed over their range (the clips' in-step bound, in_step_speed, caps it below that anyway)
 RUN_MAX_SPEED = 6.0          # m/s for REFERENCE_HEIGHT
 
 
