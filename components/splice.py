@@ -89,6 +89,8 @@ class SpliceState:
     landed_at:   time of the avatar's last landing (s; from a start, the user's last landing of the
                  lead foot, where the avatar's cycle starts; NaN if none)
     held:        ticks the avatar has waited at the end of this swing (sp.hold_landing)
+    swap:        a re-sync by a step waits for the avatar's legs to pass each other
+                 (SpliceSettings.swap_error)
     landings:    times of the user's last landings (s, oldest first, at most 9): step prediction
     track, track_key: the examples' heading frames sampled at the end of the last tick, and for
                  which (lead, blend, g) (a cache: next tick's root motion starts there)
@@ -128,6 +130,7 @@ class SpliceState:
     weights: np.ndarray | None = None
     by_speed: bool = False
     landed_at: float = float("nan")
+    swap: bool = False
     held: int = 0
     landings: tuple = ()
     track: np.ndarray | None = None

@@ -132,6 +132,16 @@ class SpliceSettings:
                     on as on the tick before
     resync_error:   a user landing more than this out of phase (steps) restarts the cycle led by
                     that foot (inertialized) instead of waiting for the phase lock
+    swap_error:     in the gaits of `swap_gaits`, a user landing at least this far out of phase
+                    (steps; the avatar a whole step off, or nearly) is re-synced where the avatar's
+                    legs pass each other (mid-swing, sp.legs_pass), by swapping the two legs' roles
+                    there (sp.swap_phase), instead of at the landing; 0 turns it off. At the landing
+                    the legs are a step apart, and a re-sync by a step moves each foot a step along
+                    the floor while the inertialization decays (0.3-0.4 m on the dev recordings' fast
+                    walks, whose cadence the walk clips cannot follow); passing each other, they
+                    trade places by their height
+    swap_gaits:     the gaits whose re-syncs by a step wait for the legs to pass: the walk (the
+                    run's flight puts neither foot under the body then: measured worse)
     inertialization_halflife: decay of the offsets that hide cycle, gait and re-sync switches (s)
     gait_crossfade: a walk <-> run switch crossfades the two gaits' blends over this long (s), in
                     step: both play at one generic time (their contact keys line up) at the new
@@ -169,6 +179,8 @@ class SpliceSettings:
     landing_hold: int = 1
     land_with_user: bool = True
     resync_error: float = 0.5
+    swap_error: float = 0.75
+    swap_gaits: tuple[str, ...] = ("walk",)
     inertialization_halflife: float = 0.08
     gait_crossfade: float = 0.4
     query_halflife: float = 0.15
@@ -181,6 +193,11 @@ class SpliceSettings:
         if isinstance(self.stride_gaits, str) or not all(isinstance(g, str) for g in self.stride_gaits):
             raise ValueError(f"stride_gaits must be a list of gait names, not {self.stride_gaits!r}")
         object.__setattr__(self, "stride_gaits", tuple(self.stride_gaits))     # (a TOML list)
+        if isinstance(self.swap_gaits, str) or not all(isinstance(g, str) for g in self.swap_gaits):
+            raise ValueError(f"swap_gaits must be a list of gait names, not {self.swap_gaits!r}")
+        object.__setattr__(self, "swap_gaits", tuple(self.swap_gaits))
+        if not 0.0 <= self.swap_error <= 1.0:
+            raise ValueError(f"swap_error must be in [0, 1] steps (0: off), not {self.swap_error!r}")
         if not 0.0 < self.min_stride_scale <= 1.0:
             raise ValueError(f"min_stride_scale must be in (0, 1], not {self.min_stride_scale!r}")
         if not self.transition_s > 0:

@@ -167,6 +167,7 @@ class SpliceSystem(esper.Processor):
         gait.gait = space.gait
 
         lead, g = gait.lead, gait.phase
+        lead0, g0 = lead, g
         ex = space.examples[lead]
         step = _user_step_time(state)       # NaN until the cadence is known
         w = self._weights(space, lead, state, step, new_cycle=False)
@@ -224,19 +225,11 @@ class SpliceSystem(esper.Processor):
         else:
             g = g_new
             delta = None        # from the final sample's heading frames (below) unless a re-sync comes
-        # step sync: a user landing far out of phase restarts the cycle led by that foot
-        if s.step_sync and navigating and nav.landed >= 0:
-            e = sp.phase_error(sp.avatar_phase(lead, g), float(nav.landed))
-            if abs(e) > s.resync_error:
-                if delta is None:
-                    delta, yaw = blend.track_delta(track_a, blend.sample_track(ex, g, knots), w)
-                exn = space.examples[nav.landed]
-                wn = self._weights(space, nav.landed, state, step)
-                self._inertialize(state, self._shown(state, ex, lead, g, w, alpha),
-                                  self._shown(state, exn, nav.landed, 0.0, wn, alpha))
-                lead, g, ex, w = nav.landed, 0.0, exn, wn
-                knots = blend.knots_for(ex, w)
-                gait.landed, gait.landed_t = lead, t
+        lead, g, ex, w, knots, motion = self._resync(
+            state, gait, nav, space, step, alpha, t, (navigating, not switched and not mixing), (lead0, g0),
+            (lead, g, ex, w, knots), track_a, None if delta is None else (delta, yaw))
+        if motion is not None:
+            delta, yaw = motion
         sample, state.track = blend.sample_blend(ex, g, w, knots)
         rot, prot, ppos, planted = self._mix(state, sample, lead, g, alpha)
         last_key, state.track_key = state.track_key, (lead, id(w), round(g, 12))
@@ -279,6 +272,62 @@ class SpliceSystem(esper.Processor):
             pose.rotations = sp.splice_pose(puppet.rotations, mocap, legs, gait.weight)
 
     # -- helpers -------------------------------------------------------------------------------------
+    def _resync(self, state: SpliceState, gait: Gait, nav: Navigation, space: sp.BlendSpace, step: float,
+                alpha: float, t: float, flags: tuple[bool, bool], before: tuple, cycle: tuple, track_a,
+                motion: tuple | None) -> tuple:
+        """Step sync's re-syncs on this tick: a user landing more than resync_error out of phase
+        restarts the cycle led by that foot (inertialized), unless the avatar is a step off (or
+        nearly: swap_error) in a gait of swap_gaits on a steady tick (no gait switch or crossfade):
+        that one waits for the avatar's legs to pass each other (state.swap, sp.legs_pass) and
+        swaps them there (`_swap_legs`). `flags`: (navigating, steady); `before`: last tick's
+        (lead, g); `cycle`: this tick's (lead, g, examples, weights, knots); `motion`: this tick's
+        (root delta, yaw) where already taken, else None. Returns the cycle and motion, changed by a
+        re-sync (the root's motion this tick then taken from the old cycle up to g)."""
+        s = self.settings
+        lead, g, ex, w, knots = cycle
+        navigating, steady = flags
+        swapping = navigating and steady and s.step_sync and s.swap_error > 0.0 and space.gait in s.swap_gaits
+        if s.step_sync and navigating and nav.landed >= 0:
+            e = sp.phase_error(sp.avatar_phase(lead, g), float(nav.landed))
+            state.swap = swapping and abs(e) > s.resync_error and abs(e) >= s.swap_error
+            if abs(e) > s.resync_error and not state.swap:
+                if motion is None:
+                    motion = blend.track_delta(track_a, blend.sample_track(ex, g, knots), w)
+                exn = space.examples[nav.landed]
+                wn = self._weights(space, nav.landed, state, step)
+                self._inertialize(state, self._shown(state, ex, lead, g, w, alpha),
+                                  self._shown(state, exn, nav.landed, 0.0, wn, alpha))
+                gait.landed, gait.landed_t = nav.landed, t
+                return nav.landed, 0.0, exn, wn, blend.knots_for(exn, wn), motion
+        state.swap = state.swap and swapping
+        if state.swap and lead == before[0] and sp.legs_pass(before[1], g, float(knots[1])):
+            swapped = self._swap_legs(state, space, step, alpha, t, lead, g, ex, w, knots, track_a, motion)
+            if swapped is not None:
+                return swapped
+        return lead, g, ex, w, knots, motion
+
+    def _swap_legs(self, state: SpliceState, space: sp.BlendSpace, step: float, alpha: float, t: float,
+                   lead: int, g: float, ex: blend.Examples, w: np.ndarray, knots: np.ndarray, track_a,
+                   motion: tuple | None) -> tuple | None:
+        """The re-sync by a step that waited for the legs to pass each other (state.swap): to the
+        user's phase now, inertialized, where the avatar is still more than resync_error out of it
+        (the phase lock may have closed it meanwhile), else None. Returns the tick's (lead, g,
+        examples, weights, knots, (root delta, yaw)): the root's motion this tick is the old cycle's
+        up to g (`motion`, when already taken), as at a re-sync on a landing."""
+        state.swap = False
+        phi_u = sp.user_phase(state.user_landing, t, step)
+        if not math.isfinite(phi_u) or \
+                abs(sp.phase_error(sp.avatar_phase(lead, g), phi_u)) <= self.settings.resync_error:
+            return None
+        if motion is None:
+            motion = blend.track_delta(track_a, blend.sample_track(ex, g, knots), w)
+        lead_u, g_u = sp.swap_phase(phi_u)
+        exn = space.examples[lead_u]
+        wn = self._weights(space, lead_u, state, step)
+        self._inertialize(state, self._shown(state, ex, lead, g, w, alpha),
+                          self._shown(state, exn, lead_u, g_u, wn, alpha))
+        return lead_u, g_u, exn, wn, blend.knots_for(exn, wn), motion
+
     def _landing_timing(self, state: SpliceState, stepping: Stepping | None, nav: Navigation, lead: int,
                         g: float, g_new: float, step: float, navigating: bool) -> tuple[float, bool]:
         """(g_new, keep_root) for a tick on which the avatar would land the other foot (g_new >= 1):
@@ -381,7 +430,7 @@ class SpliceSystem(esper.Processor):
         state.active, state.xfade_from = True, None
         # the cycle starts at the user's last landing of the lead: the first landing may be held
         # for the other foot like any other (sp.hold_landing)
-        state.landed_at, state.held = float(last_landing[lead]), 0
+        state.landed_at, state.held, state.swap = float(last_landing[lead]), 0, False
         state.user_landing = np.array(last_landing, dtype=float)
         state.offset_rot = np.zeros((n_joints + 1, 3))
         state.offset_vel = np.zeros((n_joints + 1, 3))
@@ -523,7 +572,7 @@ class SpliceSystem(esper.Processor):
     @staticmethod
     def _puppetry(state: SpliceState, gait: Gait, pose: Pose, puppet: Puppet, loc: Locomotion | None) -> None:
         """No mocap: the pose is the puppet's (and the governor's last output)."""
-        state.active, state.xfade_from = False, None
+        state.active, state.xfade_from, state.swap = False, None, False
         state.track_key, state.blend_continues = (), False
         gait.gait, gait.root_delta, gait.yaw_delta, gait.clip_speed = "", np.zeros(3), 0.0, 0.0
         gait.crossfade, gait.stride, state.stride, state.stride_vel = "", 1.0, 1.0, 0.0

@@ -238,6 +238,23 @@ def lands_with_user(g_new: float, user_landed: int, foot: int) -> bool:
     return g_new >= 1.0 and user_landed == foot
 
 
+def legs_pass(g0: float, g: float, lift: float) -> bool:
+    """Whether the avatar's legs pass each other between last tick's phase g0 and this tick's g of
+    one cycle: the middle of the swinging foot's swing, (lift + 1) / 2, lies in (g0, g] (`lift`
+    the cycle's lift-off key time k_1 in generic time; the swing lands at g = 1). There the lead
+    foot stands under the body and the other swings past it: the two legs' roles can be swapped
+    (a re-sync by a step, `swap_phase`) by moving the feet up and down, not along the floor."""
+    return float(g0) < 0.5 * (float(lift) + 1.0) <= float(g)
+
+
+def swap_phase(phi_u: float) -> tuple[int, float]:
+    """(lead, g): the cycle and phase of the user's step phase phi_u (steps, mod 2: a left landing
+    0, a right landing 1), where a re-sync puts the avatar."""
+    phi = float(phi_u) % 2.0
+    lead = min(int(phi), 1)
+    return lead, phi - lead
+
+
 def phase_error(phi_a: float, phi_u: float) -> float:
     """phi_a - phi_u wrapped into (-1, 1] steps: + when the avatar is ahead of the user."""
     e = (phi_a - phi_u) % 2.0
