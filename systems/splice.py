@@ -326,6 +326,9 @@ class SpliceSystem(esper.Processor):
         wn = self._weights(space, lead_u, state, step)
         self._inertialize(state, self._shown(state, ex, lead, g, w, alpha),
                           self._shown(state, exn, lead_u, g_u, wn, alpha))
+        # the new cycle started at the user's landing of its lead (as a start's does): the landing
+        # that ends it waits for the user's next one of the other foot (sp.hold_landing)
+        state.landed_at, state.held = float(state.user_landing[lead_u]), 0
         return lead_u, g_u, exn, wn, blend.knots_for(exn, wn), motion
 
     def _landing_timing(self, state: SpliceState, stepping: Stepping | None, nav: Navigation, lead: int,
