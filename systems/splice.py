@@ -279,7 +279,7 @@ class SpliceSystem(esper.Processor):
         restarts the cycle led by that foot (inertialized), unless the avatar is a step off (or
         nearly: swap_error) in a gait of swap_gaits on a steady tick (no gait switch or crossfade):
         that one waits for the avatar's legs to pass each other (state.swap, sp.legs_pass) and
-        swaps them there (`_swap_legs`). `flags`: (navigating, steady); `before`: last tick's
+        swaps them there. `flags`: (navigating, steady); `before`: last tick's
         (lead, g); `cycle`: this tick's (lead, g, examples, weights, knots); `motion`: this tick's
         (root delta, yaw) where already taken, else None. Returns the cycle and motion, changed by a
         re-sync (the root's motion this tick then taken from the old cycle up to g)."""
@@ -291,45 +291,35 @@ class SpliceSystem(esper.Processor):
             e = sp.phase_error(sp.avatar_phase(lead, g), float(nav.landed))
             state.swap = swapping and abs(e) > s.resync_error and abs(e) >= s.swap_error
             if abs(e) > s.resync_error and not state.swap:
-                if motion is None:
-                    motion = blend.track_delta(track_a, blend.sample_track(ex, g, knots), w)
-                exn = space.examples[nav.landed]
-                wn = self._weights(space, nav.landed, state, step)
-                self._inertialize(state, self._shown(state, ex, lead, g, w, alpha),
-                                  self._shown(state, exn, nav.landed, 0.0, wn, alpha))
                 gait.landed, gait.landed_t = nav.landed, t
-                return nav.landed, 0.0, exn, wn, blend.knots_for(exn, wn), motion
+                return self._jump(state, space, step, alpha, cycle, track_a, motion, nav.landed, 0.0)
         state.swap = state.swap and swapping
         if state.swap and lead == before[0] and sp.legs_pass(before[1], g, float(knots[1])):
-            swapped = self._swap_legs(state, space, step, alpha, t, lead, g, ex, w, knots, track_a, motion)
-            if swapped is not None:
-                return swapped
+            # the swap that waited: to the user's phase now, unless the phase lock has closed the
+            # error meanwhile
+            state.swap = False
+            phi_u = sp.user_phase(state.user_landing, t, step)
+            if math.isfinite(phi_u) and abs(sp.phase_error(sp.avatar_phase(lead, g), phi_u)) > s.resync_error:
+                lead_u, g_u = sp.swap_phase(phi_u)
+                # the new cycle started at the user's landing of its lead (as a start's does): the
+                # landing that ends it waits for the user's next one of the other foot (sp.hold_landing)
+                state.landed_at, state.held = float(state.user_landing[lead_u]), 0
+                return self._jump(state, space, step, alpha, cycle, track_a, motion, lead_u, g_u)
         return lead, g, ex, w, knots, motion
 
-    def _swap_legs(self, state: SpliceState, space: sp.BlendSpace, step: float, alpha: float, t: float,
-                   lead: int, g: float, ex: blend.Examples, w: np.ndarray, knots: np.ndarray, track_a,
-                   motion: tuple | None) -> tuple | None:
-        """The re-sync by a step that waited for the legs to pass each other (state.swap): to the
-        user's phase now, inertialized, where the avatar is still more than resync_error out of it
-        (the phase lock may have closed it meanwhile), else None. Returns the tick's (lead, g,
-        examples, weights, knots, (root delta, yaw)): the root's motion this tick is the old cycle's
-        up to g (`motion`, when already taken), as at a re-sync on a landing."""
-        state.swap = False
-        phi_u = sp.user_phase(state.user_landing, t, step)
-        if not math.isfinite(phi_u) or \
-                abs(sp.phase_error(sp.avatar_phase(lead, g), phi_u)) <= self.settings.resync_error:
-            return None
+    def _jump(self, state: SpliceState, space: sp.BlendSpace, step: float, alpha: float, cycle: tuple, track_a,
+              motion: tuple | None, lead_n: int, g_n: float) -> tuple:
+        """A re-sync's jump from this tick's `cycle` (lead, g, examples, weights, knots) to phase g_n
+        of the cycle led by lead_n, inertialized. Returns the new cycle and this tick's (root delta,
+        yaw): the old cycle's up to g (`motion`, when already taken)."""
+        lead, g, ex, w, knots = cycle
         if motion is None:
             motion = blend.track_delta(track_a, blend.sample_track(ex, g, knots), w)
-        lead_u, g_u = sp.swap_phase(phi_u)
-        exn = space.examples[lead_u]
-        wn = self._weights(space, lead_u, state, step)
+        exn = space.examples[lead_n]
+        wn = self._weights(space, lead_n, state, step)
         self._inertialize(state, self._shown(state, ex, lead, g, w, alpha),
-                          self._shown(state, exn, lead_u, g_u, wn, alpha))
-        # the new cycle started at the user's landing of its lead (as a start's does): the landing
-        # that ends it waits for the user's next one of the other foot (sp.hold_landing)
-        state.landed_at, state.held = float(state.user_landing[lead_u]), 0
-        return lead_u, g_u, exn, wn, blend.knots_for(exn, wn), motion
+                          self._shown(state, exn, lead_n, g_n, wn, alpha))
+        return lead_n, g_n, exn, wn, blend.knots_for(exn, wn), motion
 
     def _landing_timing(self, state: SpliceState, stepping: Stepping | None, nav: Navigation, lead: int,
                         g: float, g_new: float, step: float, navigating: bool) -> tuple[float, bool]:
