@@ -15,6 +15,7 @@ as `gestures=[...]` or added later with `add_system`.
 
 from __future__ import annotations
 
+import gc
 from pathlib import Path
 from typing import Any, TypeVar, TYPE_CHECKING
 
@@ -103,12 +104,29 @@ class Simulation:
 
     # -- running -----------------------------------------------------------------------------------
     def tick(self, dt: float | None = None) -> None:
-        """Advance one tick of dt seconds (default config.dt; clamped to 0.2 s)."""
+        """Advance one tick of dt seconds (default config.dt; clamped to 0.2 s).
+
+        Python's cyclic garbage collector is paused for the tick and resumed after it (left as the
+        caller had it), so its collections fall between ticks; reference cycles made in a tick are
+        collected after it."""
         dt = self.config.dt if dt is None else float(dt)
         if not dt > 0:
             raise ValueError(f"dt must be positive, not {dt}")
-        with self._in_world():
-            esper.process(min(dt, MAX_DT))
+        # A tick of N characters holds O(N) short-lived objects at once (the batched systems'
+        # views and rows). With the collector on, at N=1000 they set off ~29 young collections a
+        # tick, each promoting the temporaries still alive, and the old generation filled with them:
+        # a full collection (~150 ms, walking every object of the world) every ~4 ticks, 11% of the
+        # tick (docs/performance.md). Paused, the temporaries die by their reference counts before
+        # the next young collection, which finds only what outlives the tick.
+        collecting = gc.isenabled()
+        if collecting:
+            gc.disable()
+        try:
+            with self._in_world():
+                esper.process(min(dt, MAX_DT))
+        finally:
+            if collecting:
+                gc.enable()
 
     def run(self, seconds: float, dt: float | None = None,
             on_tick: Callable[[Simulation], bool | None] | None = None) -> int:

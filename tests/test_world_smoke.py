@@ -1,5 +1,8 @@
 """The whole world, headless: build, tick, read components; two simulations never share state."""
 
+import gc
+import weakref
+
 import esper
 import numpy as np
 import pytest
@@ -36,6 +39,56 @@ def test_two_simulations_do_not_share_state():
         b.close()
     assert a.name not in esper.list_worlds()
     assert b.name not in esper.list_worlds()
+
+
+class _Probe(esper.Processor):
+    """Records whether the cyclic collector runs during the tick; makes one reference cycle a tick
+    (its finalizer counts it freed), and raises on request."""
+
+    stage = "locomotion"
+
+    def __init__(self) -> None:
+        self.collecting: list[bool] = []
+        self.freed: list[int] = []
+        self.fail = False
+
+    def process(self, dt: float) -> None:
+        self.collecting.append(gc.isenabled())
+        node: dict = {}
+        node["self"] = node
+        holder = type("Cycle", (), {})()
+        holder.node = node
+        node["holder"] = holder
+        weakref.finalize(holder, self.freed.append, len(self.collecting))
+        if self.fail:
+            raise RuntimeError("probe failed on purpose")
+
+
+def test_the_collector_waits_for_the_end_of_a_tick_and_collects_its_cycles_after():
+    sim, probe = Simulation(), _Probe()
+    sim.add_system(probe)
+    was = gc.isenabled()
+    try:
+        gc.enable()
+        sim.run(0.1)
+        assert probe.collecting == [False, False, False]
+        assert gc.isenabled()
+        # The tick's cycle is in the young generation: the collector's own next young pass, set off
+        # by allocations after the tick (no gc.collect here), frees it.
+        keep = [[] for _ in range(gc.get_threshold()[0] + 10)]
+        assert sorted(probe.freed) == [1, 2, 3]
+        del keep
+        probe.fail = True
+        with pytest.raises(RuntimeError, match="on purpose"):
+            sim.tick()
+        assert gc.isenabled()                # resumed after a failing tick too
+        gc.disable()
+        probe.fail = False
+        sim.tick()
+        assert not gc.isenabled()            # the caller's choice is left as it was
+    finally:
+        (gc.enable if was else gc.disable)()
+        sim.close()
 
 
 def test_real_walk_in_place_recording_moves_the_character_forward():
