@@ -19,6 +19,10 @@ other processes' bursts inflate the mean; these show the pipeline's own cost.
 `live=True` does the same with the performers generating their frames inside the ticks (the
 figure a user of `Simulation(open_source("performer"))` sees: about 1 ms per frame more).
 
+`gc_share` is the share of the timed ticks spent in Python's cyclic garbage collector (timed by
+`gc.callbacks`; `Simulation.tick` pauses it for the tick, so collections set off by the caller's
+allocations between ticks, or by a system that collects on purpose, are what it shows).
+
 Per-system figures come from a shim around each processor's `process` (a few hundred ns per
 call, counted in the total like any caller's overhead).
 
@@ -41,6 +45,7 @@ run after installing).
 
 from __future__ import annotations
 
+import gc
 import os
 import platform
 import statistics
@@ -137,6 +142,7 @@ class PipelineResult:
     live: bool = False
     tick_median_us: float = float("nan")     # median of single ticks (µs per character): robust to
     tick_p10_us: float = float("nan")        # other processes' bursts on a shared machine; p10 likewise
+    gc_share: float = float("nan")           # share of the timed ticks in garbage collections (median of runs)
 
     def row(self) -> dict[str, Any]:
         """The issue's JSON row."""
@@ -223,7 +229,7 @@ def run_pipeline(n: int, ticks: int, *, repeats: int = 3, level: str | None = No
     seconds = warmup_s + ticks / FPS + 1.0
     if not live and frames is None:
         frames = bench_frames(n, seconds, seed)
-    runs, per_system, ticks_us = [], [], []
+    runs, per_system, ticks_us, gc_shares = [], [], [], []
     per_call: dict[str, list[int]] = {}
     for _ in range(max(1, repeats)):
         sources = ([performer(seed + i, seconds) for i in range(n)] if live
@@ -234,14 +240,20 @@ def run_pipeline(n: int, ticks: int, *, repeats: int = 3, level: str | None = No
         try:
             sim.run(warmup_s)
             times = _timed_processors(sim)
+            collecting = _CollectionTimer()
             one = np.empty(ticks)
-            for k in range(ticks):
-                t0 = time.perf_counter()
-                sim.tick()
-                one[k] = time.perf_counter() - t0
+            gc.callbacks.append(collecting)
+            try:
+                for k in range(ticks):
+                    t0 = time.perf_counter()
+                    sim.tick()
+                    one[k] = time.perf_counter() - t0
+            finally:
+                gc.callbacks.remove(collecting)
             elapsed = float(one.sum())
         finally:
             sim.close()
+        gc_shares.append(collecting.seconds() / elapsed)
         runs.append(elapsed / (ticks * n) * 1e6)
         ticks_us.append(one / n * 1e6)
         per_system.append({k: sum(v) / (ticks * n) / 1e3 for k, v in times.items()})
@@ -252,7 +264,26 @@ def run_pipeline(n: int, ticks: int, *, repeats: int = 3, level: str | None = No
     all_ticks = np.concatenate(ticks_us)
     medians = {k: float(np.median(v)) / n / 1e3 for k, v in per_call.items()}
     return PipelineResult(n, ticks, us, realtime_factor(us, n), runs, systems, medians, live,
-                          float(np.median(all_ticks)), float(np.percentile(all_ticks, 10)))
+                          float(np.median(all_ticks)), float(np.percentile(all_ticks, 10)),
+                          statistics.median(gc_shares))
+
+
+class _CollectionTimer:
+    """A gc.callbacks entry: the perf_counter spans of the collections while it is registered."""
+
+    def __init__(self) -> None:
+        self.spans: list[tuple[float, float]] = []
+        self._start = 0.0
+
+    def __call__(self, phase: str, _info: dict) -> None:
+        if phase == "start":
+            self._start = time.perf_counter()
+        else:
+            self.spans.append((self._start, time.perf_counter()))
+
+    def seconds(self) -> float:
+        """Seconds spent in the collections so far."""
+        return float(sum(b - a for a, b in self.spans))
 
 
 # -- the separate timings ----------------------------------------------------------------------------

@@ -89,6 +89,7 @@ def run(args: argparse.Namespace) -> int:
         out["live"] = [r.row() for r in live]
         out["single_ticks_us_per_avatar"] = {str(r.avatars): {"median": r.tick_median_us, "p10": r.tick_p10_us}
                                              for r in results}
+        out["gc_share"] = {str(r.avatars): r.gc_share for r in results}
         out["systems_us_per_avatar_tick"] = {str(r.avatars): r.systems for r in results}
         out["systems_median_us_per_avatar_tick"] = {str(r.avatars): r.systems_median for r in results}
         out.update(extras)
@@ -101,10 +102,11 @@ def run(args: argparse.Namespace) -> int:
     lines.append(f"pipeline, frames replayed (median of {args.repeat} runs of {args.ticks} ticks):")
     base = f"vs N={scale['baseline_avatars']}"
     lines.append(f"  {'avatars':>7}  {'us/avatar/tick':>14}  {base:>8}  {'realtime x':>10}  {'served':>7}  "
-                 f"{'single ticks: median':>20}  {'p10':>6}")
+                 f"{'single ticks: median':>20}  {'p10':>6}  {'gc %':>5}")
     for r in results:
         lines.append(f"  {r.avatars:>7}  {r.us_per_avatar_tick:>14.1f}  {scale['ratio'][str(r.avatars)]:>8.3f}  "
-                     f"{r.realtime_factor:>10.2f}  {r.served:>7}  {r.tick_median_us:>20.1f}  {r.tick_p10_us:>6.1f}")
+                     f"{r.realtime_factor:>10.2f}  {r.served:>7}  {r.tick_median_us:>20.1f}  {r.tick_p10_us:>6.1f}"
+                     f"  {100 * r.gc_share:>5.1f}")
     lines.append(f"characters served in real time at 30 Hz by one process on this machine: {scale['served']} at "
                  f"N={scale['served_at']}'s cost per character ('served': the real-time factor x N); timed at 1x "
                  f"or more: N={scale['served_measured']}")

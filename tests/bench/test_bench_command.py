@@ -41,6 +41,24 @@ def test_bench_json_rows_are_the_issue_shape_and_consistent(capsys):
     assert out["machine"]["cores"] >= 1
 
 
+def test_bench_times_the_collections_inside_the_timed_ticks():
+    import gc
+
+    import esper
+
+    class Collector(esper.Processor):
+        stage = "output"
+
+        def process(self, dt: float) -> None:
+            gc.collect()
+
+    quiet = bench.run_pipeline(1, 4, repeats=1, warmup_s=0.2)
+    collecting = bench.run_pipeline(1, 4, repeats=1, warmup_s=0.2,
+                                    setup=lambda sim: sim.add_system(Collector()))
+    assert quiet.gc_share == 0.0            # the tick pauses the collector; the loop allocates nothing it tracks
+    assert 0.0 < collecting.gc_share < 1.0  # a full collection every tick: a share of the tick, not all of it
+
+
 def test_bench_refuses_bad_arguments_in_one_line(capsys):
     assert main(["bench", "--avatars", "0", "--no-extras"]) == 2
     err = capsys.readouterr().err
