@@ -36,6 +36,10 @@ class SensorInput:
     frozen_for:  seconds the usable frames have been bit-identical (a frozen sensor)
     dt:          time between the last two usable frames (s), as the source stamped them
     last_usable_t: simulation time of the last usable frame (s), NaN before the first
+    feet_unswapped: usable frames whose feet's labels were exchanged back (SensorSettings.unswap_feet):
+                 `frame` is then a copy of `raw` with the feet's rows exchanged
+    feet_swapped_since: source timestamp of the first of the frames on end whose feet are labelled the
+                 other way round (contact.feet_swapped), NaN while they are not
     """
 
     frame: SensorFrame | None = None
@@ -48,3 +52,5 @@ class SensorInput:
     frozen_for: float = 0.0
     dt: float = 0.0
     last_usable_t: float = float("nan")
+    feet_unswapped: int = 0
+    feet_swapped_since: float = float("nan")

@@ -23,9 +23,25 @@ from game.motion.retarget import RetargetSettings
 
 @dataclass(frozen=True)
 class SensorSettings:
-    """lost_after: a user unseen this long (s) counts as lost (tracking dropped)."""
+    """lost_after: a user unseen this long (s) counts as lost (tracking dropped).
+    unswap_feet: a user whose feet the tracker has labelled the other way round (crossed under
+                 uncrossed knees, `contact.feet_swapped`) for `unswap_after` seconds on end is acted
+                 on with the feet's rows exchanged back until the frames stop showing it
+                 (SensorInput.feet_unswapped counts those frames); off, or before that long, such
+                 frames are held as crossed legs (docs/contacts.md).
+    unswap_after: s: longer than the swing of a step or a kick (0.2-0.35 s), so a leg that crosses
+                 for a moment is not relabelled: on the Kinder-Gator recordings (Kinect v1 SDK) the
+                 longest such crossing is 0.16 s (a swim); MSR Action3D's tracker keeps the feet
+                 swapped for 0.67-2.9 s in 20 of its 172 recordings (18 of them subject 3's), whole
+                 ones among them."""
 
     lost_after: float = 0.2
+    unswap_feet: bool = False
+    unswap_after: float = 0.3
+
+    def __post_init__(self) -> None:
+        if not self.unswap_after >= 0.0:
+            raise ValueError(f"unswap_after must be a time of 0 s or more, not {self.unswap_after!r}")
 
 
 @dataclass(frozen=True)

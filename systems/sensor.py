@@ -2,20 +2,25 @@
 
 Reads: SensorLink.  Writes: SensorInput.
 A frame that is untracked, invalid or without a finite torso and hips is not acted on; the last
-usable frame is kept, and `lost_for` says for how long the user has been gone.
+usable frame is kept, and `lost_for` says for how long the user has been gone. A usable frame whose
+feet the tracker has labelled the other way round for a while (contact.feet_swapped) is passed on
+with them exchanged back (SensorSettings.unswap_feet, unswap_after).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import esper
 
 from components.sensor import SensorInput, SensorLink
+from game.motion import contact as ct
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     from game.config import SensorSettings
+    from game.sensor.frame import SensorFrame
     from game.clock import Clock
 
 
@@ -26,6 +31,13 @@ def frame_dt(prev_timestamp: float | None, timestamp: float, fallback: float) ->
         return fallback
     d = timestamp - prev_timestamp
     return d if 1e-4 < d < 0.5 else fallback
+
+
+def _unswapped(frame: SensorFrame) -> SensorFrame:
+    """The frame with its feet's rows exchanged (contact.with_feet_swapped); the rest shared."""
+    positions, confidence, orientations = ct.with_feet_swapped(frame.positions, frame.confidence,
+                                                              frame.orientations)
+    return dataclasses.replace(frame, positions=positions, confidence=confidence, orientations=orientations)
 
 
 class SensorSystem(esper.Processor):
@@ -45,6 +57,8 @@ class SensorSystem(esper.Processor):
                 inp.raw = frame
                 usable = frame.usable
                 if usable:
+                    if self.settings.unswap_feet:
+                        frame = self._unswap(inp, frame)
                     prev = inp.frame
                     inp.dt = frame_dt(None if prev is None else prev.timestamp, frame.timestamp, dt)
                     # both (15, 3) floats (SensorFrame): np.array_equal's shape checks skipped
@@ -58,3 +72,16 @@ class SensorSystem(esper.Processor):
             if usable is None:                     # no new frame: the last one's status
                 usable = inp.raw is not None and inp.raw.usable
             inp.tracked = usable and inp.lost_for < self.settings.lost_after
+
+    def _unswap(self, inp: SensorInput, frame: SensorFrame) -> SensorFrame:
+        """The frame to act on: `frame`, or its feet exchanged back once the tracker has labelled them
+        the other way round for settings.unswap_after on end (SensorSettings)."""
+        if not ct.feet_swapped(frame.positions):
+            inp.feet_swapped_since = math.nan
+            return frame
+        if math.isnan(inp.feet_swapped_since):
+            inp.feet_swapped_since = frame.timestamp
+        if frame.timestamp - inp.feet_swapped_since < self.settings.unswap_after:
+            return frame
+        inp.feet_unswapped += 1
+        return _unswapped(frame)

@@ -192,6 +192,35 @@ def legs_crossed(P: np.ndarray) -> bool:
     return crossed
 
 
+def feet_swapped(P: np.ndarray) -> bool:
+    """The tracker gave each foot the other's label in this sensor frame: the feet are crossed by
+    more than CROSSED_MARGIN along the sensor skeleton's right-to-left line (as `legs_crossed`
+    reads it) while the knees above them are apart by more than it, the right way round (P: (15, 3)
+    sensor positions; False where a joint is missing). A standing or stepping leg cannot cross its
+    shin under an uncrossed knee by a stance width; MSR Action3D's tracker labels subject 3's feet
+    this way round in whole recordings (every frame of nine of its arm-action recordings, 37 of 42
+    frames of a jog), while on the Kinder-Gator recordings (Kinect v1 SDK) it lasts 0.16 s at most."""
+    lh, rh, ls, rs = P[_SENSOR_HIPS[0]], P[_SENSOR_HIPS[1]], P[_SENSOR_SHOULDERS[0]], P[_SENSOR_SHOULDERS[1]]
+    ax = float(lh[0] - rh[0]) + float(ls[0] - rs[0])
+    az = float(lh[2] - rh[2]) + float(ls[2] - rs[2])
+    n = math.hypot(ax, az)
+    if not n > 1e-6:
+        return False
+    (lk, rk), (lf, rf) = _SENSOR_KNEES, _SENSOR_FEET
+    knees = (float(P[lk][0] - P[rk][0]) * ax + float(P[lk][2] - P[rk][2]) * az) / n
+    feet = (float(P[lf][0] - P[rf][0]) * ax + float(P[lf][2] - P[rf][2]) * az) / n
+    return knees > CROSSED_MARGIN and feet < -CROSSED_MARGIN          # (NaN compares False)
+
+
+def with_feet_swapped(positions: np.ndarray, confidence: np.ndarray,
+                      orientations: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Copies of a sensor frame's rows with the two feet's rows exchanged (positions, confidence and
+    orientations alike): the labels `feet_swapped` found the other way round."""
+    order = np.arange(len(positions))
+    order[list(_SENSOR_FEET)] = _SENSOR_FEET[::-1]
+    return positions[order], confidence[order], None if orientations is None else orientations[order]
+
+
 def spine_top(parents: np.ndarray, offsets: np.ndarray, depth: int = 2) -> int:
     """The joint `depth` links up the spine from the root: each link is the child whose rest offset
     points most nearly straight up (the default humanoid: root -> chest -> neck, not a shoulder)."""
