@@ -159,56 +159,53 @@ def crossed(positions: np.ndarray, left: int, right: int, root_rotation: np.ndar
     return bool((positions[left] - positions[right]) @ left_axis < 0.0)
 
 
-# the 15-joint sensor model's rows (game.sensor.frame.JOINTS) that `legs_crossed` reads
+# the 15-joint sensor model's rows (game.sensor.frame.JOINTS) that `legs_apart` reads
 _SENSOR_HIPS, _SENSOR_KNEES, _SENSOR_FEET, _SENSOR_SHOULDERS = (9, 10), (11, 12), (13, 14), (2, 3)
 # m: how far past each other two joints must be to be crossed: a swap exchanges them by a stance
 # width (10-30 cm); feet standing together touch, and a centimetre of jitter does not swap them
 CROSSED_MARGIN = 0.03
 
 
+def legs_apart(P: np.ndarray) -> tuple[float, float]:
+    """How far the left knee and the left foot lie to the left of their right counterparts (m, each;
+    negative: crossed), along the sensor skeleton's own right-to-left line: the hips' and the
+    shoulders' together, so that a tracker that swaps the hips alone (the shoulders are twice as
+    wide) does not turn the legs round with them (P: (15, 3) sensor positions; NaN where a joint
+    is missing or the line is not known)."""
+    lh, rh, ls, rs = P[_SENSOR_HIPS[0]], P[_SENSOR_HIPS[1]], P[_SENSOR_SHOULDERS[0]], P[_SENSOR_SHOULDERS[1]]
+    ax = float(lh[0] - rh[0]) + float(ls[0] - rs[0])
+    az = float(lh[2] - rh[2]) + float(ls[2] - rs[2])
+    n = math.hypot(ax, az)
+    if not n > 1e-6:
+        return math.nan, math.nan
+    (lk, rk), (lf, rf) = _SENSOR_KNEES, _SENSOR_FEET
+    return ((float(P[lk][0] - P[rk][0]) * ax + float(P[lk][2] - P[rk][2]) * az) / n,
+            (float(P[lf][0] - P[rf][0]) * ax + float(P[lf][2] - P[rf][2]) * az) / n)
+
+
 def legs_crossed(P: np.ndarray) -> bool:
     """The tracker swapped the legs' labels in this sensor frame: the left knee or foot lies on the
-    right of its right counterpart by more than CROSSED_MARGIN, along the sensor skeleton's own
-    right-to-left line (hips and shoulders; P: (15, 3) sensor positions; False where a joint is
-    missing). In-place stepping never crosses the legs.
+    right of its right counterpart by more than CROSSED_MARGIN (`legs_apart`; P: (15, 3) sensor
+    positions; False where a joint is missing). In-place stepping never crosses the legs.
 
     Taken on the user's sensor skeleton, not on the retargeted puppet: a character whose hips are
     narrower than the sensor skeleton's crosses the retargeted knees of a user whose knees sit
     inside their hips (MSR Action3D's tracker puts the hips 0.3-0.42 m apart, the knees 0.2 m),
     and every frame of such a user's stepping was held.
     """
-    # the body's right-to-left line: the hips' and the shoulders' together, so that a tracker that
-    # swaps the hips alone (the shoulders are twice as wide) does not turn the legs round with them
-    lh, rh, ls, rs = P[_SENSOR_HIPS[0]], P[_SENSOR_HIPS[1]], P[_SENSOR_SHOULDERS[0]], P[_SENSOR_SHOULDERS[1]]
-    ax = float(lh[0] - rh[0]) + float(ls[0] - rs[0])
-    az = float(lh[2] - rh[2]) + float(ls[2] - rs[2])
-    n = math.hypot(ax, az)
-    if not n > 1e-6:
-        return False
-    crossed = False
-    for a, b in (_SENSOR_KNEES, _SENSOR_FEET):
-        across = (float(P[a][0] - P[b][0]) * ax + float(P[a][2] - P[b][2]) * az) / n
-        crossed |= across < -CROSSED_MARGIN                      # (NaN compares False: not crossed)
-    return crossed
+    knees, feet = legs_apart(P)
+    return knees < -CROSSED_MARGIN or feet < -CROSSED_MARGIN          # (NaN compares False)
 
 
 def feet_swapped(P: np.ndarray) -> bool:
     """The tracker gave each foot the other's label in this sensor frame: the feet are crossed by
-    more than CROSSED_MARGIN along the sensor skeleton's right-to-left line (as `legs_crossed`
-    reads it) while the knees above them are apart by more than it, the right way round (P: (15, 3)
-    sensor positions; False where a joint is missing). A standing or stepping leg cannot cross its
-    shin under an uncrossed knee by a stance width; MSR Action3D's tracker labels subject 3's feet
-    this way round in whole recordings (every frame of nine of its arm-action recordings, 37 of 42
-    frames of a jog), while on the Kinder-Gator recordings (Kinect v1 SDK) it lasts 0.16 s at most."""
-    lh, rh, ls, rs = P[_SENSOR_HIPS[0]], P[_SENSOR_HIPS[1]], P[_SENSOR_SHOULDERS[0]], P[_SENSOR_SHOULDERS[1]]
-    ax = float(lh[0] - rh[0]) + float(ls[0] - rs[0])
-    az = float(lh[2] - rh[2]) + float(ls[2] - rs[2])
-    n = math.hypot(ax, az)
-    if not n > 1e-6:
-        return False
-    (lk, rk), (lf, rf) = _SENSOR_KNEES, _SENSOR_FEET
-    knees = (float(P[lk][0] - P[rk][0]) * ax + float(P[lk][2] - P[rk][2]) * az) / n
-    feet = (float(P[lf][0] - P[rf][0]) * ax + float(P[lf][2] - P[rf][2]) * az) / n
+    more than CROSSED_MARGIN while the knees above them are apart by more than it, the right way
+    round (`legs_apart`; P: (15, 3) sensor positions; False where a joint is missing). A standing
+    or stepping leg cannot cross its shin under an uncrossed knee by a stance width; MSR Action3D's
+    tracker labels subject 3's feet this way round in whole recordings (every frame of nine of its
+    arm-action recordings, 37 of 42 frames of a jog), while on the Kinder-Gator recordings (Kinect
+    v1 SDK) it lasts 0.16 s at most."""
+    knees, feet = legs_apart(P)
     return knees > CROSSED_MARGIN and feet < -CROSSED_MARGIN          # (NaN compares False)
 
 
