@@ -57,9 +57,11 @@ def _folds_table(folds: dict) -> str:
 
 
 def markdown_report(folders: Sequence[str], results: dict[str, Sequence[an.Outcome]],
-                    variants: dict[str, Sequence[an.Outcome]], folds: dict | None = None) -> str:
-    """The whole docs/evaluation.md."""
-    shown = " ".join(folders)
+                    variants: dict[str, Sequence[an.Outcome]], folds: dict | None = None,
+                    settings: Sequence[str] = ()) -> str:
+    """The whole docs/evaluation.md (`settings`: the `--set` items it was run with, named in the
+    command it says generated it)."""
+    shown = " ".join([*folders, *(f"--set {s}" for s in settings)])
     cv = next((n for n in results if n.endswith("cross-validated")), None)
     parts = [
         "# Evaluation on real Kinect recordings",

@@ -15,6 +15,7 @@ are seconds from the recording's first frame.
   wipnav analyze ../shared/data/kinect/kinder-gator-dev/Adults/POSE-p565_17-Walk-in-place-1469182674379.csv
   wipnav analyze --json A.csv B.csv          # a JSON array, one object per file with its "file"
   wipnav analyze --mode faithful A.csv       # the paper's contact rule and start rule
+  wipnav analyze --set sensor.unswap_feet=true A.txt    # any setting on top of the mode
   wipnav analyze --jobs 2 DIR/*.csv          # on 2 worker processes (default: every core); the
                                              # results and their order do not depend on it
   wipnav analyze ../shared/data/kinect/msr-action3d-dev    # a folder: every recording under it
@@ -49,7 +50,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--mode", choices=("adaptive", "faithful"), default="adaptive",
                         help="contact and start rules: adaptive (default) or the paper's (faithful)")
     from game.commands._gestures import add_gesture_argument
+    from game.commands._settings import add_settings_argument
 
+    add_settings_argument(parser)
     add_gesture_argument(parser)
     add_jobs_argument(parser)
 
@@ -75,12 +78,14 @@ def run(args: argparse.Namespace) -> int:
     from game.analysis import analyze_sequences
     from game.commands._gestures import checked_gestures
     from game.commands._progress import jobs_of, progress_bar
+    from game.commands._settings import on_mode, settings_table
     from game.errors import InputError
     from game.sensor.formats import read_recording
 
     if args.seconds is not None and not args.seconds > 0:
         raise InputError("--seconds", f"must be a positive number of seconds, not {args.seconds}")
     gestures = checked_gestures(args.gesture)
+    mode = on_mode(args.mode, settings_table(args.settings))
     streams = [p for p in args.recordings if p.startswith("vmc:")]
     if args.seconds is not None and not streams:
         raise InputError("--seconds", "is for vmc:[HOST:]PORT streams (a recording is analysed whole)")
@@ -94,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
     # file that cannot be read: its one line, exit 2, and no results printed)
     seqs = {p: record_stream(p, args.seconds) for p in streams}
     with progress_bar() as bar:
-        results = analyze_sequences([(p, seqs.get(p)) for p in recordings], args.mode, jobs,
+        results = analyze_sequences([(p, seqs.get(p)) for p in recordings], mode, jobs,
                                     bar("recordings") if len(recordings) > 1 else None, format=args.format,
                                     gestures=gestures)
     if args.json:

@@ -27,12 +27,14 @@ contacts + start on the second landing: nothing in it is fitted, so it is measur
   wipnav eval ../shared/data/kinect/kinder-gator-dev
   wipnav eval ../shared/data/kinect/{kinder-gator-dev,kinder-gator-dev-wide,msr-action3d-dev} --cv participant
   wipnav eval DIR... --cv participant --markdown --write docs/evaluation.md
+  wipnav eval DIR... --cv participant --set sensor.unswap_feet=true    # any setting on top of the modes
 """
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from game.commands._gestures import add_gesture_argument
     from game.commands._progress import add_jobs_argument
+    from game.commands._settings import add_settings_argument
 
     parser.add_argument("dirs", nargs="+", metavar="DIR", help="folders of labelled recordings (searched recursively)")
     parser.add_argument("--mode", choices=("adaptive", "faithful", "both"), default="both",
@@ -45,6 +47,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print per-recording results as JSON")
     add_jobs_argument(parser)
     add_gesture_argument(parser)
+    add_settings_argument(parser)
 
 
 
@@ -76,8 +79,10 @@ def run(args: argparse.Namespace) -> int:
     from game.commands._progress import jobs_of, progress_bar
 
     from game.commands._gestures import checked_gestures
+    from game.commands._settings import on_mode, settings_table
 
     gestures = checked_gestures(args.gesture)
+    settings = settings_table(args.settings)
     paths = labelled_recordings(args.dirs)
     modes = ("adaptive", "faithful") if args.mode == "both" else (args.mode,)
     jobs = jobs_of(args)
@@ -85,22 +90,25 @@ def run(args: argparse.Namespace) -> int:
     folds: dict = {}
     with progress_bar() as bar:
         for m in modes:
-            results[m] = an.evaluate(paths, m, jobs=jobs, progress=bar(f"{m}: recordings"), gestures=gestures)
-            if args.cv == "participant" and an.config_for(m).walk.start_rule == "verified":
-                results[f"{m}, cross-validated"], folds = cross_validated(paths, m, jobs, bar, gestures)
+            mode = on_mode(m, settings)
+            results[m] = an.evaluate(paths, mode, jobs=jobs, progress=bar(f"{m}: recordings"), gestures=gestures)
+            if args.cv == "participant" and an.config_for(mode).walk.start_rule == "verified":
+                results[f"{m}, cross-validated"], folds = cross_validated(paths, mode, jobs, bar, gestures, m)
         variants = {}
         if args.markdown and "adaptive" in modes:
-            variants = {name: an.evaluate(paths, table, jobs=jobs, progress=bar(f"{name}: recordings"),
-                                          gestures=gestures)
+            variants = {name: an.evaluate(paths, an._merge(table, settings), jobs=jobs,  # noqa: SLF001
+                                          progress=bar(f"{name}: recordings"), gestures=gestures)
                         for name, table in an.LATENCY_VARIANTS.items()}
     if args.json:
         text = json.dumps({m: an.outcomes_json(o) for m, o in results.items()})
     elif args.markdown:
         from game.evaluation_report import markdown_report
 
-        text = markdown_report(args.dirs, results, variants, folds)
+        text = markdown_report(args.dirs, results, variants, folds, args.settings)
     else:
         text = an.format_text(results)
+        if args.settings:
+            text = f"settings on top of the modes: {', '.join(args.settings)}\n\n{text}"
     if args.write:
         Path(args.write).write_text(text + ("" if text.endswith("\n") else "\n"), encoding="utf-8")
     else:
@@ -108,7 +116,8 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def cross_validated(paths: list, mode: str, jobs: int, bar, gestures: tuple[str, ...] = ()) -> tuple[list, dict]:
+def cross_validated(paths: list, mode: str | dict, jobs: int, bar,
+                    gestures: tuple[str, ...] = (), name: str | None = None) -> tuple[list, dict]:
     """Each participant's recordings scored by a verifier and jump and kick models fitted on
     everybody else's: the outcomes, and {participant: that verifier}."""
     import tempfile
@@ -119,7 +128,8 @@ def cross_validated(paths: list, mode: str, jobs: int, bar, gestures: tuple[str,
     from game.motion import actions as ac
     from game.motion import verifier as vf
 
-    harvests = rc.harvest(paths, mode, jobs=jobs, progress=bar(f"{mode}: decision points"))
+    name = name or str(mode)                      # (a settings table: the mode's name, for the bars)
+    harvests = rc.harvest(paths, mode, jobs=jobs, progress=bar(f"{name}: decision points"))
     folds = rc.cross_validate(harvests)
     action_folds = rc.cross_validate_actions(harvests)
     with tempfile.TemporaryDirectory(prefix="wipnav-cv-") as tmp:
@@ -130,5 +140,5 @@ def cross_validated(paths: list, mode: str, jobs: int, bar, gestures: tuple[str,
             models[participant] = str(Path(tmp) / f"{participant}-actions.json")
             ac.write_models(action_folds[participant], models[participant])
         outcomes = an.evaluate(paths, mode, jobs=jobs, verifiers=files, action_models=models,
-                               progress=bar(f"{mode}: cross-validated"), gestures=gestures)
+                               progress=bar(f"{name}: cross-validated"), gestures=gestures)
     return outcomes, folds

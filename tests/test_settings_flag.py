@@ -1,0 +1,78 @@
+"""`--set SECTION.FIELD=VALUE` on `wipnav analyze` and `wipnav eval`: parsed as TOML values, checked
+before any work (one line, exit 2), and applied on top of the mode."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from game.cli import main
+from game.commands._settings import on_mode, settings_table
+from game.errors import InputError
+from tests.conftest import shared
+
+JOG = ("kinect", "msr-action3d-dev", "a16_s03_e01_skeleton3D.txt")
+
+
+def test_items_are_read_as_toml_values_into_the_sections_table():
+    table = settings_table(["sensor.unswap_feet=true", "walk.start_rule=lift", "splice.swap_error = 0.5",
+                            'splice.swap_gaits=["walk", "run"]', "sensor.unswap_after=1"])
+    assert table == {"sensor": {"unswap_feet": True, "unswap_after": 1},
+                     "walk": {"start_rule": "lift"},
+                     "splice": {"swap_error": 0.5, "swap_gaits": ["walk", "run"]}}
+    assert settings_table([]) == {}
+    assert on_mode("adaptive", {}) == "adaptive"
+    assert on_mode("faithful", {"sensor": {"unswap_feet": True}}) == {
+        "contact": {"mode": "faithful"}, "walk": {"start_rule": "landing"}, "sensor": {"unswap_feet": True}}
+
+
+@pytest.mark.parametrize(("item", "reason"), [
+    ("unswap", "is not SECTION.FIELD=VALUE"),
+    ("sensor.unswap_feet=", "is not SECTION.FIELD=VALUE"),
+    ("sensor.unswap=true", "unknown setting sensor.unswap"),
+    ("sensors.unswap_feet=true", "unknown settings section 'sensors'"),
+    ("sensor.unswap_feet=maybe", "must be true or false"),
+    ("sensor.unswap_after=-1", "unswap_after must be a time"),
+])
+def test_a_bad_item_is_named_in_one_line(item, reason):
+    with pytest.raises(InputError, match=reason):
+        settings_table([item])
+
+
+def test_a_bad_item_is_exit_2_before_any_work(tmp_path, capsys):
+    assert main(["analyze", "--set", "walk.nope=1", str(tmp_path / "missing.csv")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0
+    assert "--set" in err
+    assert "unknown setting walk.nope" in err
+    assert main(["eval", str(tmp_path), "--set", "walk.start_rule"]) == 2
+    assert "is not SECTION.FIELD=VALUE" in capsys.readouterr().err
+
+
+@pytest.mark.realdata
+def test_analyze_applies_the_settings(capsys):
+    """MSR's subject 3 jogs with its feet labelled the other way round: held, it never walks; with
+    sensor.unswap_feet (docs/contacts.md) it does."""
+    path = str(shared(*JOG))
+    assert main(["analyze", "--json", path]) == 0
+    assert json.loads(capsys.readouterr().out)["intervals"] == []
+    assert main(["analyze", "--json", "--set", "sensor.unswap_feet=true", path]) == 0
+    assert json.loads(capsys.readouterr().out)["intervals"]
+
+
+@pytest.mark.realdata
+def test_eval_applies_the_settings_and_says_so(tmp_path, capsys):
+    folder = tmp_path / "msr"
+    folder.mkdir()
+    for e in (1, 2, 3):
+        name = f"a16_s03_e0{e}_skeleton3D.txt"
+        (folder / name).symlink_to(shared("kinect", "msr-action3d-dev", name))
+    assert main(["eval", str(folder), "--mode", "adaptive", "--json"]) == 0
+    off = json.loads(capsys.readouterr().out)["adaptive"]
+    assert main(["eval", str(folder), "--mode", "adaptive", "--json", "--set", "sensor.unswap_feet=true"]) == 0
+    on = json.loads(capsys.readouterr().out)["adaptive"]
+    moved = {name: [bool(o["intervals"]) for o in runs] for name, runs in (("off", off), ("on", on))}
+    assert sum(moved["on"]) == sum(moved["off"]) + 1
+    assert main(["eval", str(folder), "--mode", "adaptive", "--set", "sensor.unswap_feet=true"]) == 0
+    assert capsys.readouterr().out.startswith("settings on top of the modes: sensor.unswap_feet=true")
