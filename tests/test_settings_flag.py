@@ -3,6 +3,7 @@ before any work (one line, exit 2), and applied on top of the mode."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import pytest
@@ -76,3 +77,25 @@ def test_eval_applies_the_settings_and_says_so(tmp_path, capsys):
     assert sum(moved["on"]) == sum(moved["off"]) + 1
     assert main(["eval", str(folder), "--mode", "adaptive", "--set", "sensor.unswap_feet=true"]) == 0
     assert capsys.readouterr().out.startswith("settings on top of the modes: sensor.unswap_feet=true")
+
+
+def test_run_puts_the_settings_over_the_scenarios_own():
+    from game.cli import build_parser
+    from game.commands.run import prepared
+
+    parser, _ = build_parser()
+    args = parser.parse_args(["run", "stop_and_go", "--set", "splice.swap_error=0", "--set", "walk.T=1.5"])
+    scenario = prepared("stop_and_go", args)
+    assert scenario.config.splice.swap_error == 0.0
+    assert scenario.config.walk.T == 1.5
+    plain = prepared("stop_and_go", parser.parse_args(["run", "stop_and_go"]))
+    # the scenario's own settings stay under the ones set
+    assert scenario.config.locomotion == plain.config.locomotion
+    assert scenario.config.splice == dataclasses.replace(plain.config.splice, swap_error=0.0)
+
+
+def test_play_refuses_a_bad_setting_before_opening_anything(capsys):
+    assert main(["play", "--frames", "2", "--headless", "--set", "locomotion.heading_mode=sideways"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert "heading_mode" in err

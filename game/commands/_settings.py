@@ -1,5 +1,6 @@
-"""`--set SECTION.FIELD=VALUE`: any SimConfig setting on top of a command's mode, checked before
-anything runs (the keys a sweep file's grid takes: docs/sweeps.md)."""
+"""`--set SECTION.FIELD=VALUE`: any SimConfig setting on top of a command's mode (analyze, eval), a
+scenario's settings (run) or the defaults (play), checked before anything runs (the keys a sweep
+file's grid takes: docs/sweeps.md)."""
 
 from __future__ import annotations
 
@@ -10,8 +11,9 @@ from typing import Any
 
 def add_settings_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--set", dest="settings", action="append", default=[], metavar="SECTION.FIELD=VALUE",
-                        help="a setting of game.config.SimConfig on top of the mode, e.g. sensor.unswap_feet=true "
-                             "or walk.start_rule=lift (repeatable; the value as in TOML, a bare word a string)")
+                        help="a setting of game.config.SimConfig over the command's own, e.g. "
+                             "sensor.unswap_feet=true or walk.start_rule=lift (repeatable, applied last; the "
+                             "value as in TOML, a bare word a string)")
 
 
 def settings_table(items: list[str]) -> dict[str, Any]:
@@ -38,6 +40,12 @@ def _value(text: str) -> Any:
         return tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
         return text
+
+
+def with_settings(scenario, items: list[str]):
+    """The scenario with `--set` items over its own settings (bad items: one line, exit 2)."""
+    table = settings_table(items)
+    return scenario.replace(config=scenario.config.with_overrides(table, "--set")) if table else scenario
 
 
 def on_mode(mode: str, table: dict[str, Any]) -> str | dict[str, Any]:

@@ -54,8 +54,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", metavar="DIR",
                         help="with no display: the headless demo run's folder (default runs/demo)")
     from game.commands._gestures import add_gesture_argument
+    from game.commands._settings import add_settings_argument
 
     add_gesture_argument(parser)
+    add_settings_argument(parser)
 
 
 def has_screen() -> bool:
@@ -91,6 +93,7 @@ def _play(args: argparse.Namespace, size: tuple[int, int], setup) -> int:
     from game.app import AppOptions
     from game.app import run as run_app
     from game.commands._gestures import checked_gestures
+    from game.commands._settings import settings_table
     from game.commands.run import character_arg, compile_notice
     from game.config import SimConfig
     from game.driver import SimDriver
@@ -99,6 +102,7 @@ def _play(args: argparse.Namespace, size: tuple[int, int], setup) -> int:
     level = load_level(args.level or "demo")
     base = SimConfig()
     config = dataclasses.replace(base, locomotion=dataclasses.replace(base.locomotion, heading_mode=args.heading))
+    config = config.with_overrides(settings_table(args.settings), "--set")
     character = character_arg(args.character, build=True) if args.character is not None else None
     if compile_notice("play"):
         _warm_up(character)                  # before the window opens, not frozen inside it
@@ -134,6 +138,7 @@ def _headless_demo(args: argparse.Namespace) -> int:
     """No screen: the demo scenario (on --level, from --source) through the scenario runner."""
     from pathlib import Path
 
+    from game.commands._settings import with_settings
     from game.commands.run import compile_notice, run_with_progress, summary, with_character, with_gestures
     from game.errors import WipnavError
     from game.scenario import load_scenario, save_result
@@ -157,7 +162,7 @@ def _headless_demo(args: argparse.Namespace) -> int:
             scenario = scenario.replace(source=spec, options={}, pilot=None, expect={})
     if args.character is not None:
         scenario = with_character(scenario, args.character)
-    scenario = with_gestures(scenario, args.gesture)
+    scenario = with_settings(with_gestures(scenario, args.gesture), args.settings)
     out = Path(args.out) if args.out else Path("runs") / scenario.name
     print(f"wipnav play: no display (DISPLAY and WAYLAND_DISPLAY are unset), so the {scenario.level.name} level "  # noqa: T201
           f"runs headless (the '{scenario.name}' scenario); its metrics, trace and plots go to {out}/", flush=True)

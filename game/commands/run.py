@@ -49,8 +49,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "it goes")
     parser.add_argument("--quiet", action="store_true", help="no progress bar and no summary")
     from game.commands._gestures import add_gesture_argument
+    from game.commands._settings import add_settings_argument
 
     add_gesture_argument(parser)
+    add_settings_argument(parser)
     add_jobs_argument(parser)
 
 
@@ -210,8 +212,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 def prepared(spec: str, args: argparse.Namespace):
-    """The scenario SPEC names with --duration, --character and --gesture applied (bad input: one
-    line)."""
+    """The scenario SPEC names with --duration, --character, --gesture and --set applied (bad input:
+    one line)."""
+    from game.commands._settings import with_settings
     from game.errors import InputError
     from game.scenario import load_scenario
 
@@ -222,7 +225,7 @@ def prepared(spec: str, args: argparse.Namespace):
         scenario = scenario.replace(duration=float(args.duration))
     if args.character is not None:
         scenario = with_character(scenario, args.character)
-    return with_gestures(scenario, args.gesture)
+    return with_settings(with_gestures(scenario, args.gesture), args.settings)
 
 
 def run_several(scenarios: list, args: argparse.Namespace, jobs: int) -> int:
