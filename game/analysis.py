@@ -493,9 +493,9 @@ def _analyze_job(job: tuple) -> Analysis:
     path, table, *more = job
     gestures = more[0] if more else ()
     if len(more) > 1 and more[1] is not None:
-        table = _merge(table, {"walk": {"verifier": verifier_file(more[1])}})
+        table = merge_settings(table, {"walk": {"verifier": verifier_file(more[1])}})
     if len(more) > 2 and more[2] is not None:
-        table = _merge(table, {"actions": {"model": verifier_file(more[2])}})
+        table = merge_settings(table, {"actions": {"model": verifier_file(more[2])}})
     return analyze_file(path, config_for(table), gestures=gestures)
 
 
@@ -593,9 +593,9 @@ def evaluate(paths: Iterable[str | Path], mode: str | dict = "adaptive", jobs: i
     def job(path: str, participant: str) -> tuple[str, dict, tuple]:
         own = table
         if verifiers is not None:
-            own = _merge(own, {"walk": {"verifier": str(verifiers[participant])}})
+            own = merge_settings(own, {"walk": {"verifier": str(verifiers[participant])}})
         if action_models is not None:
-            own = _merge(own, {"actions": {"model": str(action_models[participant])}})
+            own = merge_settings(own, {"actions": {"model": str(action_models[participant])}})
         return path, own, specs
 
     analyses = run_jobs(_analyze_job, [job(p, lab[0]) for p, lab in labelled], jobs, progress)
@@ -614,10 +614,15 @@ def outcomes_of(labelled: Sequence[tuple[str, tuple]], analyses: Sequence[Analys
     return [Outcome(p, lab[0], lab[1], category(lab[1]), a) for (p, lab), a in zip(labelled, analyses, strict=True)]
 
 
-def _merge(table: dict, extra: dict) -> dict:
-    out = {k: dict(v) for k, v in table.items()}
+def merge_settings(table: dict, extra: dict) -> dict:
+    """Two nested override tables in one, `extra`'s settings over `table`'s: sections merged field by
+    field, a top-level value (dt) replaced; neither table is changed."""
+    out = {k: dict(v) if isinstance(v, dict) else v for k, v in table.items()}
     for k, v in extra.items():
-        out.setdefault(k, {}).update(v)
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k].update(v)
+        else:
+            out[k] = dict(v) if isinstance(v, dict) else v
     return out
 
 

@@ -405,7 +405,7 @@ def sort_rows(rows: list[dict[str, Any]], objective: str, goal: str) -> list[dic
 
 
 def _tables(sweep: Sweep) -> list[dict[str, Any]]:
-    return [an._merge(an.MODES[sweep.mode], setting_table(p)) for p in sweep.points]  # noqa: SLF001
+    return [an.merge_settings(an.MODES[sweep.mode], setting_table(p)) for p in sweep.points]
 
 
 def _recording_figures(sweep: Sweep, executor: Executor, bar) -> list[dict[str, Any]]:

@@ -9,6 +9,7 @@ import json
 import pytest
 
 from game.cli import main
+from game.analysis import merge_settings
 from game.commands._settings import on_mode, settings_table
 from game.errors import InputError
 from tests.conftest import shared
@@ -26,6 +27,11 @@ def test_items_are_read_as_toml_values_into_the_sections_table():
     assert on_mode("adaptive", {}) == "adaptive"
     assert on_mode("faithful", {"sensor": {"unswap_feet": True}}) == {
         "contact": {"mode": "faithful"}, "walk": {"start_rule": "landing"}, "sensor": {"unswap_feet": True}}
+    assert on_mode("faithful", settings_table(["walk.T=1.5", "dt=0.02"])) == {
+        "contact": {"mode": "faithful"}, "walk": {"start_rule": "landing", "T": 1.5}, "dt": 0.02}
+    base = {"walk": {"T": 1.0}, "dt": 0.05}
+    assert merge_settings(base, {"walk": {"T": 2.0}, "dt": 0.02}) == {"walk": {"T": 2.0}, "dt": 0.02}
+    assert base == {"walk": {"T": 1.0}, "dt": 0.05}        # neither table changed
 
 
 @pytest.mark.parametrize(("item", "reason"), [

@@ -52,4 +52,4 @@ def on_mode(mode: str, table: dict[str, Any]) -> str | dict[str, Any]:
     """The mode's preset (game.analysis.MODES) with the table over it; the name alone if it is empty."""
     from game import analysis as an
 
-    return an._merge(an.MODES[mode], table) if table else mode  # noqa: SLF001
+    return an.merge_settings(an.MODES[mode], table) if table else mode

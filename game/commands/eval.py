@@ -96,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
                 results[f"{m}, cross-validated"], folds = cross_validated(paths, mode, jobs, bar, gestures, m)
         variants = {}
         if args.markdown and "adaptive" in modes:
-            variants = {name: an.evaluate(paths, an._merge(table, settings), jobs=jobs,  # noqa: SLF001
+            variants = {name: an.evaluate(paths, an.merge_settings(table, settings), jobs=jobs,
                                           progress=bar(f"{name}: recordings"), gestures=gestures)
                         for name, table in an.LATENCY_VARIANTS.items()}
     if args.json:
