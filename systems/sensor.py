@@ -79,7 +79,7 @@ class SensorSystem(esper.Processor):
         if not ct.feet_swapped(frame.positions):
             inp.feet_swapped_since = math.nan
             return frame
-        if math.isnan(inp.feet_swapped_since):
+        if not inp.feet_swapped_since <= frame.timestamp:     # the first (NaN), or the source's clock went back
             inp.feet_swapped_since = frame.timestamp
         if frame.timestamp - inp.feet_swapped_since < self.settings.unswap_after:
             return frame

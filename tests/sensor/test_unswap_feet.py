@@ -82,6 +82,9 @@ def test_a_swap_that_lasts_is_exchanged_back_after_unswap_after_and_a_brief_one_
     assert np.array_equal(acted[20].confidence, frames[20].confidence)
     assert acted[20].timestamp == frames[20].timestamp
     assert np.isnan(inp.feet_swapped_since)      # the swap ended
+    back = SensorInput(feet_swapped_since=50.0)  # a source whose clock went back (a replay restarted)
+    assert system._unswap(back, frames[6]) is frames[6]  # noqa: SLF001  (the swap's time starts again)
+    assert back.feet_swapped_since == frames[6].timestamp
     brief = SensorInput()
     assert all(system._unswap(brief, f) is f for f in _frames(3, 11, 20))  # noqa: SLF001  (0.27 s)
     assert brief.feet_unswapped == 0
