@@ -810,7 +810,8 @@ def run_scenario(scenario: Scenario, *, gestures: Iterable[Any] = (),
 
 
 def save_result(result: ScenarioResult, out_dir: str | Path) -> list[Path]:
-    """Write a run's metrics.json, trace.npz and plots (game.plots.PLOT_FILES) into out_dir."""
+    """Write a run's metrics.json, settings.json, trace.npz and plots (game.plots.PLOT_FILES) into
+    out_dir."""
     import json
 
     from game.plots import save_plots
@@ -820,9 +821,13 @@ def save_result(result: ScenarioResult, out_dir: str | Path) -> list[Path]:
     out = output_folder(out_dir, ScenarioError)
     metrics_path = out / "metrics.json"
     metrics_path.write_text(json.dumps(result.metrics, indent=2) + "\n", encoding="utf-8")
+    sc = result.scenario
+    # every setting the run used (the file's, the command line's --set, the defaults), as the nested
+    # tables game.config.from_dict reads back: a run's folder says what made it
+    settings_path = out / "settings.json"
+    settings_path.write_text(json.dumps(dataclasses.asdict(sc.config), indent=2) + "\n", encoding="utf-8")
     trace_path = out / "trace.npz"
     np.savez_compressed(trace_path, **result.trace.npz_arrays())
-    sc = result.scenario
     plots = save_plots(result.trace, sc.level, out, truth=result.truth, title=sc.name,
                        radius=sc.config.locomotion.radius)
-    return [metrics_path, trace_path, *plots]
+    return [metrics_path, settings_path, trace_path, *plots]

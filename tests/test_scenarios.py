@@ -615,7 +615,7 @@ def test_jump_and_kick_plays_each_action_once_between_the_walks_and_its_plots_ma
         rgb = np.asarray(im.convert("RGB")).reshape(-1, 3).astype(int)
     purple = np.abs(rgb - [0x8e, 0x24, 0xaa]).sum(axis=1) < 60            # the hatching and the labels
     assert purple.sum() > 200
-    assert len(paths) == 7                                   # the plots with standing_feet.png
+    assert len(paths) == 8                                   # metrics, settings, trace and the five plots
 
 
 def test_outputs_are_exactly_the_documented_files_and_keys(tmp_path):
@@ -623,8 +623,14 @@ def test_outputs_are_exactly_the_documented_files_and_keys(tmp_path):
     paths = save_result(res, tmp_path / "out")
     names = sorted(p.name for p in paths)
     assert names == sorted(os.listdir(tmp_path / "out"))
-    assert names == ["blend_weights.png", "contact_timeline.png", "metrics.json", "path.png", "speed.png",
-                     "standing_feet.png", "trace.npz"]
+    assert names == ["blend_weights.png", "contact_timeline.png", "metrics.json", "path.png", "settings.json",
+                     "speed.png", "standing_feet.png", "trace.npz"]
+    # settings.json: every setting the run used, read back by game.config.from_dict to the same config
+    from game.config import from_dict
+
+    settings = json.loads((tmp_path / "out" / "settings.json").read_text())
+    assert from_dict(settings, "settings.json") == res.scenario.config
+    assert settings["walk"]["start_rule"] == res.scenario.config.walk.start_rule
     metrics = json.loads((tmp_path / "out" / "metrics.json").read_text())
     assert list(metrics) == list(METRIC_KEYS)
     assert isinstance(metrics["reached_goal"], bool)
@@ -682,7 +688,7 @@ def test_wipnav_run_cli_writes_outputs_bvh_and_gif_and_reports_unmet_expectation
     assert r.returncode == 1, r.stderr                                 # ran, but an expectation was not met
     assert "EXPECTATION NOT MET: reached_goal = False (expected True)" in r.stdout
     assert sorted(os.listdir(out)) == ["blend_weights.png", "contact_timeline.png", "metrics.json", "path.png",
-                                       "speed.png", "standing_feet.png", "trace.npz"]
+                                       "settings.json", "speed.png", "standing_feet.png", "trace.npz"]
     from PIL import Image
 
     with Image.open(tmp_path / "m.gif") as gif:

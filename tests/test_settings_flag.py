@@ -105,3 +105,11 @@ def test_play_refuses_a_bad_setting_before_opening_anything(capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1
     assert "heading_mode" in err
+
+
+def test_a_runs_folder_records_the_settings_it_was_run_with(tmp_path, capsys):
+    out = tmp_path / "run"
+    main(["run", "stop_and_go", "--duration", "1", "--quiet", "--out", str(out), "--set", "splice.swap_error=0.25"])
+    settings = json.loads((out / "settings.json").read_text())
+    assert settings["splice"]["swap_error"] == 0.25
+    assert settings["locomotion"]["heading_mode"] == "absolute"      # the rest as the scenario had it
