@@ -253,7 +253,7 @@ def run_pipeline(n: int, ticks: int, *, repeats: int = 3, level: str | None = No
             elapsed = float(one.sum())
         finally:
             sim.close()
-        gc_shares.append(collecting.seconds() / elapsed)
+        gc_shares.append(collecting.seconds / elapsed)
         runs.append(elapsed / (ticks * n) * 1e6)
         ticks_us.append(one / n * 1e6)
         per_system.append({k: sum(v) / (ticks * n) / 1e3 for k, v in times.items()})
@@ -269,21 +269,17 @@ def run_pipeline(n: int, ticks: int, *, repeats: int = 3, level: str | None = No
 
 
 class _CollectionTimer:
-    """A gc.callbacks entry: the perf_counter spans of the collections while it is registered."""
+    """A gc.callbacks entry: `seconds` spent in collections while it is registered."""
 
     def __init__(self) -> None:
-        self.spans: list[tuple[float, float]] = []
+        self.seconds = 0.0
         self._start = 0.0
 
     def __call__(self, phase: str, _info: dict) -> None:
         if phase == "start":
             self._start = time.perf_counter()
         else:
-            self.spans.append((self._start, time.perf_counter()))
-
-    def seconds(self) -> float:
-        """Seconds spent in the collections so far."""
-        return float(sum(b - a for a, b in self.spans))
+            self.seconds += time.perf_counter() - self._start
 
 
 # -- the separate timings ----------------------------------------------------------------------------
