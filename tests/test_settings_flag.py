@@ -36,6 +36,7 @@ def test_items_are_read_as_toml_values_into_the_sections_table():
 
 @pytest.mark.parametrize(("item", "reason"), [
     ("unswap", "is not SECTION.FIELD=VALUE"),
+    ("=true", "is not SECTION.FIELD=VALUE"),
     ("sensor.unswap_feet=", "is not SECTION.FIELD=VALUE"),
     ("sensor.unswap=true", "unknown setting sensor.unswap"),
     ("sensors.unswap_feet=true", "unknown settings section 'sensors'"),
@@ -43,8 +44,9 @@ def test_items_are_read_as_toml_values_into_the_sections_table():
     ("sensor.unswap_after=-1", "unswap_after must be a time"),
 ])
 def test_a_bad_item_is_named_in_one_line(item, reason):
-    with pytest.raises(InputError, match=reason):
+    with pytest.raises(InputError, match=reason) as raised:
         settings_table([item])
+    assert str(raised.value).startswith("--set: ")       # the source it names: the option
 
 
 def test_a_bad_item_is_exit_2_before_any_work(tmp_path, capsys):

@@ -82,6 +82,11 @@ def test_a_swap_that_lasts_is_exchanged_back_after_unswap_after_and_a_brief_one_
     assert np.array_equal(acted[20].confidence, frames[20].confidence)
     assert acted[20].timestamp == frames[20].timestamp
     assert np.isnan(inp.feet_swapped_since)      # the swap ended
+    # "lasted unswap_after": a frame exactly that long into the swap is exchanged back
+    exact = SensorSystem(clock=None, settings=SensorSettings(unswap_feet=True, unswap_after=0.5))
+    at = [SensorFrame(ts, skeleton(left_foot_x=-0.1, right_foot_x=0.1), np.ones(NUM_JOINTS)) for ts in (1.0, 1.25, 1.5)]
+    edge = SensorInput()
+    assert [exact._unswap(edge, f) is not f for f in at] == [False, False, True]  # noqa: SLF001
     back = SensorInput(feet_swapped_since=50.0)  # a source whose clock went back (a replay restarted)
     assert system._unswap(back, frames[6]) is frames[6]  # noqa: SLF001  (the swap's time starts again)
     assert back.feet_swapped_since == frames[6].timestamp
