@@ -36,6 +36,12 @@ class Gait:
     stride:      the stride warp k of this tick (SpliceState.stride): clip_speed includes it,
                  root_delta by the weight (1 + (k - 1) w); FootLockSystem places the feet as much
                  nearer the pelvis along the heading
+    swing_heights: (2,) on a fade in's tick (0 < weight < 1, navigating), the height (m, foot
+                 joint over the ground) of each foot the mocap shown has in the air; NaN for a
+                 planted one and on every other tick. swing_share: how far the fade in has come
+                 from the weight it began at, 0 to 1. FootLockSystem keeps a blended swing foot
+                 clear of the floor by that share of the mocap's clearance
+                 (systems.footlock.swing_floor)
     """
 
     weight: float = 0.0
@@ -56,6 +62,8 @@ class Gait:
     landed: int = -1
     landed_t: float = float("nan")
     stride: float = 1.0
+    swing_heights: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
+    swing_share: float = 0.0
 
 
 @dataclass(eq=False)
@@ -67,6 +75,8 @@ class SpliceState:
                  starts, a fade in's on its first pose, 0 until then)
     fading:      a fade out is under way; fade_rate the playback rate when it started (the stride
                  then slows to a halt)
+    fade_in_from: the weight the fade in under way began at (0 from puppetry; more where it
+                 turned a fade out back)
     active:      a mocap cycle is playing (navigating, or fading out)
     speed, turn: the blend query (target speed and turn rate, smoothed; kept while fading out);
                  query_vel their spring's velocity
@@ -110,6 +120,7 @@ class SpliceState:
     ramp: float = 0.0
     ramp_s: float = 0.0
     fading: bool = False
+    fade_in_from: float = 0.0
     fade_rate: float = 0.0
     active: bool = False
     speed: float = 0.0

@@ -299,6 +299,16 @@ class FootLockSettings:
                      user's as a fade out ended, chased as the user lifted it to kick, turned the
                      knee 1.26x faster than either source (`jump_and_kick`'s transition ratio); at
                      0.5 the chase takes about twice the ticks and no joint outruns its sources
+    swing_clearance: m, 0 for off: fading in, a foot the mocap has in the air is kept clear of
+                     the floor by the fade's share of the mocap's own clearance, up to this
+                     (`swing_floor`). The splice blends the legs' rotations, and the user's
+                     planted leg blended with the mocap's swinging one puts the foot lower than
+                     either pose weighs: it skimmed the floor under 1 cm at the mocap's 2 m/s for
+                     the ticks before the mocap's landing (`straight`'s first fade in: the mocap's
+                     sole 2.1 cm up at weight 0.74, the blend's 0.7 cm). 2.5 cm is where the
+                     field counts a foot as off the ground (Zhang et al. 2018's H); unbounded,
+                     the lift followed a mid-swing mocap foot 20 cm up from the fade's first
+                     ticks and turned the knee 1.3x faster than either source
     """
 
     enabled: bool = True
@@ -315,8 +325,11 @@ class FootLockSettings:
     touch_height: float = 0.0
     fade_low: float = 0.01
     chase_share: float = 0.5
+    swing_clearance: float = 0.05
 
     def __post_init__(self) -> None:
+        if not 0.0 <= self.swing_clearance <= 0.5:
+            raise ValueError(f"swing_clearance must be in [0, 0.5] m, not {self.swing_clearance!r}")
         if not 0.0 <= self.touch_height < 0.05:
             raise ValueError(f"touch_height must be in [0, 0.05) m, not {self.touch_height!r}")
         if not 0.0 <= self.fade_low < 0.05:

@@ -86,6 +86,25 @@ def reach_limit(target: np.ndarray, anim: np.ndarray, anchor: np.ndarray, hips: 
     return out, anchor + pull * (anim - anchor) * GROUND_PLANE
 
 
+def swing_floor(swing_heights: np.ndarray, sole_height, share: float, clearance: float) -> np.ndarray:
+    """(2,) the lowest foot-joint height (m) a fade in's blended foot is shown at: where the mocap has
+    the foot in the air (`swing_heights`, Gait's: foot joints over the ground), its sole `share` of
+    the mocap's sole height over the floor, that height taken up to `clearance`
+    (FootLockSettings.swing_clearance); -inf elsewhere (NaN there: a planted foot, or no fade in).
+
+    The splice blends the legs' rotations, and the user's planted leg blended with the mocap's
+    swinging one is not a leg part of the way up: its foot comes out lower than either pose's
+    weighs (FootLockSettings.swing_clearance), and it skims the floor at the mocap's speed for the
+    ticks before the mocap's landing. The floor is the sole heights' own blend with the user's foot
+    down, (1 - s) * 0 + s * the mocap's, the clearance bounded: continuous in the fade's share
+    (none at its start, the mocap's own at its end) and at the mocap's lift-off and landing (its
+    sole on the floor there), and never more than `clearance` up, so it only lifts a foot off the
+    floor and never follows a swing up."""
+    sole = np.asarray(sole_height, dtype=float)
+    h = np.asarray(swing_heights, dtype=float)
+    return np.where(np.isfinite(h), sole + share * np.clip(h - sole, 0.0, clearance), -np.inf)
+
+
 def foot_lock_update(lock: FootLock, contacts: np.ndarray, anim: np.ndarray, dt: float,
                      settings: FootLockSettings, sole_height: np.ndarray | None = None,
                      carried: np.ndarray | None = None, reach: tuple | None = None,
@@ -335,6 +354,7 @@ class FootLockSystem(esper.Processor):
             g_rot, g_pos = kinematics.forward(local_rot, local_pos.copy(), skel.parents, skel.levels)
         gaits = [esper.try_component(ent, Gait) for ent, *_ in rows]      # (the warp's and the lock's)
         self._warp_strides(rows, gaits, skel, g_rot, g_pos)
+        self._lift_swings(rows, gaits, skel, g_rot, g_pos)
         out = [(g_rot[k], g_pos[k]) for k in range(len(rows))]
         if s.enabled or s.ground:
             locking, modes = [], []
@@ -369,6 +389,27 @@ class FootLockSystem(esper.Processor):
             below, side = self._subtrees(skel, char.feet)
             g_rot[k], g_pos[k] = ik.place_legs(g_rot[k], g_pos[k], hips, char.knees, char.feet, skel.offsets,
                                                target, below, side)
+
+    def _lift_swings(self, rows: list, gaits: list, skel: Skeleton, g_rot: np.ndarray, g_pos: np.ndarray) -> None:
+        """On a fade's ticks, the legs of every character with a blended foot below its `swing_floor`
+        solved up onto it by two-bone IK, in place, before the lock (its ground position kept)."""
+        for k, ((ent, *_), gait) in enumerate(zip(rows, gaits, strict=True)):
+            if gait is None or gait.swing_share <= 0.0 or not np.isfinite(gait.swing_heights).any() \
+                    or self.settings.swing_clearance <= 0.0:
+                continue
+            action = esper.try_component(ent, Action)
+            if action is not None and action.weight > 0.0:      # an action's clip plays over the legs
+                continue
+            char = esper.component_for_entity(ent, Character)
+            anim = g_pos[k, char.feet]
+            floor = swing_floor(gait.swing_heights, char.sole_height, gait.swing_share, self.settings.swing_clearance)
+            if not (anim[:, 1] < floor).any():
+                continue
+            target = anim.copy()
+            target[:, 1] = np.maximum(anim[:, 1], floor)
+            below, side = self._subtrees(skel, char.feet)
+            g_rot[k], g_pos[k] = ik.place_legs(g_rot[k], g_pos[k], skel.parents[char.knees], char.knees, char.feet,
+                                               skel.offsets, target, below, side)
 
     def _mode(self, ent: int, lock: FootLock, gait: Gait | None, anim: np.ndarray,
               sole_height) -> tuple[np.ndarray, tuple]:

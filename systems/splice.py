@@ -99,6 +99,25 @@ def _shown_contacts(body: tuple | None, planted: np.ndarray, state: SpliceState,
     return sp.shown_plants(planted, shown, sp.mocap_feet_heights(rotations, sk, joints, feet, *sampled))
 
 
+NO_SWING = np.full(2, np.nan)
+NO_SWING.flags.writeable = False
+
+
+def swing_heights(body: tuple, planted: np.ndarray, state: SpliceState, rotations: np.ndarray,
+                  joints: np.ndarray) -> np.ndarray:
+    """Gait.swing_heights: the foot joints' heights (m) of the mocap pose shown (its offsets
+    applied), NaN for the feet its sampled blend plants."""
+    sk, feet = body
+    h = sp.mocap_feet_heights(rotations, sk, joints, feet, state.mocap, state.pelvis_rot, state.pelvis_pos)
+    return np.where(np.asarray(planted, dtype=bool), np.nan, h)
+
+
+def fade_share(weight: float, start: float) -> float:
+    """How far a fade in at `weight` has come from the weight it began at (`start`), 0 to 1: a fade in
+    that turned a fade out back begins part of the way, and what it adds must start from zero there."""
+    return min(max((weight - start) / max(1.0 - start, 1e-9), 0.0), 1.0)
+
+
 def grounded(puppet: Puppet, ground: Grounding | None) -> Puppet:
     """The puppet the splice takes: its legs grounded (GroundSystem) where there is grounding, every
     other joint as retargeted (a shallow copy: the puppet's own arrays are not touched)."""
@@ -145,6 +164,7 @@ class SpliceSystem(esper.Processor):
         w_prev = gait.weight
         gait.weight = float(sp.smoothstep(state.ramp))
         gait.landed, gait.landed_t = -1, float("nan")
+        gait.swing_heights, gait.swing_share = NO_SWING, 0.0
         pose.root_position = puppet.root_position
         governed = self._govern_fade_end(state, gait, puppet, lib, loc, navigating, w_prev, dt)
         if state.ramp <= 0.0 and not navigating:
@@ -257,6 +277,9 @@ class SpliceSystem(esper.Processor):
             state.offset_rot, state.offset_vel, state.offset_pos, state.offset_pos_vel,
             s.inertialization_halflife, dt, rot, prot, ppos)
         gait.contacts = _shown_contacts(body, planted, state, puppet.rotations, joints, (rot, prot, ppos))
+        if body is not None and navigating and 0.0 < gait.weight < 1.0:     # a fade in
+            gait.swing_heights = swing_heights(body, planted, state, puppet.rotations, joints)
+            gait.swing_share = fade_share(gait.weight, state.fade_in_from)
         gait.pelvis_rotation, gait.pelvis_position = state.pelvis_rot, state.pelvis_pos
         if navigating and state.ramp_s == 0.0:      # a fade in's first pose: time it
             state.ramp_s = self._transition_time(puppet, state, lib, loc, gait.gait)
@@ -525,8 +548,10 @@ class SpliceSystem(esper.Processor):
         """The transition ramp one tick on, toward 1 while navigating, else 0, over the time of the
         transition under way: a fade in is timed on its first pose (update, below), a fade out as
         it starts (sp.transition_time)."""
+        begins = False
         if navigating:
-            if state.fading or state.ramp <= 0.0:
+            begins = state.fading or state.ramp <= 0.0
+            if begins:
                 state.ramp_s, state.held_s = 0.0, 0.0
             state.fading = False
         elif not state.fading and state.active and state.mocap is not None and lib is not None:
@@ -536,6 +561,8 @@ class SpliceSystem(esper.Processor):
         if state.fading:
             state.fade_t += dt
         state.ramp = sp.transition_ramp(state.ramp, navigating, dt, self._ramp_time(state))
+        if navigating and begins:    # (its first tick's weight: what the fade in adds starts from 0 there)
+            state.fade_in_from = float(sp.smoothstep(state.ramp))
 
     @staticmethod
     def _rows(lib, rotations: np.ndarray, frame: float, mocap: np.ndarray | None = None,
