@@ -41,6 +41,7 @@ its arguments, so the table is the same on either, with any number of workers.
 from __future__ import annotations
 
 import csv
+import glob
 import io
 import itertools
 import math
@@ -162,7 +163,7 @@ def sweep_from_dict(data: dict[str, Any], path: str | Path = "<sweep>") -> Sweep
     else:
         if cv != "none":
             raise fail("data.cv is for recordings (scenarios have no participants)")
-        scenarios = _scenarios(items, base)
+        scenarios = _scenarios(items, base, fail)
         if "duration" in d:
             limit = d["duration"]
             if isinstance(limit, bool) or not isinstance(limit, (int, float)) or not limit > 0:
@@ -204,21 +205,50 @@ def _recordings(items: list[str], base: Path, fail: Callable[[str], SweepError])
     return out
 
 
-def _scenarios(items: list[str], base: Path) -> list[Any]:
-    from game.scenario import load_scenario
+def _scenarios(items: list[str], base: Path, fail: Callable[[str], SweepError]) -> list[Any]:
+    """Shipped scenarios by name, scenario files, and "replay:PATTERN": every recording the glob
+    pattern matches (relative to the sweep file), each replayed in the corridor as `wipnav run
+    replay:FILE` runs it (game.scenario.scenario_for)."""
+    from game.scenario import load_scenario, scenario_for
 
     out = []
     for item in items:
+        if item.startswith("replay:"):
+            pattern = Path(item.removeprefix("replay:"))
+            found = sorted(Path(p) for p in glob.glob(str(pattern if pattern.is_absolute() else base / pattern),
+                                                      recursive=True) if Path(p).is_file())
+            if not found:
+                raise fail(f"{item}: no recording matches it")
+            out += [scenario_for(f"replay:{p.resolve()}") for p in found]
+            continue
         local = base / item
         out.append(load_scenario(local if local.suffix == ".toml" and local.is_file() else item))
     return out
 
 
+# figures of a scenario sweep's row besides the metrics' means: the continuity ratios' worst (a
+# ratio over 1 is a pop, which a mean over the scenarios hides) and the runs whose walking slides
+# more than its clips as the blend played them (issue 21's target, per run)
+SCENARIO_EXTRA = {
+    "seam_ratio_max": ("the largest seam_ratio of the scenarios", "min"),
+    "transition_ratio_max": ("the largest transition_ratio of the scenarios", "min"),
+    "sliding_over_clips": ("scenarios whose walking foot sliding is over their clips' own", "min"),
+}
+
+
 def _scenario_figures() -> dict[str, tuple[str, str]]:
-    from game.scenario import METRIC_KEYS
+    from game.scenario import METRIC_KEYS, METRIC_PARTS
 
     figures = {"expectations_met": ("scenarios whose [expect]ations are all met", "max")}
-    figures.update({k: (f"{k}, the mean over the scenarios", "min") for k in METRIC_KEYS if k not in SCENARIO_SKIP})
+    for k in METRIC_KEYS:
+        if k in SCENARIO_SKIP:
+            continue
+        parts = METRIC_PARTS.get(k, ())
+        if parts is None:           # (a table of any parts: the actions played)
+            continue
+        for name in [f"{k}.{p}" for p in parts] or [k]:
+            figures[name] = (f"{name}, the mean over the scenarios", "min")
+    figures.update(SCENARIO_EXTRA)
     return figures
 
 
@@ -486,21 +516,31 @@ def _scenario_results(sweep: Sweep, executor: Executor, bar) -> list[dict[str, A
         for key in dict.fromkeys(k for m, _ in group for k in m):
             values = [m[key] for m, _ in group if key in m and math.isfinite(m[key])]
             row[key] = float(np.mean(values)) if values else math.nan     # (over the scenarios that have it)
+        for key in ("seam_ratio", "transition_ratio"):
+            values = [m[key] for m, _ in group if math.isfinite(m.get(key, math.nan))]
+            row[f"{key}_max"] = float(max(values)) if values else math.nan
+        row["sliding_over_clips"] = sum(
+            m.get("foot_sliding_mps.walking", math.nan) > m.get("clip_foot_sliding_mps.walking", math.nan)
+            for m, _ in group)          # (NaN on either side compares False: a run that never walked)
         out.append(row)
     return out
 
 
 def _scenario_job(scenario) -> tuple[dict[str, Any], bool]:
-    """One scenario run (game.scenario.run_scenario): its metrics less the machine's (wall_s) and
-    the non-numeric, and whether its expectations were met."""
-    from game.scenario import run_scenario
+    """One scenario run (game.scenario.run_scenario): its metrics less the machine's (wall_s), the
+    tables of figures by part ("foot_sliding_mps.walking": scenario.METRIC_PARTS) and without the
+    other non-numeric ones, and whether its expectations were met."""
+    from game.scenario import METRIC_PARTS, run_scenario
 
     result = run_scenario(scenario)
     metrics = {}
     for k, v in result.metrics.items():
-        if k in SCENARIO_SKIP or not (v is None or isinstance(v, (bool, int, float))):
+        if k in SCENARIO_SKIP:
             continue
-        metrics[k] = math.nan if v is None else float(v)
+        if isinstance(v, dict) and METRIC_PARTS.get(k):
+            metrics.update({f"{k}.{p}": math.nan if v.get(p) is None else float(v[p]) for p in METRIC_PARTS[k]})
+        elif v is None or isinstance(v, (bool, int, float)):
+            metrics[k] = math.nan if v is None else float(v)
     return metrics, result.ok
 
 

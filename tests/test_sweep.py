@@ -199,6 +199,44 @@ name = "speed_rmse_mps"
 
 
 @pytest.mark.realdata
+def test_a_scenario_sweep_names_replays_by_pattern_and_the_metric_tables_by_part(tmp_path, capsys):
+    """"replay:PATTERN" is every recording the glob matches (relative to the file); the tables of
+    figures (foot_sliding_mps ...) are columns per part, any of them an objective; a row has the
+    continuity ratios' worst and the runs sliding over their clips."""
+    rec = kinder_gator("p565_17-Walk-in-place-1")[0]
+    (tmp_path / "recs").mkdir()
+    for name in ("a", "b"):
+        (tmp_path / "recs" / f"{name}-{rec.name}").write_bytes(rec.read_bytes())
+    path = _write(tmp_path, """[data]
+scenarios = ["replay:recs/*.csv"]
+duration = 5.0
+[objective]
+name = "foot_sliding_mps.walking"
+[grid]
+"footlock.swing_clearance" = [0.0, 0.05]
+""")
+    sweep = sw.load_sweep(path)
+    assert [sc.source for sc in sweep.scenarios] == [f"replay:{(tmp_path / 'recs' / n).resolve()}"
+                                                     for n in (f"a-{rec.name}", f"b-{rec.name}")]
+    result = sw.run_sweep(sweep, sw.pool_executor(2))
+    for r in result.rows:
+        assert r["scenarios"] == 2
+        for key in ("foot_sliding_mps.walking", "foot_sliding_mps.puppetry", "clip_foot_sliding_mps.walking",
+                    "puppetry_foot_slide_cmps.p95", "seam_ratio_max", "transition_ratio_max"):
+            assert math.isfinite(r[key]), key
+        assert "foot_sliding_mps" not in r
+        assert r["transition_ratio_max"] >= r["transition_ratio"]
+        # the two copies replay alike, so both or neither slide over their clips
+        assert r["sliding_over_clips"] == 2 * (r["foot_sliding_mps.walking"] > r["clip_foot_sliding_mps.walking"])
+    assert result.rows[0]["foot_sliding_mps.walking"] < result.rows[1]["foot_sliding_mps.walking"]
+    assert result.rows[0]["footlock.swing_clearance"] == 0.05
+    bad = _write(tmp_path, '[data]\nscenarios = ["replay:none/*.csv"]\n[objective]\nname = "ticks"\n'
+                           '[grid]\n"walk.T" = [1.0]')
+    assert main(["sweep", str(bad)]) == 2
+    assert "replay:none/*.csv: no recording matches it" in capsys.readouterr().err
+
+
+@pytest.mark.realdata
 @pytest.mark.slow
 @pytest.mark.skipif(importlib.util.find_spec("ray") is None,
                     reason="ray is not installed (the optional extra: pip install 'wipnav[ray]'; CI installs it)")
