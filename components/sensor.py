@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, TYPE_CHECKING
 
 
@@ -40,6 +40,10 @@ class SensorInput:
                  `frame` is then a copy of `raw` with the feet's rows exchanged
     feet_swapped_since: source timestamp of the first of the frames on end whose feet are labelled the
                  other way round (contact.feet_swapped), NaN while they are not
+    tilt:        the sensor's tilt undone (rad, SensorSettings.level; game.sensor.level): `frame`
+                 is then `raw` turned about the sensor's X axis by -tilt. tilt_samples: the body
+                 pitches it is the median of; tilt_time: the seconds of frames they span (the
+                 estimate is kept once it reaches level_s)
     """
 
     frame: SensorFrame | None = None
@@ -54,3 +58,6 @@ class SensorInput:
     last_usable_t: float = float("nan")
     feet_unswapped: int = 0
     feet_swapped_since: float = float("nan")
+    tilt: float = 0.0
+    tilt_samples: list = field(default_factory=list)
+    tilt_time: float = 0.0

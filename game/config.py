@@ -33,15 +33,34 @@ class SensorSettings:
                  for a moment is not relabelled: on the Kinder-Gator recordings (Kinect v1 SDK) the
                  longest such crossing is 0.16 s (a swim); MSR Action3D's tracker keeps the feet
                  swapped for 0.67-2.9 s in 20 of its 172 recordings (18 of them subject 3's), whole
-                 ones among them."""
+                 ones among them.
+    level:       undo the sensor's tilt (game.sensor.level): every usable frame is turned about the
+                 sensor's X axis so that the user's body axis (the neck over the feet), the median
+                 of its pitch over the first `level_s` of frames, stands upright; off (the
+                 default), the skeleton is taken in the sensor's frame as it comes
+                 (RetargetSettings.pitch_deg undoes a known tilt either way). Off because the
+                 shipped verifier and action models are fitted on unlevelled recordings; refitted
+                 on levelled ones, the jump model no longer knows the virtual performer's jump
+                 (docs/sensor.md, "Levelling the sensor")
+    level_s:     s of frames (with the neck and feet seen) the tilt is measured over, then kept
+    level_max_deg: the largest tilt undone (degrees): a user who leans or bows through the whole
+                 of level_s is not a tilted sensor (Kinect v1's motor tilts +-27 degrees; the dev
+                 recordings' body axes are within 10)"""
 
     lost_after: float = 0.2
     unswap_feet: bool = False
     unswap_after: float = 0.3
+    level: bool = False
+    level_s: float = 1.0
+    level_max_deg: float = 15.0
 
     def __post_init__(self) -> None:
         if not self.unswap_after >= 0.0:
             raise ValueError(f"unswap_after must be a time of 0 s or more, not {self.unswap_after!r}")
+        if not self.level_s >= 0.0:
+            raise ValueError(f"level_s must be a time of 0 s or more, not {self.level_s!r}")
+        if not 0.0 <= self.level_max_deg <= 45.0:
+            raise ValueError(f"level_max_deg must be in [0, 45] degrees, not {self.level_max_deg!r}")
 
 
 @dataclass(frozen=True)

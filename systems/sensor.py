@@ -4,7 +4,9 @@ Reads: SensorLink.  Writes: SensorInput.
 A frame that is untracked, invalid or without a finite torso and hips is not acted on; the last
 usable frame is kept, and `lost_for` says for how long the user has been gone. A usable frame whose
 feet the tracker has labelled the other way round for a while (contact.feet_swapped) is passed on
-with them exchanged back (SensorSettings.unswap_feet, unswap_after).
+with them exchanged back (SensorSettings.unswap_feet, unswap_after), and every usable frame turned
+upright by the sensor's tilt, measured on the user's standing body over their first second
+(SensorSettings.level, game.sensor.level).
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import esper
 
 from components.sensor import SensorInput, SensorLink
 from game.motion import contact as ct
+from game.sensor import level as lv
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
@@ -60,6 +63,8 @@ class SensorSystem(esper.Processor):
                     if self.settings.unswap_feet:
                         frame = self._unswap(inp, frame)
                     prev = inp.frame
+                    if self.settings.level:
+                        frame = self._level(inp, frame, prev)
                     inp.dt = frame_dt(None if prev is None else prev.timestamp, frame.timestamp, dt)
                     # both (15, 3) floats (SensorFrame): np.array_equal's shape checks skipped
                     same = prev is not None and bool((prev.positions == frame.positions).all())
@@ -72,6 +77,22 @@ class SensorSystem(esper.Processor):
             if usable is None:                     # no new frame: the last one's status
                 usable = inp.raw is not None and inp.raw.usable
             inp.tracked = usable and inp.lost_for < self.settings.lost_after
+
+    def _level(self, inp: SensorInput, frame: SensorFrame, prev: SensorFrame | None) -> SensorFrame:
+        """The frame turned upright by the sensor's tilt (game.sensor.level): measured on this frame
+        too while the frames measured span less than settings.level_s."""
+        s = self.settings
+        if inp.tilt_time < s.level_s or not inp.tilt_samples:
+            pitch = lv.body_pitch(frame.positions)
+            if math.isfinite(pitch):
+                if inp.tilt_samples and prev is not None:
+                    inp.tilt_time += frame_dt(prev.timestamp, frame.timestamp, 0.0)
+                inp.tilt_samples.append(pitch)
+                inp.tilt = lv.tilt_estimate(inp.tilt_samples, math.radians(s.level_max_deg))
+        if inp.tilt == 0.0:
+            return frame
+        positions, orientations = lv.level_rows(frame.positions, frame.orientations, inp.tilt)
+        return dataclasses.replace(frame, positions=positions, orientations=orientations)
 
     def _unswap(self, inp: SensorInput, frame: SensorFrame) -> SensorFrame:
         """The frame to act on: `frame`, or its feet exchanged back once the tracker has labelled them
