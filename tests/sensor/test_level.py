@@ -73,7 +73,8 @@ def test_the_tilt_is_the_median_over_the_first_second_then_kept():
     assert len(inp.tilt_samples) == 31                 # 1 s at 30 frames/s: frames 0..30
     assert np.allclose(out[10].positions, skeleton())  # upright from the first frame (its own estimate)
     assert lv.body_pitch(out[44].positions) == pytest.approx(0.5)
-    assert out[0].timestamp == frames[0].timestamp and np.array_equal(out[0].confidence, frames[0].confidence)
+    assert out[0].timestamp == frames[0].timestamp
+    assert np.array_equal(out[0].confidence, frames[0].confidence)
 
 
 def test_frames_without_the_feet_wait_and_the_bound_holds():
@@ -83,7 +84,7 @@ def test_frames_without_the_feet_wait_and_the_bound_holds():
     no_feet[INDEX["left_foot"]] = np.nan
     out = _feed(system, inp, [SensorFrame(0.0, no_feet, np.ones(NUM_JOINTS)),
                               SensorFrame(1 / 30, tilted(skeleton(), 0.5), np.ones(NUM_JOINTS))])
-    assert out[0] is not None and np.array_equal(out[0].positions, no_feet, equal_nan=True)   # nothing known yet
+    assert np.array_equal(out[0].positions, no_feet, equal_nan=True)   # nothing known yet
     assert inp.tilt == pytest.approx(math.radians(10.0))      # 29 degrees seen: no sensor tilts that far
 
 
