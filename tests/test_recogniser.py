@@ -155,6 +155,20 @@ def test_the_shipped_verifier_is_what_fit_recogniser_fits_from_the_dev_folders(d
     json.dumps(shipped.to_json())
 
 
+@pytest.mark.realdata
+@pytest.mark.slow
+def test_a_decision_point_is_harvested_once_whatever_the_frame_rate(dev_harvests):
+    """MSR Action3D's 15 frames/s leave every other 30 Hz tick without a fresh frame, and the walk's
+    state (its DPs with it) as it was: each DP is taken on the tick that measured it, not again."""
+    _, hs = dev_harvests
+    msr = [h for h in hs if h.participant.startswith("msr")]
+    assert sum(len(h.t) for h in msr) > 200
+    for h in hs:
+        again = [i for i in range(1, len(h.t)) if h.kind[i] == h.kind[i - 1] and h.confirm[i] == h.confirm[i - 1]
+                 and np.array_equal(h.X[i], h.X[i - 1])]
+        assert not again, (h.file, h.t[again[:3]])
+
+
 def _of(outcomes, folder):
     return [o for o in outcomes if f"/{folder}/" in o.file.replace("\\", "/")]
 
@@ -163,13 +177,14 @@ def _of(outcomes, folder):
 @pytest.mark.slow
 def test_cross_validated_kinder_gator_dev(cross_validated):
     """Kinder-Gator's 8 dev participants, each scored without having been fitted on. Measured:
-    walking 29/32 detected (p577 2/4: soles up 0.5-1.2 cm; the issue asks >= 98% of everybody's),
-    1/64 no-motion false start (target 0), 1/48 hard (target <= 3%), start latency 0.60 s median
-    (target 0.45 s), stop 0.33 s (target 0.35 s; 0.48 s before the root's stop, LocomotionSettings.stop_s)."""
+    walking 30/32 detected (p577 3/4: soles up 0.5-1.2 cm; p290 3/4; the issue asks >= 98% of
+    everybody's), 0/64 no-motion false starts (target 0; 1/64 when a DP was harvested twice), 1/48
+    hard (target <= 3%), start latency 0.60 s median (target 0.45 s), stop 0.33 s (target 0.35 s;
+    0.48 s before the root's stop, LocomotionSettings.stop_s), faster asks for more 16/16 pairs."""
     s = an.summarize(_of(cross_validated, "kinder-gator-dev"))
     assert s.detected.n == 32
-    assert s.detected.k >= 29
-    assert s.still.k <= 1
+    assert s.detected.k >= 30
+    assert s.still.k == 0
     assert s.hard.rate <= an.TARGET_HARD_FALSE
     assert s.latency_median <= 0.65
     assert s.stop_median <= an.TARGET_STOP_S
