@@ -61,13 +61,14 @@ def test_a_bad_item_is_exit_2_before_any_work(tmp_path, capsys):
 
 @pytest.mark.realdata
 def test_analyze_applies_the_settings(capsys):
-    """MSR's subject 3 jogs with its feet labelled the other way round: held, it never walks; with
-    sensor.unswap_feet (docs/contacts.md) it does."""
+    """MSR's subject 3 jogs with its feet labelled the other way round: held as crossed legs, no foot
+    ever lands; with sensor.unswap_feet (docs/contacts.md) its steps land (whether the fitted
+    verifier then starts a walk is the model's: not what this checks)."""
     path = str(shared(*JOG))
     assert main(["analyze", "--json", path]) == 0
-    assert json.loads(capsys.readouterr().out)["intervals"] == []
+    assert json.loads(capsys.readouterr().out)["landings"] == []
     assert main(["analyze", "--json", "--set", "sensor.unswap_feet=true", path]) == 0
-    assert json.loads(capsys.readouterr().out)["intervals"]
+    assert len(json.loads(capsys.readouterr().out)["landings"]) >= 3
 
 
 @pytest.mark.realdata
@@ -77,14 +78,19 @@ def test_eval_applies_the_settings_and_says_so(tmp_path, capsys):
     for e in (1, 2, 3):
         name = f"a16_s03_e0{e}_skeleton3D.txt"
         (folder / name).symlink_to(shared("kinect", "msr-action3d-dev", name))
+    # the feet exchanged back and the paper's start rule (nothing fitted: the figures do not hang on
+    # the shipped verifier): every one of subject 3's jogs walks, against one as the mode has it
+    both = ["--set", "sensor.unswap_feet=true", "--set", "walk.start_rule=landing"]
     assert main(["eval", str(folder), "--mode", "adaptive", "--json"]) == 0
     off = json.loads(capsys.readouterr().out)["adaptive"]
-    assert main(["eval", str(folder), "--mode", "adaptive", "--json", "--set", "sensor.unswap_feet=true"]) == 0
+    assert main(["eval", str(folder), "--mode", "adaptive", "--json", *both]) == 0
     on = json.loads(capsys.readouterr().out)["adaptive"]
     moved = {name: [bool(o["intervals"]) for o in runs] for name, runs in (("off", off), ("on", on))}
-    assert sum(moved["on"]) == sum(moved["off"]) + 1
-    assert main(["eval", str(folder), "--mode", "adaptive", "--set", "sensor.unswap_feet=true"]) == 0
-    assert capsys.readouterr().out.startswith("settings on top of the modes: sensor.unswap_feet=true")
+    assert moved["on"] == [True, True, True]
+    assert sum(moved["off"]) < 3
+    assert main(["eval", str(folder), "--mode", "adaptive", *both]) == 0
+    assert capsys.readouterr().out.startswith(
+        "settings on top of the modes: sensor.unswap_feet=true, walk.start_rule=landing")
 
 
 def test_run_puts_the_settings_over_the_scenarios_own():

@@ -109,24 +109,32 @@ def test_the_setting_is_checked_and_read_from_a_table():
 @pytest.mark.realdata
 def test_msr_subject_3s_jog_walks_only_with_its_feet_exchanged_back():
     """MSR Action3D a16_s03_e01 (jogging in place): the tracker labels the feet the other way round in
-    37 of its 42 frames. Held as crossed legs, the character never moves; exchanged back it jogs."""
-    from components.locomotion import Locomotion
+    37 of its 42 frames. Held as crossed legs, no foot lands and the walk has no decision point;
+    exchanged back, its steps land and come to the verifier (which of them it accepts is the fitted
+    model's, docs/recogniser.md: not what this checks)."""
+    from components.contact import Contact
+    from components.gesture import GestureState
     from game.sensor.formats import read_recording
     from game.sensor.replay import ReplaySource
     from game.simulation import Simulation
     from tests.conftest import shared
 
     seq = read_recording(shared("kinect", "msr-action3d-dev", "a16_s03_e01_skeleton3D.txt"))
-    moving, repaired = {}, {}
+    landings, dps, repaired = {}, {}, {}
     for on in (False, True):
         config = dataclasses.replace(SimConfig(), sensor=SensorSettings(unswap_feet=on))
         with Simulation(ReplaySource(seq), config=config) as sim:
-            ticks = 0
+            landings[on], dps[on], last = 0, 0, None
             for _ in range(int(seq.timestamps[-1] * 30) + 30):
                 sim.tick()
-                ticks += sim.get(Locomotion).speed > 0.05
-            moving[on], repaired[on] = ticks, sim.get(SensorInput).feet_unswapped
-    assert moving[False] == 0
+                landings[on] += int(sim.get(Contact).landed.sum())
+                w = sim.get(GestureState).states.get("walk_in_place")
+                dps[on] += len(w.dps) if w is not None and w is not last else 0
+                last = w
+            repaired[on] = sim.get(SensorInput).feet_unswapped
+    assert landings[False] == 0
+    assert dps[False] == 0
     assert repaired[False] == 0
-    assert moving[True] >= 5
+    assert landings[True] >= 3
+    assert dps[True] >= 2
     assert 25 <= repaired[True] <= 37

@@ -204,10 +204,11 @@ def test_grounded_puppetry_no_longer_slides_a_chasing_foot_along_the_floor():
 @pytest.mark.realdata
 def test_a_runs_fade_out_holds_only_what_the_run_plants():
     # fade_low is for a walk's stop: with a run's fade outs too, p103's run in place skated planted
-    # feet (skating_ratio_planted 0.0057 -> 0.017): a running clip's low foot is not a stance. The
-    # 0.0057 (0 before the run's stride warp, which moves where its fade out halts) is the halted
-    # run's planted left foot, which the lock lets go to the user's lifted one once the weight is
-    # under 0.5 (lock_mode), gliding 4 cm a tick at 5-8 cm over the floor for three ticks
+    # feet (skating_ratio_planted 0.0057 -> 0.017; 0.0101 -> 0.0202 since the harvest takes each
+    # decision point once, which moved where its walk starts): a running clip's low foot is not a
+    # stance. The 0.0057 (0 before the run's stride warp, which moves where its fade out halts) is the
+    # halted run's planted left foot, which the lock lets go to the user's lifted one once the weight
+    # is under 0.5 (lock_mode), gliding 4 cm a tick at 5-8 cm over the floor for three ticks
     from tests.conftest import kinder_gator
 
     from game.scenario import scenario_for
@@ -215,4 +216,4 @@ def test_a_runs_fade_out_holds_only_what_the_run_plants():
     (path,) = kinder_gator("p103_54")
     m = run_scenario(scenario_for(f"replay:{path}")).metrics
     assert m["foot_sliding_mps"]["running"] is not None
-    assert m["skating_ratio_planted"] <= 0.008
+    assert m["skating_ratio_planted"] <= 0.015

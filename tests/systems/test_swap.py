@@ -90,12 +90,14 @@ def test_a_walk_faster_than_the_clips_can_step_slides_less_when_its_re_syncs_wai
 
 @pytest.mark.realdata
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["p565_18", "p106_18"])
+@pytest.mark.parametrize("name", ["p106_18"])
 def test_a_users_fast_walk_a_step_off_swaps_its_legs_where_they_pass(name):
-    """Two dev recordings of walking in place "as fast as you can" in which the avatar is a step
-    off the user twice or more: re-synced at the landings, their walking feet slid 0.44 m/s
-    (5x their clips' own figure); with the swap where the legs pass, half that or less, the
-    planted feet no worse, and the avatar's landings within two frames of the user's (median)."""
+    """A dev recording of walking in place "as fast as you can" in which the avatar is a step off
+    the user twice or more: re-synced at the landings, its walking feet slid 0.42 m/s (5x its
+    clips' own figure); with the swap where the legs pass, half that or less, the planted feet no
+    worse, and the avatar's landings within two frames of the user's (median). (p565_18 was the
+    other until the harvest took each decision point once: its walk now starts where the avatar is
+    never a step off, and the swap changes nothing there; of the 16 dev walks only p106_18 has it.)"""
     from game.scenario import run_scenario, scenario_for
     from tests.conftest import kinder_gator
 
