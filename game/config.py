@@ -45,7 +45,7 @@ class SensorSettings:
     level_s:     s of frames (with the neck and feet seen) the tilt is measured over, then kept
     level_max_deg: the largest tilt undone (degrees): a user who leans or bows through the whole
                  of level_s is not a tilted sensor (Kinect v1's motor tilts +-27 degrees; the dev
-                 recordings' body axes are within 10)"""
+                 recordings' body axes are within about 10)"""
 
     lost_after: float = 0.2
     unswap_feet: bool = False
@@ -324,10 +324,11 @@ class FootLockSettings:
                      planted leg blended with the mocap's swinging one puts the foot lower than
                      either pose weighs: it skimmed the floor under 1 cm at the mocap's 2 m/s for
                      the ticks before the mocap's landing (`straight`'s first fade in: the mocap's
-                     sole 2.1 cm up at weight 0.74, the blend's 0.7 cm). 2.5 cm is where the
-                     field counts a foot as off the ground (Zhang et al. 2018's H); unbounded,
-                     the lift followed a mid-swing mocap foot 20 cm up from the fade's first
-                     ticks and turned the knee 1.3x faster than either source
+                     sole 2.1 cm up at weight 0.74, the blend's 0.7 cm). Unbounded, the lift
+                     followed a mid-swing mocap foot 20 cm up from a fade in's first ticks and
+                     turned a knee 1.11x faster than either source (p604's ladder); at 10 cm no
+                     joint outran its sources on the 48 runs of docs/sweeps/swing-clearance.toml,
+                     and 5 cm keeps half of that as a margin
     """
 
     enabled: bool = True

@@ -24,6 +24,10 @@ fades, settings.fade_lock), only the feet both the mocap and the user have down 
 still held as the fade out ends stays held until the user lifts it, then chases the puppet's foot
 as grounding's do (`lock_mode`); every other released foot is carried.
 
+Fading in (settings.swing_clearance), a foot the mocap has in the air is first lifted, by the
+same IK, to at least the fade's share of the mocap's own height over the floor (`swing_floor`):
+the blend of the user's planted leg with the mocap's swinging one otherwise skims the floor.
+
 The ground contact (settings.ground), locked or not: a foot whose sole (the foot joint less the
 character's sole_height) the animation puts below the ground (the shipped run's heel strikes
 dip 2.2 cm under its stance, which re-grounding (blend.ground_offset) puts on the floor, and a
@@ -93,8 +97,8 @@ def swing_floor(swing_heights: np.ndarray, sole_height, share: float, clearance:
     (FootLockSettings.swing_clearance); -inf elsewhere (NaN there: a planted foot, or no fade in).
 
     The splice blends the legs' rotations, and the user's planted leg blended with the mocap's
-    swinging one is not a leg part of the way up: its foot comes out lower than either pose's
-    weighs (FootLockSettings.swing_clearance), and it skims the floor at the mocap's speed for the
+    swinging one is not a leg part of the way up: its foot comes out lower than the weights would
+    put it (FootLockSettings.swing_clearance), and it skims the floor at the mocap's speed for the
     ticks before the mocap's landing. The floor is the sole heights' own blend with the user's foot
     down, (1 - s) * 0 + s * the mocap's, the clearance bounded: continuous in the fade's share
     (none at its start, the mocap's own at its end) and at the mocap's lift-off and landing (its
@@ -391,7 +395,7 @@ class FootLockSystem(esper.Processor):
                                                target, below, side)
 
     def _lift_swings(self, rows: list, gaits: list, skel: Skeleton, g_rot: np.ndarray, g_pos: np.ndarray) -> None:
-        """On a fade's ticks, the legs of every character with a blended foot below its `swing_floor`
+        """On a fade in's ticks, the legs of every character with a blended foot below its `swing_floor`
         solved up onto it by two-bone IK, in place, before the lock (its ground position kept)."""
         for k, ((ent, *_), gait) in enumerate(zip(rows, gaits, strict=True)):
             if gait is None or gait.swing_share <= 0.0 or not np.isfinite(gait.swing_heights).any() \
