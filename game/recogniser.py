@@ -139,19 +139,20 @@ def _harvest_job(job: tuple[str, dict]) -> Harvest:
     rows: list[tuple] = []
     acts: dict[str, list] = {k: [] for k in ac.KINDS}
 
-    last = [None]
+    last = None
 
     def collect(sim) -> None:
         from components.gesture import GestureState
 
+        nonlocal last
         states = sim.get(GestureState).states
         w = states.get("walk_in_place")
         # a tick without a fresh frame leaves the walk's state as it was, its DPs with it: they were
         # taken on the tick that measured them (at 15 frames/s every DP came twice, and a fit
         # weighted MSR Action3D's double)
-        if w is not None and w is not last[0]:
+        if w is not None and w is not last:
             rows.extend((sim.t, kind, c, x) for kind, c, x, _ in w.dps)
-        last[0] = w
+        last = w
         for k in ac.KINDS:
             st = states.get(k)
             if st is not None and st["dps"]:

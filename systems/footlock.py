@@ -397,9 +397,10 @@ class FootLockSystem(esper.Processor):
     def _lift_swings(self, rows: list, gaits: list, skel: Skeleton, g_rot: np.ndarray, g_pos: np.ndarray) -> None:
         """On a fade in's ticks, the legs of every character with a blended foot below its `swing_floor`
         solved up onto it by two-bone IK, in place, before the lock (its ground position kept)."""
+        if self.settings.swing_clearance <= 0.0:
+            return
         for k, ((ent, *_), gait) in enumerate(zip(rows, gaits, strict=True)):
-            if gait is None or gait.swing_share <= 0.0 or not np.isfinite(gait.swing_heights).any() \
-                    or self.settings.swing_clearance <= 0.0:
+            if gait is None or gait.swing_share <= 0.0 or not np.isfinite(gait.swing_heights).any():
                 continue
             action = esper.try_component(ent, Action)
             if action is not None and action.weight > 0.0:      # an action's clip plays over the legs
