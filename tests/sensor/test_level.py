@@ -35,6 +35,12 @@ def test_the_body_pitch_is_the_neck_over_the_feet():
     missing = skeleton()
     missing[INDEX["right_foot"]] = np.nan
     assert math.isnan(lv.body_pitch(missing))
+    # a small child's body (neck 0.8 m over the feet) is measured as an adult's is
+    child = skeleton() * np.array([1.0, 0.6, 1.0])
+    assert lv.body_pitch(tilted(child, math.radians(5.0))) == pytest.approx(math.radians(5.0))
+    # a neck under the feet is no standing body (a tracker's flipped skeleton): nothing measured
+    flipped = skeleton() * np.array([1.0, -1.0, 1.0])
+    assert math.isnan(lv.body_pitch(flipped))
 
 
 def test_levelling_undoes_the_tilt_of_positions_and_orientations():
