@@ -316,8 +316,9 @@ class FootLockSettings:
     chase_share:     a chasing foot closes its offset by this share of the most that keeps its step
                      within the animated foot's (`chase_step`): at 1, a foot held 20 cm from the
                      user's as a fade out ended, chased as the user lifted it to kick, turned the
-                     knee 1.26x faster than either source (`jump_and_kick`'s transition ratio); at
-                     0.5 the chase takes about twice the ticks and no joint outruns its sources
+                     knee 1.26x faster than either source (measured on `jump_and_kick`, whose stops
+                     no longer meet a kick since the verifier bounds A's duration); at 0.5 the
+                     chase takes about twice the ticks and no joint outruns its sources
     swing_clearance: m, 0 for off: fading in, a foot the mocap has in the air is kept clear of
                      the floor by the fade's share of the mocap's own clearance, up to this
                      (`swing_floor`). The splice blends the legs' rotations, and the user's

@@ -70,9 +70,12 @@ if TYPE_CHECKING:
 
 REF_BEFORE = 0.8          # s before the first lift that may already be stepping (the lift's reference is 4 cm up)
 REF_AFTER = 0.1           # s after the last landing
-ENVELOPE = tuple(f"{p}{n}" for p in ("a_", "b_") for n in (
+# (and A's duration: the other foot's swing before this one, when it was held up for seconds, is a
+# leg raised, not a step; the logistic model, linear in it, cannot say that a long one is worse.
+# B's duration bounded too was measured: no DP of the dev folders differs)
+ENVELOPE = (*(f"{p}{n}" for p in ("a_", "b_") for n in (
     "tilt", "twist", "pitch", "reach", "lat", "fwd", "hip_abd", "other_move", "drop", "rise", "other_hip_flex",
-    "other_hip_abd"))
+    "other_hip_abd")), "a_dur")
 ENVELOPE_QUANTILE = 0.995
 # the shortest step: this quantile of the stepping DPs' finished swings (A's, and B's at land
 # DPs). Lower than that are the contacts' flickers a standing user's sway makes (one or two frames)

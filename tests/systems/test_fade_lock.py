@@ -3,8 +3,8 @@
 halted animation has on the floor (fade_low); walking, with touch_height set (off by default), a
 foot from the moment it comes down onto the ground (systems.footlock.touching). Known answers;
 on the shipped `straight` walk the held feet standing still and the walking foot sliding each
-takes off; on `jump_and_kick` the stops' fade outs, and the chase's share (chase_share) that keeps
-the joints within their sources after them."""
+takes off; on `jump_and_kick` the stops' fade outs, and the joints within their sources after them
+whatever the chase's share (chase_share; its own known answers are in tests/systems/test_ground.py)."""
 
 from __future__ import annotations
 
@@ -160,14 +160,12 @@ def jump_and_kick() -> dict:
 
 def test_the_stops_fade_outs_hold_the_feet_and_the_chase_after_them_keeps_the_joints_within_their_sources(
         jump_and_kick):
-    # measured: 0.124 m/s without fade_low (its six stops' fade outs slid both feet at 0.6-1.5 m/s
-    # for 6-8 ticks each), 0.096 with it; chased at the full share after a stop, the foot the user
-    # lifts to kick turned the knee 1.26x faster than either source
+    # without fade_low the six stops' fade outs slide both feet at 0.6-1.5 m/s for 6-8 ticks each;
+    # at either chase share the joints after them stay within their sources
     sliding = {k: m["foot_sliding_mps"]["walking"] for k, m in jump_and_kick.items()}
     assert sliding["shipped"] < sliding["no fade_low"] - 0.015, sliding
-    assert jump_and_kick["shipped"]["transition_ratio"] <= 1.0
-    assert jump_and_kick["no fade_low"]["transition_ratio"] <= 1.0
-    assert jump_and_kick["full chase"]["transition_ratio"] > 1.1
+    for m in jump_and_kick.values():
+        assert m["transition_ratio"] <= 1.0, m
     for m in jump_and_kick.values():
         assert m["puppetry_foot_slide_cmps"]["p95"] <= 3.0
         assert m["actions"] == {"jump": 1, "kick": 2}
