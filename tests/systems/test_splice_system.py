@@ -826,7 +826,8 @@ def test_the_splice_on_the_real_kinect_walk_and_run_recordings():
     root = shared("kinect", "kinder-gator-dev")
     every = sorted(p for p in root.glob("*/*.csv") if "in-place" in p.name)
     files = [p for p in every if p.name[5:9] in ISSUE5_PARTICIPANTS]
-    assert len(files) == 16 and len(every) == 32
+    assert len(files) == 16
+    assert len(every) == 32
     rows, pooled = [], []
     for path in every:
         f = sc.figures(sc.run([], 60.0, source=f"replay:{path}"))
