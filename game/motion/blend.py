@@ -284,6 +284,7 @@ class Examples:
     pelvis_rot: (N, T, 4) root rotation relative to the heading frame
     pelvis_pos: (N, T, 3) root position in the heading frame (y: its height above the ground)
     track:      (N, T, 3) heading frame per row: ground x, z and yaw (unwrapped), cycle coordinates
+                (the heading frame at k_0 is the origin)
     planted:    (N, T, 2) 1.0 where the clip has the left / right foot planted (`planted_feet`)
     rows:       (N,) valid rows of each table (the rest repeat the last)
     duration, speed, turn, length: (N,) s, m/s, rad/s, m; length is the heading frame's travel
@@ -423,7 +424,9 @@ def tabulate(cycles: Sequence, lead: int, joints: np.ndarray, hips: tuple[int, i
         g_rot, g_pos = kinematics.forward(rot, pos, sk.parents, sk.levels)
         track = heading_track(g_pos, hips, pelvis, stride)[pad:len(frames) - pad]
         rot, g_rot, g_pos = rot[pad:len(frames) - pad], g_rot[pad:len(frames) - pad], g_pos[pad:len(frames) - pad]
-        origin = track[0].copy()
+        # cycle coordinates start at the first key, k_0: every example's heading frame is at the
+        # origin at g = 0, so frames of several examples can be averaged (blend_sample)
+        origin = np.array([np.interp(k[0] - first, np.arange(len(track), dtype=float), track[:, i]) for i in range(3)])
         to_local = quat.from_yaw(-origin[2])
         rel = np.empty_like(track)
         d = np.zeros((len(track), 3))
@@ -520,11 +523,38 @@ def sample(ex: Examples, g: float, knots: np.ndarray) -> Sample:
 
 
 def blend_sample(s: Sample, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The blended pose (§3.3.2): rotations (Jl, 4) and pelvis rotation (4,) by the normalised
-    weighted quaternion average with hemisphere alignment (quat.blend), pelvis position (3,) by
-    the weighted mean; (2,) bool feet planted by a weighted majority of the examples."""
-    q = quat.blend(np.concatenate([s.rotations, s.pelvis_rot[:, None]], axis=1), w, axis=0)   # one pass
-    return q[:-1], q[-1], w @ s.pelvis_pos, (w @ s.planted) > 0.5
+    """The blended pose (§3.3.2): rotations (Jl, 4) by the normalised weighted quaternion average
+    with hemisphere alignment (quat.blend); the pelvis rotation (4,) and position (3,) relative to
+    the blended heading frame (`blended_heading`), blended in the cycle's coordinates
+    (`cycle_pelvis`); (2,) bool feet planted by a weighted majority of the examples.
+
+    Why in the cycle's coordinates: each example's heading frame turns at its own rate, and its
+    pose relative to that frame (a stance foot swinging round the turning frame) is only right in
+    that frame. Averaged relative to each example's own frame and then placed in the blended one,
+    a left and a right turn blended half and half drifted their planted foot at 0.11-0.16 m/s
+    through the whole stance, against 0.01-0.03 for either alone."""
+    pr, pp = cycle_pelvis(s.track, s.pelvis_rot, s.pelvis_pos)
+    q = quat.blend(np.concatenate([s.rotations, pr[:, None]], axis=1), w, axis=0)   # one pass
+    yaw, ground = blended_heading(s.track, w)
+    inv = quat.from_yaw(-yaw)
+    return q[:-1], quat.mul(inv, q[-1]), quat.rotate(inv, w @ pp - ground), (w @ s.planted) > 0.5
+
+
+def cycle_pelvis(track: np.ndarray, pelvis_rot: np.ndarray, pelvis_pos: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Each example's pelvis in the cycle's coordinates: its rotation (N, 4) and position (N, 3)
+    relative to its heading frame (track (N, 3): x, z, yaw) placed by that frame."""
+    heading = quat.from_yaw(track[:, 2])
+    pos = quat.rotate(heading, pelvis_pos)
+    pos[:, 0] += track[:, 0]
+    pos[:, 2] += track[:, 1]
+    return quat.mul(heading, pelvis_rot), pos
+
+
+def blended_heading(track: np.ndarray, w: np.ndarray) -> tuple[float, np.ndarray]:
+    """The blended heading frame in the cycle's coordinates: (yaw, ground point (3,)), the weighted
+    means of the examples' (N, 3) frames (their origins are all the cycle's start, k_0)."""
+    return float(w @ track[:, 2]), np.array([w @ track[:, 0], 0.0, w @ track[:, 1]])
 
 
 def sample_blend(ex: Examples, g: float, w: np.ndarray, knots: np.ndarray | None = None) -> tuple[tuple, np.ndarray]:
@@ -552,7 +582,13 @@ def sample_track(ex: Examples, g: float, knots: np.ndarray) -> np.ndarray:
 
 def track_delta(a: np.ndarray, b: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, float]:
     """§3.3.3: the blended heading frame's motion from tracks a to b (N, 3) (`sample_track`),
-    expressed in the frame at a: ((3,) ground displacement with y = 0, yaw change)."""
+    expressed in the frame at a: ((3,) ground displacement with y = 0, yaw change).
+
+    The distance is the blend of each example's own, in its own frame (so a blend walks at the
+    speed its weights give: the step lengths the blend space queries are w · length); the
+    direction is that of the blended heading frame (`blended_heading`), the frame
+    `blend_sample` places the pelvis in, so the root and the pose agree on where a planted foot is.
+    The two directions differ only when examples turning at different rates are blended."""
     if kernels.AVAILABLE and a.shape == b.shape and a.ndim == 2:      # per tick: one compiled call
         delta, yaw = kernels.track_delta(np.ascontiguousarray(a, dtype=float), np.ascontiguousarray(b, dtype=float),
                                          np.asarray(w, dtype=float))
@@ -562,7 +598,17 @@ def track_delta(a: np.ndarray, b: np.ndarray, w: np.ndarray) -> tuple[np.ndarray
     # rotate (dx, dz) by -yaw (quat.from_yaw's sign: +yaw turns +Z toward +X)
     x = c * d[:, 0] - s * d[:, 1]
     z = s * d[:, 0] + c * d[:, 1]
-    return np.array([w @ x, 0.0, w @ z]), float(w @ d[:, 2])
+    length = math.hypot(float(w @ x), float(w @ z))
+    yaw_a = float(w @ a[:, 2])
+    dx, dz = float(w @ d[:, 0]), float(w @ d[:, 1])
+    cx, sx = math.cos(yaw_a), math.sin(yaw_a)
+    bx, bz = cx * dx - sx * dz, sx * dx + cx * dz
+    norm = math.hypot(bx, bz)
+    if norm > 1e-12:
+        bx, bz = bx * length / norm, bz * length / norm
+    else:
+        bx, bz = float(w @ x), float(w @ z)
+    return np.array([bx, 0.0, bz]), float(w @ d[:, 2])
 
 
 def compose_deltas(d1: np.ndarray, yaw1: float, d2: np.ndarray, yaw2: float) -> tuple[np.ndarray, float]:

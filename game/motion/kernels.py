@@ -804,8 +804,9 @@ def sample_blend(g, knots, keys, rows, rotations, pelvis_rot, pelvis_pos, track,
     """blend.blend_sample(blend.sample(ex, g, knots), w) and the examples' heading frames at g in
     one pass (the NumPy reference is those two functions): eq. (9) rows of every example at
     generic time g, the rows interpolated (quat.nlerp), the examples blended by w (quat.blend:
-    aligned to the example of largest weight, weighted sum, normalised), the pelvis position by the
-    weighted mean and the feet planted by a weighted majority.
+    aligned to the example of largest weight, weighted sum, normalised), the pelvis in the cycle's
+    coordinates (blend.cycle_pelvis) by the same blend and the weighted mean, then relative to the
+    blended heading frame (blend.blended_heading), and the feet planted by a weighted majority.
 
     Returns (rotations (Jl, 4), pelvis rotation (4,), pelvis position (3,), planted (2,) bool,
     track (N, 3)).
@@ -815,6 +816,10 @@ def sample_blend(g, knots, keys, rows, rotations, pelvis_rot, pelvis_pos, track,
     trk = np.empty((N, 3))
     ppos = np.zeros(3)
     plant = np.zeros(2)
+    heading = np.zeros(4)
+    rel = np.empty(4)
+    local = np.empty(3)
+    placed = np.empty(3)
     for n in range(N):
         i0, t = _row(g, knots, keys, rows, n)
         for j in range(Jl + 1):
@@ -826,7 +831,16 @@ def sample_blend(g, knots, keys, rows, rotations, pelvis_rot, pelvis_pos, track,
             _qnormalize(q[n, j], 1e-12)
         for i in range(3):
             trk[n, i] = track[n, i0, i] + (track[n, i0 + 1, i] - track[n, i0, i]) * t
-            ppos[i] += w[n] * (pelvis_pos[n, i0, i] + (pelvis_pos[n, i0 + 1, i] - pelvis_pos[n, i0, i]) * t)
+            local[i] = pelvis_pos[n, i0, i] + (pelvis_pos[n, i0 + 1, i] - pelvis_pos[n, i0, i]) * t
+        # the pelvis in the cycle's coordinates (blend.cycle_pelvis): placed by its heading frame
+        heading[0], heading[2] = math.cos(0.5 * trk[n, 2]), math.sin(0.5 * trk[n, 2])
+        for i in range(4):
+            rel[i] = q[n, Jl, i]
+        _qmul(heading, rel, q[n, Jl])
+        _qrot(heading, local, placed)
+        ppos[0] += w[n] * (placed[0] + trk[n, 0])
+        ppos[1] += w[n] * placed[1]
+        ppos[2] += w[n] * (placed[2] + trk[n, 1])
         row = i0 if t < 0.5 else i0 + 1
         plant[0] += w[n] * planted[n, row, 0]
         plant[1] += w[n] * planted[n, row, 1]
@@ -842,9 +856,23 @@ def sample_blend(g, knots, keys, rows, rotations, pelvis_rot, pelvis_pos, track,
             for i in range(4):
                 out[j, i] += w[n] * s * q[n, j, i]
         _qnormalize(out[j], 1e-12)
+    # relative to the blended heading frame (blend.blended_heading)
+    yaw, gx, gz = 0.0, 0.0, 0.0
+    for n in range(N):
+        yaw += w[n] * trk[n, 2]
+        gx += w[n] * trk[n, 0]
+        gz += w[n] * trk[n, 1]
+    inv = np.zeros(4)
+    inv[0], inv[2] = math.cos(-0.5 * yaw), math.sin(-0.5 * yaw)
+    pelvis = np.empty(4)
+    _qmul(inv, out[Jl], pelvis)
+    ppos[0] -= gx
+    ppos[2] -= gz
+    pos = np.empty(3)
+    _qrot(inv, ppos, pos)
     feet = np.empty(2, dtype=np.bool_)
     feet[0], feet[1] = plant[0] > 0.5, plant[1] > 0.5
-    return out[:Jl], out[Jl], ppos, feet, trk
+    return out[:Jl], pelvis, pos, feet, trk
 
 
 # -- inertialization -----------------------------------------------------------------------------------
@@ -1298,18 +1326,32 @@ def in_step_bounds(length, duration, cadence, max_time_scale):
 @_njit
 def track_delta(a, b, w):
     """blend.track_delta: the blended heading frame's motion from tracks a to b (N, 3), in the
-    frame at a: ((3,) ground displacement, yaw change)."""
+    frame at a: ((3,) ground displacement, yaw change); the distance the examples' own, blended,
+    along the blended frame's direction."""
     x = 0.0
     z = 0.0
     yaw = 0.0
+    yaw_a = 0.0
+    mx = 0.0
+    mz = 0.0
     for n in range(a.shape[0]):
         dx, dz, dyaw = b[n, 0] - a[n, 0], b[n, 1] - a[n, 1], b[n, 2] - a[n, 2]
         c, s = math.cos(a[n, 2]), math.sin(a[n, 2])
         x += w[n] * (c * dx - s * dz)
         z += w[n] * (s * dx + c * dz)
         yaw += w[n] * dyaw
+        yaw_a += w[n] * a[n, 2]
+        mx += w[n] * dx
+        mz += w[n] * dz
+    c, s = math.cos(yaw_a), math.sin(yaw_a)
+    bx, bz = c * mx - s * mz, s * mx + c * mz
+    norm = math.sqrt(bx * bx + bz * bz)
     out = np.empty(3)
-    out[0], out[1], out[2] = x, 0.0, z
+    if norm > 1e-12:
+        length = math.sqrt(x * x + z * z)
+        out[0], out[1], out[2] = bx * length / norm, 0.0, bz * length / norm
+    else:
+        out[0], out[1], out[2] = x, 0.0, z
     return out, yaw
 
 

@@ -137,6 +137,98 @@ def test_root_motion_over_a_cycle_is_the_examples_step_length_and_turn(walk):
         assert yaw == pytest.approx(ex.turn[i] * ex.duration[i], abs=0.06)
 
 
+def _two_examples_sample(rng) -> blend.Sample:
+    """Two examples at one generic time: heading frames turned opposite ways, off the origin."""
+    return blend.Sample(quat.normalize(rng.normal(size=(2, 3, 4))), quat.normalize(rng.normal(size=(2, 4))),
+                        rng.normal(size=(2, 3)) * 0.2, np.array([[0.10, 0.30, 0.4], [-0.05, 0.25, -0.6]]),
+                        np.ones((2, 2)))
+
+
+def test_the_pelvis_is_blended_in_the_cycles_coordinates_and_given_relative_to_the_blended_frame(rng):
+    s = _two_examples_sample(rng)
+    w = np.array([0.3, 0.7])
+    rot, prot, ppos, _ = blend.blend_sample(s, w)
+    world_rot, world_pos = blend.cycle_pelvis(s.track, s.pelvis_rot, s.pelvis_pos)
+    yaw, ground = blend.blended_heading(s.track, w)
+    assert yaw == pytest.approx(0.3 * 0.4 - 0.7 * 0.6)
+    np.testing.assert_allclose(ground, [0.3 * 0.10 - 0.7 * 0.05, 0.0, 0.3 * 0.30 + 0.7 * 0.25])
+    # placed by the blended frame, the pelvis is the blend of the examples' own placements
+    heading = quat.from_yaw(yaw)
+    np.testing.assert_allclose(quat.rotate(heading, ppos) + ground, w @ world_pos, atol=1e-12)
+    assert quat.same_rotation(quat.mul(heading, prot), quat.blend(world_rot, w, axis=0))
+    np.testing.assert_allclose(rot, quat.blend(s.rotations, w, axis=0), atol=1e-12)
+    for i in range(2):                          # one example alone: its own pelvis, as tabulated
+        _, prot_i, ppos_i, _ = blend.blend_sample(s, np.eye(2)[i])
+        assert quat.same_rotation(prot_i, s.pelvis_rot[i])
+        np.testing.assert_allclose(ppos_i, s.pelvis_pos[i], atol=1e-12)
+
+
+def test_the_roots_motion_has_the_examples_own_distance_along_the_blended_frames_direction():
+    a = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    b = np.array([[0.2, 0.5, 0.3], [-0.3, 0.4, -0.5]])
+    w = np.array([0.5, 0.5])
+    d, yaw = blend.track_delta(a, b, w)
+    assert yaw == pytest.approx(-0.1)
+    assert d[1] == 0.0
+    # the distance: each example's step in its own frame, blended (both frames at yaw 0 here)
+    assert np.linalg.norm(d) == pytest.approx(np.hypot(-0.05, 0.45))
+    # the direction: the blended frame's, from (0, 0) to the mean of the two (x, z)
+    np.testing.assert_allclose(d[[0, 2]] / np.linalg.norm(d), np.array([-0.05, 0.45]) / np.hypot(-0.05, 0.45))
+    turned = a.copy()
+    turned[:, 2] = [0.6, -0.2]                  # the frames at a turned: the direction in their blend
+    d2, _ = blend.track_delta(turned, b + turned * [0, 0, 1], w)
+    c, s = np.cos(0.2), np.sin(0.2)             # the blended yaw at a is 0.2
+    mean = np.array([-0.05, 0.45])
+    np.testing.assert_allclose(d2[[0, 2]] / np.linalg.norm(d2), np.array([c * mean[0] - s * mean[1],
+                                                                          s * mean[0] + c * mean[1]]) / np.hypot(*mean))
+
+
+def _stance_speeds(space, lead: int, w: np.ndarray, skeleton, feet, dt: float = 1.0 / 30.0) -> np.ndarray:
+    """The horizontal speeds (m/s) of the feet the blend w has planted on this tick and the one
+    before, over one cycle of the lead played as the splice composes it: the root moved by
+    track_delta, the pose placed in the frame it moves (no foot lock)."""
+    from game.motion import kinematics, metrics
+
+    ex = space.examples[lead]
+    knots = blend.knots_for(ex, w)
+    x, yaw, prev, feet_at, plants = np.zeros(3), 0.0, None, [], []
+    for g in np.arange(0.0, 1.0, dt / float(w @ ex.duration)):
+        (rot, prot, ppos, planted), track = blend.sample_blend(ex, g, w, knots)
+        if prev is not None:
+            d, turn = blend.track_delta(prev, track, w)
+            x, yaw = x + quat.rotate(quat.from_yaw(yaw), d), yaw + turn
+        prev = track
+        heading = quat.from_yaw(yaw)
+        local = np.tile(np.array([1.0, 0.0, 0.0, 0.0]), (len(skeleton.offsets), 1))
+        local[ex.joints], local[0] = rot, quat.mul(heading, prot)
+        offsets = np.array(skeleton.offsets, dtype=float)
+        offsets[0] = x + quat.rotate(heading, ppos)
+        feet_at.append(kinematics.forward(local, offsets, skeleton.parents, skeleton.levels)[1][list(feet)])
+        plants.append(planted)
+    held = np.array(plants, dtype=bool)
+    held[1:] &= held[:-1]
+    held[0] = False
+    return metrics.horizontal_speed(np.array(feet_at), dt)[held]
+
+
+def test_a_left_and_a_right_turn_blended_keep_their_stance_foot_nearly_still(walk):
+    """The default walks' sharpest left and right turns, half and half, with no foot lock: the
+    stance foot moves at a median 0.088 m/s (lead 0; its turns' cycles end across their clips'
+    loop seams) and 0.054 (lead 1), against 0.151 and 0.159 with the pelvis blended relative to
+    each example's own heading frame; each example alone 0.011-0.025."""
+    from game.motion import cycles
+
+    spec = default_character()
+    feet = cycles.find_feet(spec.skeleton).ankle
+    for lead, ex in enumerate(walk.examples):
+        n = len(ex)
+        for i in range(n):
+            assert np.median(_stance_speeds(walk, lead, np.eye(n)[i], spec.skeleton, feet)) < 0.03
+        w = np.zeros(n)
+        w[int(np.argmax(ex.turn))] = w[int(np.argmin(ex.turn))] = 0.5
+        assert np.median(_stance_speeds(walk, lead, w, spec.skeleton, feet)) < 0.11, lead
+
+
 def test_compose_deltas_turns_the_second_motion_by_the_first_yaw():
     d, yaw = blend.compose_deltas(np.array([0.0, 0.0, 1.0]), np.pi / 2, np.array([0.0, 0.0, 1.0]), 0.1)
     np.testing.assert_allclose(d, [1.0, 0.0, 1.0], atol=1e-12)      # +Z turned by +90° is +X
