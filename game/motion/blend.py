@@ -531,8 +531,8 @@ def blend_sample(s: Sample, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.n
     Why in the cycle's coordinates: each example's heading frame turns at its own rate, and its
     pose relative to that frame (a stance foot swinging round the turning frame) is only right in
     that frame. Averaged relative to each example's own frame and then placed in the blended one,
-    a left and a right turn blended half and half drifted their planted foot at 0.11-0.16 m/s
-    through the whole stance, against 0.01-0.03 for either alone."""
+    the default walks' sharpest left and right turns blended half and half drifted their planted
+    foot at a median 0.15-0.16 m/s through the whole stance, against 0.01-0.03 for either alone."""
     pr, pp = cycle_pelvis(s.track, s.pelvis_rot, s.pelvis_pos)
     q = quat.blend(np.concatenate([s.rotations, pr[:, None]], axis=1), w, axis=0)   # one pass
     yaw, ground = blended_heading(s.track, w)
