@@ -31,7 +31,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 
 from game.motion import kernels, kinematics, quat
 from typing import TYPE_CHECKING
@@ -110,13 +109,41 @@ def fit_cardinal(params: np.ndarray, scale: np.ndarray | float = 1.0) -> Cardina
 
 
 def _hull(points: np.ndarray) -> tuple[np.ndarray | None, np.ndarray | None]:
-    from scipy.spatial import ConvexHull, QhullError
+    hull = convex_hull_2d(points)
+    return (None, None) if hull is None else hull
 
-    try:
-        h = ConvexHull(points)
-    except (QhullError, ValueError):
-        return None, None
-    return h.equations.copy(), points[h.vertices].copy()
+
+def convex_hull_2d(points: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """The convex hull of 2-D points (N, 2): (equations (E, 3), vertices (E, 2)), as
+    scipy.spatial.ConvexHull gives them: each edge's unit outward normal and offset, n · p + b <= 0
+    inside, and the vertices counter-clockwise, edge k from vertex k to vertex k + 1; None when
+    the points are collinear (Qhull's error). Andrew's monotone chain. Hand-written because
+    importing scipy.spatial took about 0.1 s of the start-up `wipnav bench` times (issue 23:
+    <= 1.0 s to the first tick), for the hull of a blend space's few examples."""
+    pts = np.unique(np.asarray(points, dtype=float).reshape(-1, 2), axis=0)    # sorted by x, then y
+    if len(pts) < 3:
+        return None
+
+    def chain(seq: np.ndarray) -> list[np.ndarray]:
+        out: list[np.ndarray] = []
+        for p in seq:
+            while len(out) >= 2 and _turn(out[-2], out[-1], p) <= 1e-12:
+                out.pop()
+            out.append(p)
+        return out
+
+    ring = chain(pts)[:-1] + chain(pts[::-1])[:-1]
+    if len(ring) < 3:
+        return None
+    vertices = np.array(ring)
+    d = np.roll(vertices, -1, axis=0) - vertices
+    normals = np.stack([d[:, 1], -d[:, 0]], axis=1) / np.linalg.norm(d, axis=1)[:, None]
+    return np.concatenate([normals, -np.sum(normals * vertices, axis=1)[:, None]], axis=1), vertices
+
+
+def _turn(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    """The z of (a - o) x (b - o): > 0 when o, a, b turn counter-clockwise."""
+    return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
 
 
 def eq6_weights(basis: CardinalBasis, p: np.ndarray) -> np.ndarray:
@@ -329,9 +356,21 @@ def heading_track(g_pos: np.ndarray, hips: tuple[int, int], pelvis: int, window:
     xz = g_pos[:, pelvis][:, [0, 2]]
     w = max(int(window), 1)
     out = np.empty((len(g_pos), 3))
-    out[:, :2] = ndimage.uniform_filter1d(xz, w, axis=0, mode="nearest")
-    out[:, 2] = ndimage.uniform_filter1d(yaw, w, mode="nearest")
+    out[:, :2] = moving_average(xz, w)
+    out[:, 2] = moving_average(yaw, w)
     return out
+
+
+def moving_average(x: np.ndarray, window: int) -> np.ndarray:
+    """The centred moving average over `window` rows of x (F, ...), the ends repeated beyond the
+    first and last rows: scipy.ndimage.uniform_filter1d(x, window, axis=0, mode="nearest"), the
+    same to rounding. Hand-written because importing scipy.ndimage took 0.1-0.3 s of the start-up
+    that `wipnav bench` times (issue 23: <= 1.0 s to the first tick), and this was its only use there."""
+    x = np.asarray(x, dtype=float)
+    w = max(int(window), 1)
+    padded = np.concatenate([np.repeat(x[:1], w // 2, axis=0), x, np.repeat(x[-1:], (w - 1) // 2, axis=0)])
+    total = np.concatenate([np.zeros((1, *x.shape[1:])), np.cumsum(padded, axis=0)])
+    return (total[w:] - total[:-w]) / w
 
 
 def track_length(track: np.ndarray, keys: np.ndarray) -> float:

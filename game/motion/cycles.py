@@ -38,7 +38,6 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
-from scipy import ndimage
 
 from game import paths as game_paths
 from game.errors import ClipError, WipnavError
@@ -388,6 +387,10 @@ def _set_runs(mask: np.ndarray, starts: np.ndarray, ends: np.ndarray, value: boo
 def clean_contacts(raw: np.ndarray, fps: float, params: ContactParams, cyclic: bool) -> np.ndarray:
     """Median filter, then close gaps shorter than min_gap_s, then drop runs shorter than
     min_run_s; per foot, (N, 2) bool in and out."""
+    # (imported here: scipy.ndimage takes 0.1-0.3 s to import, and a warm start reads the clips'
+    # contacts from the cache)
+    from scipy import ndimage
+
     out = np.empty_like(raw)
     mode = "wrap" if cyclic else "nearest"
     for k in range(raw.shape[1]):                  # two feet

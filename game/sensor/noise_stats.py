@@ -35,7 +35,6 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy import ndimage
 
 from game.sensor.frame import INDEX
 
@@ -79,6 +78,8 @@ def _filled(positions: np.ndarray, ok: np.ndarray) -> np.ndarray:
 def span(positions: np.ndarray, fps: float, ok: np.ndarray | None = None) -> np.ndarray:
     """(F, J) each joint's 10th-to-90th percentile span of position over the WINDOW_S around each
     frame (the norm of the per-axis spans, m)."""
+    from scipy import ndimage          # (here: its import takes 0.1-0.3 s, and the performer's start needs none)
+
     ok = np.ones(len(positions), dtype=bool) if ok is None else np.asarray(ok, dtype=bool)
     p = _filled(positions, ok)
     size = (max(3, int(round(WINDOW_S * fps)) | 1), 1, 1)

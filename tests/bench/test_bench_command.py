@@ -142,3 +142,20 @@ def test_vmc_streaming_is_timed_as_its_own_system_against_the_tick():
     assert 0 < v["us_per_tick"] < v["tick_us"]
     assert v["percent_of_tick"] == pytest.approx(100 * v["us_per_tick"] / (1e6 / 30))
     assert v["percent_of_pipeline"] == pytest.approx(100 * v["us_per_tick"] / v["pipeline_us_per_tick"])
+
+
+def test_the_start_up_that_bench_times_imports_neither_scipy_ndimage_nor_scipy_spatial():
+    """Their imports took 0.1-0.3 s and about 0.1 s of the start-up (issue 23: <= 1.0 s to the
+    first tick): the heading track's moving average and the blend space's convex hull are NumPy's,
+    and the contact labels and the noise statistics import ndimage where they run (a warm start
+    reads the first from the cache and needs none of the second)."""
+    import subprocess
+    import sys
+
+    from game.paths import ROOT
+
+    script = bench.STARTUP_SCRIPT.replace(
+        "os._exit(0)", "print(sorted({'scipy.ndimage', 'scipy.spatial'} & set(sys.modules))); os._exit(0)")
+    out = subprocess.run([sys.executable, "-c", "import sys\n" + script], cwd=ROOT, capture_output=True, text=True,
+                         check=True, timeout=300)
+    assert out.stdout.strip() == "[]", out.stdout + out.stderr

@@ -137,6 +137,37 @@ def test_root_motion_over_a_cycle_is_the_examples_step_length_and_turn(walk):
         assert yaw == pytest.approx(ex.turn[i] * ex.duration[i], abs=0.06)
 
 
+def test_the_moving_average_is_scipys_uniform_filter_with_the_ends_repeated(rng):
+    from scipy import ndimage
+
+    for window in (1, 2, 3, 4, 19, 20, 39):
+        for frames in (1, 3, 10, 50):
+            x = rng.normal(size=(frames, 2))
+            np.testing.assert_allclose(blend.moving_average(x, window),
+                                       ndimage.uniform_filter1d(x, window, axis=0, mode="nearest"), atol=1e-12)
+            np.testing.assert_allclose(blend.moving_average(x[:, 0], window),
+                                       ndimage.uniform_filter1d(x[:, 0], window, mode="nearest"), atol=1e-12)
+
+
+def test_the_convex_hull_is_scipys(rng):
+    from scipy.spatial import ConvexHull
+
+    for n in (3, 4, 5, 8, 30):
+        pts = rng.normal(size=(n, 2))
+        eq, vertices = blend.convex_hull_2d(pts)
+        ref = ConvexHull(pts)
+        assert len(vertices) == len(ref.vertices)
+        start = int(np.flatnonzero(np.all(pts[ref.vertices] == vertices[0], axis=1))[0])
+        np.testing.assert_allclose(np.roll(pts[ref.vertices], -start, axis=0), vertices)  # counter-clockwise
+        for e in eq:                                    # each edge one of Qhull's, and all of them
+            assert np.min(np.abs(ref.equations - e).sum(axis=1)) < 1e-9
+        assert np.all(eq[:, :2] @ pts.T + eq[:, 2:] <= 1e-9)
+    assert blend.convex_hull_2d(np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]])) is None      # collinear
+    square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [0.5, 0.5], [0.5, 0.0]])
+    eq, vertices = blend.convex_hull_2d(square)         # the centre and an edge's midpoint are no vertices
+    np.testing.assert_allclose(vertices, [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+
+
 def _two_examples_sample(rng) -> blend.Sample:
     """Two examples at one generic time: heading frames turned opposite ways, off the origin."""
     return blend.Sample(quat.normalize(rng.normal(size=(2, 3, 4))), quat.normalize(rng.normal(size=(2, 4))),
