@@ -260,6 +260,18 @@ def test_a_left_and_a_right_turn_blended_keep_their_stance_foot_nearly_still(wal
         assert np.median(_stance_speeds(walk, lead, w, spec.skeleton, feet)) < 0.11, lead
 
 
+def test_every_examples_cycle_coordinates_start_at_its_first_key(walk):
+    """The heading frames blend_sample averages are all at the origin at g = 0 (k_0), and the
+    rows after it are the frame's own travel from there."""
+    for ex in walk.examples:
+        for i in range(len(ex)):
+            w = np.eye(len(ex))[i]
+            knots = blend.knots_for(ex, w)
+            np.testing.assert_allclose(blend.sample_track(ex, 0.0, knots)[i], 0.0, atol=1e-9)
+            end = blend.sample_track(ex, 1.0, knots)[i]
+            assert np.hypot(end[0], end[1]) == pytest.approx(ex.length[i], rel=1e-9)
+
+
 def test_compose_deltas_turns_the_second_motion_by_the_first_yaw():
     d, yaw = blend.compose_deltas(np.array([0.0, 0.0, 1.0]), np.pi / 2, np.array([0.0, 0.0, 1.0]), 0.1)
     np.testing.assert_allclose(d, [1.0, 0.0, 1.0], atol=1e-12)      # +Z turned by +90° is +X
