@@ -144,18 +144,21 @@ def test_vmc_streaming_is_timed_as_its_own_system_against_the_tick():
     assert v["percent_of_pipeline"] == pytest.approx(100 * v["us_per_tick"] / v["pipeline_us_per_tick"])
 
 
-def test_the_start_up_that_bench_times_imports_neither_scipy_ndimage_nor_scipy_spatial():
-    """Their imports took 0.1-0.3 s and about 0.1 s of the start-up (issue 23: <= 1.0 s to the
-    first tick): the heading track's moving average and the blend space's convex hull are NumPy's,
-    and the contact labels and the noise statistics import ndimage where they run (a warm start
-    reads the first from the cache and needs none of the second)."""
+def test_the_start_up_that_bench_times_imports_neither_scipy_ndimage_nor_scipy_spatial(tmp_path):
+    """Their imports took 0.1-0.3 s and about 0.1 s of the warm start-up (issue 23: <= 1.0 s to
+    the first tick): the heading track's moving average and the blend space's convex hull are
+    NumPy's, and the contact labels and the noise statistics import ndimage where they run (a warm
+    start reads the first from the cache and needs none of the second)."""
+    import os
     import subprocess
     import sys
 
     from game.paths import ROOT
 
+    env = {**os.environ, "WIPNAV_CACHE": str(tmp_path / "cache")}
     script = bench.STARTUP_SCRIPT.replace(
         "os._exit(0)", "print(sorted({'scipy.ndimage', 'scipy.spatial'} & set(sys.modules))); os._exit(0)")
-    out = subprocess.run([sys.executable, "-c", "import sys\n" + script], cwd=ROOT, capture_output=True, text=True,
-                         check=True, timeout=300)
-    assert out.stdout.strip() == "[]", out.stdout + out.stderr
+    runs = [subprocess.run([sys.executable, "-c", "import sys\n" + script], cwd=ROOT, env=env, capture_output=True,
+                           text=True, check=True, timeout=300) for _ in range(2)]
+    assert "scipy.ndimage" in runs[0].stdout, runs[0].stdout + runs[0].stderr    # cold: the clips' contacts
+    assert runs[1].stdout.strip() == "[]", runs[1].stdout + runs[1].stderr                   # warm
