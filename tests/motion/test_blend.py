@@ -194,6 +194,13 @@ def test_the_pelvis_is_blended_in_the_cycles_coordinates_and_given_relative_to_t
         np.testing.assert_allclose(ppos_i, s.pelvis_pos[i], atol=1e-12)
 
 
+def test_a_foot_is_planted_in_a_blend_where_examples_of_more_than_half_the_weight_plant_it(rng):
+    s = _two_examples_sample(rng)
+    s = blend.Sample(s.rotations, s.pelvis_rot, s.pelvis_pos, s.track, np.array([[1.0, 0.0], [0.0, 1.0]]))
+    for w, planted in (([0.6, 0.4], [True, False]), ([0.4, 0.6], [False, True]), ([0.5, 0.5], [False, False])):
+        np.testing.assert_array_equal(blend.blend_sample(s, np.array(w))[3], planted)
+
+
 def test_the_roots_motion_has_the_examples_own_distance_along_the_blended_frames_direction():
     a = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
     b = np.array([[0.2, 0.5, 0.3], [-0.3, 0.4, -0.5]])
