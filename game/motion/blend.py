@@ -102,15 +102,9 @@ def fit_cardinal(params: np.ndarray, scale: np.ndarray | float = 1.0) -> Cardina
     residual = np.eye(n) - A @ a                                         # (N_i, N_m)
     phi = cubic_bspline(dist / alpha[None, :])                           # phi[i, j] = R_j(p_i)
     r = np.linalg.lstsq(phi, residual, rcond=None)[0]                    # (N_j, N_m)
-    hull = hull_points = None
-    if d == 2 and n >= 3:
-        hull, hull_points = _hull(c)
+    hull = convex_hull_2d(c) if d == 2 and n >= 3 else None
+    hull, hull_points = (None, None) if hull is None else hull
     return CardinalBasis(c, scale, a, r, alpha, c.min(axis=0), c.max(axis=0), hull, hull_points)
-
-
-def _hull(points: np.ndarray) -> tuple[np.ndarray | None, np.ndarray | None]:
-    hull = convex_hull_2d(points)
-    return (None, None) if hull is None else hull
 
 
 def convex_hull_2d(points: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
@@ -635,19 +629,12 @@ def track_delta(a: np.ndarray, b: np.ndarray, w: np.ndarray) -> tuple[np.ndarray
     d = b - a
     c, s = np.cos(a[:, 2]), np.sin(a[:, 2])
     # rotate (dx, dz) by -yaw (quat.from_yaw's sign: +yaw turns +Z toward +X)
-    x = c * d[:, 0] - s * d[:, 1]
-    z = s * d[:, 0] + c * d[:, 1]
-    length = math.hypot(float(w @ x), float(w @ z))
-    yaw_a = float(w @ a[:, 2])
-    dx, dz = float(w @ d[:, 0]), float(w @ d[:, 1])
-    cx, sx = math.cos(yaw_a), math.sin(yaw_a)
-    bx, bz = cx * dx - sx * dz, sx * dx + cx * dz
-    norm = math.hypot(bx, bz)
-    if norm > 1e-12:
-        bx, bz = bx * length / norm, bz * length / norm
-    else:
-        bx, bz = float(w @ x), float(w @ z)
-    return np.array([bx, 0.0, bz]), float(w @ d[:, 2])
+    own = np.array([w @ (c * d[:, 0] - s * d[:, 1]), 0.0, w @ (s * d[:, 0] + c * d[:, 1])])
+    yaw_a, ground_a = blended_heading(a, w)
+    along = quat.rotate(quat.from_yaw(-yaw_a), blended_heading(b, w)[1] - ground_a)
+    norm = float(np.linalg.norm(along))
+    delta = along * (float(np.linalg.norm(own)) / norm) if norm > 1e-12 else own
+    return delta, float(w @ d[:, 2])
 
 
 def compose_deltas(d1: np.ndarray, yaw1: float, d2: np.ndarray, yaw2: float) -> tuple[np.ndarray, float]:

@@ -24,6 +24,7 @@ import math
 
 import numpy as np
 
+from game.motion import quat
 from game.sensor.frame import INDEX
 
 _NECK, _LEFT_FOOT, _RIGHT_FOOT = INDEX["neck"], INDEX["left_foot"], INDEX["right_foot"]
@@ -52,17 +53,8 @@ def level_rows(positions: np.ndarray, orientations: np.ndarray | None, tilt: flo
                ) -> tuple[np.ndarray, np.ndarray | None]:
     """A frame's positions (15, 3) and orientations ((15, 4) (w, x, y, z) or None) turned about
     the sensor's X axis by -tilt, so a body axis of pitch `tilt` stands along +Y (new arrays)."""
-    c, s = math.cos(tilt), math.sin(tilt)
-    p = np.asarray(positions, dtype=float)
-    out = np.empty_like(p)
-    out[:, 0] = p[:, 0]
-    out[:, 1] = c * p[:, 1] + s * p[:, 2]
-    out[:, 2] = -s * p[:, 1] + c * p[:, 2]
+    turn = quat.from_axis_angle(np.array([1.0, 0.0, 0.0]), -tilt)
+    out = quat.rotate(turn, np.asarray(positions, dtype=float))
     if orientations is None:
         return out, None
-    # the same turn on the left of each global orientation: r = (cos(-tilt / 2), sin(-tilt / 2), 0, 0)
-    q = np.asarray(orientations, dtype=float)
-    rw, rx = math.cos(-0.5 * tilt), math.sin(-0.5 * tilt)
-    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    turned = np.stack([rw * w - rx * x, rw * x + rx * w, rw * y - rx * z, rw * z + rx * y], axis=1)
-    return out, turned
+    return out, quat.mul(turn, np.asarray(orientations, dtype=float))     # on the left of each global one
