@@ -194,7 +194,9 @@ class SpliceSettings:
                     far ahead of or behind the pelvis, so a stance foot stays put. For a gait whose
                     blend space has one step length at a cadence (the shipped run is one clip: 1.39
                     m at 2.53 steps/s), the only way a user stepping in step with it can ask for a
-                    slower speed; the walks blend their step lengths instead
+                    slower speed. The walks' blends have shorter steps, but the default set's are
+                    a left and a right turn mixed, whose feet slide: warped, the step-length query
+                    takes a blend that reaches the step mixing turns less (sp.step_choice)
     min_stride_scale: the shortest stride, k in [min_stride_scale, 1]; 1 turns the warp off. Strides
                     are never lengthened: the run's legs are all but straight at toe-off and
                     landing, and a lengthened stride solved them straight there (its knee then
@@ -221,7 +223,7 @@ class SpliceSettings:
     query_halflife: float = 0.15
     transition_governor: bool = True
     transition_hold_s: float = 0.3
-    stride_gaits: tuple[str, ...] = ("run",)
+    stride_gaits: tuple[str, ...] = ("run", "walk")
     min_stride_scale: float = 0.8
 
     def __post_init__(self) -> None:

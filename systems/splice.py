@@ -128,10 +128,13 @@ def grounded(puppet: Puppet, ground: Grounding | None) -> Puppet:
     return shown
 
 
-# the stride warp's halflife (s): a step's worth, so that a target that changes at each landing
-# moves it smoothly (at the blend query's 0.15 s a child's run read seams of 1.03 from the warp's
-# own turn of the hips)
-STRIDE_HALFLIFE = 0.3
+# the stride warp's halflife (s): a target that changes at each landing moves it smoothly over
+# about a step. With the walks warped too, 0.3 s lagged the target a cycle that needs no warp:
+# the 40 dev replays and 8 shipped scenarios read a steady speed RMSE of 0.091 m/s (median; 0.082
+# unwarped), 0.077 at 0.15 s (0.070 at 0.1 s, where `slalom` slid 0.088 against 0.084). (A child's run once read
+# seams of 1.03 at 0.15 s, from the warp's own turn of the hips; no replay or shipped scenario
+# does now: tests/systems/test_stride.py keeps the run's under 1.)
+STRIDE_HALFLIFE = 0.15
 
 
 class SpliceSystem(esper.Processor):
@@ -423,7 +426,9 @@ class SpliceSystem(esper.Processor):
             if not new_cycle and state.weights is not None and len(state.weights) == n:
                 return state.weights
             if step_time > 0:
-                state.weights = space.query_step_length(lead, state.goal * step_time, state.turn, step_time)[0]
+                shortest = s.min_stride_scale if space.gait in s.stride_gaits else 1.0
+                state.weights = space.query_step_length(lead, state.goal * step_time, state.turn, step_time,
+                                                        min_stride=shortest)[0]
                 state.by_speed = False
                 return state.weights
         state.weights = space.query(lead, state.speed, state.turn)[0]

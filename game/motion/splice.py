@@ -525,15 +525,18 @@ class BlendSpace:
         return in_step_bounds(*self.candidate_steps(turn, candidates), cadence, max_time_scale)
 
     def query_step_length(self, lead: int, length: float, turn: float, step_time: float = float("nan"),
-                          max_time_scale: float | None = None, candidates: int = 17
-                          ) -> tuple[np.ndarray, np.ndarray]:
+                          max_time_scale: float | None = None, candidates: int = 17,
+                          min_stride: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
         """(weights, parameters) of the blend, at turn rate `turn`, whose step length S(w) D(w) is
         nearest `length` (m): the phase-first policy's query (stepping at the user's cadence c,
         the blend for v* / c travels at v*). Candidates span the examples' speeds at this turn rate
         (`candidates`); with the user's `step_time` (s), blends that would need a time scale
         D(w) / step_time beyond `max_time_scale` (either way; default IN_STEP_TIME_SCALE, the
         gesture's bound on the target speed, `speed_bounds`: a target it asks for is one some
-        blend here can walk) are avoided, as they could not keep in step."""
+        blend here can walk) are avoided, as they could not keep in step. With the stride warp
+        (`min_stride` < 1: the gait is one of SpliceSettings.stride_gaits) a blend also reaches
+        the lengths down to min_stride x its own, and of those that reach the step the query
+        takes the one that mixes turns least (`step_choice`)."""
         max_time_scale = IN_STEP_TIME_SCALE if max_time_scale is None else max_time_scale
         if kernels.AVAILABLE:
             p, w, lengths, durations = self._compiled_candidates(lead, turn, candidates)
@@ -541,11 +544,8 @@ class BlendSpace:
             ex = self.examples[lead]
             p, w = self.candidates_numpy(lead, turn, candidates)           # (C, D), (C, N)
             lengths, durations = w @ ex.length, w @ ex.duration
-        score = np.abs(lengths - length) / max(length, 1e-6)
-        if step_time > 0:
-            limit = np.log(max_time_scale)
-            score = score + 10.0 * np.maximum(0.0, np.abs(np.log(durations / step_time)) - limit)
-        k = int(np.argmin(score))
+        spread = turn_spread(w, self.examples[lead].turn) if min_stride < 1.0 else None
+        k = step_choice(lengths, durations, length, step_time, max_time_scale, min_stride, spread)
         return w[k], p[k] * self.bases[lead].scale
 
 
@@ -584,6 +584,50 @@ def reachable_speeds(length: np.ndarray, duration: np.ndarray, cadence: float,
     v = length / step
     v = v[in_step] if np.any(in_step) else v
     return float(v.min()), float(v.max())
+
+
+def step_choice(lengths: np.ndarray, durations: np.ndarray, length: float, step_time: float,
+                max_time_scale: float, min_stride: float = 1.0, spread: np.ndarray | None = None) -> int:
+    """Pure: the index of the candidate blend (step lengths `lengths`, step times `durations`, (C,),
+    ordered from the slow end of the speed extent to the fast) that `query_step_length` walks
+    `length` (m) with: the nearest step length, each blend reaching down to `min_stride` x its own
+    by the stride warp (1: its own only), plus 10 x the log time scale D(w) / `step_time` beyond
+    `max_time_scale` (no penalty without a step time).
+
+    The warp is taken only where it mixes turns less: of the blends that reach `length` alike, the
+    one that mixes turns least (`spread` (C,), rad/s: `turn_spread`; within MIX_TOLERANCE of the
+    least, the least warped), when that is MIX_TOLERANCE less than the nearest blend's own. The
+    default set's straight steps shorter than its straight walk's are a left and a right turn
+    mixed half and half (spread 0.77 rad/s), whose stance feet slide: the Kinder-Gator
+    recordings' fast walks took 0.52 m steps so, at 2.5x their clips' foot sliding. The straight
+    walk, its stride shortened, keeps its own; a set with slow straight walks of its own (Bandai)
+    keeps those."""
+    lengths, durations = np.asarray(lengths, dtype=float), np.asarray(durations, dtype=float)
+    penalty = np.zeros_like(lengths)
+    if step_time > 0:
+        penalty = 10.0 * np.maximum(0.0, np.abs(np.log(durations / step_time)) - np.log(max_time_scale))
+    own = int(np.argmin(np.abs(lengths - length) / max(length, 1e-6) + penalty))
+    if spread is None or min_stride >= 1.0:
+        return own
+    reached = lengths * np.clip(length / np.maximum(lengths, 1e-9), min_stride, 1.0)
+    score = np.abs(reached - length) / max(length, 1e-6) + penalty
+    best = score <= score.min() + 1e-9
+    mixed = np.where(best, np.asarray(spread, dtype=float), np.inf)
+    if not mixed.min() < float(spread[own]) - MIX_TOLERANCE:
+        return own                  # the warp mixes turns no less: the blend's own step, unwarped
+    return int(np.argmax(best & (mixed <= mixed.min() + MIX_TOLERANCE)))
+
+
+# rad/s of turn spread (`turn_spread`) within which step_choice's blends count as mixing turns alike
+MIX_TOLERANCE = 0.05
+
+
+def turn_spread(weights: np.ndarray, turns: np.ndarray) -> np.ndarray:
+    """Pure: (C,) how far blends `weights` (C, N) mix examples that turn differently (rad/s): the
+    weighted mean distance of the examples' turn rates `turns` (N,) from the blend's own."""
+    w, turns = np.asarray(weights, dtype=float), np.asarray(turns, dtype=float)
+    own = w @ turns
+    return np.sum(w * np.abs(turns[None, :] - own[:, None]), axis=-1)
 
 
 def in_step_bounds(lengths: np.ndarray, durations: np.ndarray, cadence: float,

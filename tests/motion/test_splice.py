@@ -366,6 +366,50 @@ def test_step_length_query_stays_within_the_time_scale_bounds(library):
     assert 1 / 1.4 <= float(w @ ex.duration) / 0.62 <= 1.4
 
 
+def test_step_choice_takes_the_blend_that_mixes_turns_least_of_those_that_reach_the_step():
+    lengths, durations = np.array([0.48, 0.52, 0.56, 0.62]), np.full(4, 0.62)
+    mixed = np.array([0.77, 0.6, 0.3, 0.0])            # turn spreads: the slow end mixes turns
+    # its own step lengths only: the nearest (0.52 for 0.53)
+    assert sp.step_choice(lengths, durations, 0.53, float("nan"), 1.4) == 1
+    # shortened to 0.8 at most, 0.56 and 0.62 reach 0.53 exactly (0.52 is never lengthened); of
+    # them, the one that mixes turns least
+    assert sp.step_choice(lengths, durations, 0.53, float("nan"), 1.4, 0.8, mixed) == 3
+    # no spreads, or spreads alike (within MIX_TOLERANCE): the nearest blend's own step, unwarped
+    assert sp.step_choice(lengths, durations, 0.53, float("nan"), 1.4, min_stride=0.8) == 1
+    alike = np.array([0.04, 0.0, 0.0, 0.01])
+    assert sp.step_choice(lengths, durations, 0.53, float("nan"), 1.4, 0.8, alike) == 1
+    # less mixed by more than the tolerance only at 0.56: that one, though 0.62 mixes less still
+    # and also reaches (of those within the tolerance of the least, the least warped)
+    assert sp.step_choice(lengths, durations, 0.53, float("nan"), 1.4, 0.8, np.array([0.3, 0.3, 0.02, 0.0])) == 2
+    # 0.62 x 0.8 = 0.496 does not reach 0.45: 0.56 x 0.8 = 0.448 does
+    assert sp.step_choice(lengths, durations, 0.45, float("nan"), 1.4, 0.8, mixed) == 2
+    # never lengthened: a step longer than every blend's is the longest blend's
+    assert sp.step_choice(lengths, durations, 0.7, float("nan"), 1.4, 0.8, mixed) == 3
+    # a blend that cannot keep in step (time scale 0.62 / 0.4 = 1.55 > 1.4) loses to one that can
+    quick = np.array([0.62, 0.62, 0.5, 0.62])
+    assert sp.step_choice(lengths, quick, 0.53, 0.4, 1.4, 0.8, mixed) == 2
+
+
+def test_turn_spread_is_how_far_a_blend_mixes_turns():
+    turns = np.array([0.0, 0.76, -0.77])
+    w = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.5, 0.5], [0.5, 0.5, 0.0]])
+    np.testing.assert_allclose(sp.turn_spread(w, turns), [0.0, 0.0, 0.765, 0.38])
+
+
+def test_the_walks_shortened_step_is_the_straight_walk_not_a_mix_of_turns(library):
+    """The default set's straight blends shorter than its straight walk (0.62 m) mix a left and a
+    right turn; with the stride warp the query keeps the straight walk for a 0.53 m step."""
+    walk = library.spaces["walk"]
+    for lead in (0, 1):
+        ex = walk.examples[lead]
+        straight = int(np.argmin(np.abs(ex.turn)))
+        mixed, _ = walk.query_step_length(lead, 0.53, 0.0, step_time=0.62)
+        warped, _ = walk.query_step_length(lead, 0.53, 0.0, step_time=0.62, min_stride=0.8)
+        assert mixed[straight] < 0.5
+        assert warped[straight] > 0.9
+        assert 0.53 / 0.8 >= float(warped @ ex.length) >= 0.53
+
+
 def test_cycle_gait_tells_runs_from_walks(library):
     from game.motion.cycles import load_clip_set
 

@@ -48,8 +48,8 @@ def test_stride_targets_scale_each_foot_about_the_pelvis_along_the_heading_only(
 
 def test_the_speed_bound_widens_for_the_gaits_the_splice_warps():
     s = SpliceSettings()
-    assert stride_bound(s, "run") == s.min_stride_scale < 1.0
-    assert stride_bound(s, "walk") == 1.0
+    assert stride_bound(s, "run") == stride_bound(s, "walk") == s.min_stride_scale < 1.0
+    assert stride_bound(dataclasses.replace(s, stride_gaits=("run",)), "walk") == 1.0
     assert stride_bound(None, "run") == 1.0
     assert stride_bound(dataclasses.replace(s, stride_gaits=()), "run") == 1.0
     with pytest.raises(ValueError, match="min_stride_scale"):
