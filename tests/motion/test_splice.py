@@ -378,6 +378,7 @@ def test_step_choice_takes_the_blend_that_mixes_turns_least_of_those_that_reach_
     assert sp.step_choice(lengths, durations, 0.53, float("nan"), 1.4, min_stride=0.8) == 1
     alike = np.array([0.04, 0.0, 0.0, 0.01])
     assert sp.step_choice(lengths, durations, 0.53, float("nan"), 1.4, 0.8, alike) == 1
+    assert sp.step_choice(lengths, durations, 0.53, float("nan"), 1.4, 0.8, alike + [0, 0.03, 0, 0]) == 1
     # less mixed by more than the tolerance only at 0.56: that one, though 0.62 mixes less still
     # and also reaches (of those within the tolerance of the least, the least warped)
     assert sp.step_choice(lengths, durations, 0.53, float("nan"), 1.4, 0.8, np.array([0.3, 0.3, 0.02, 0.0])) == 2
