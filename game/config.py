@@ -309,6 +309,15 @@ class FootLockSettings:
                      through the heel's roll turns the knee faster than the clip does: a real
                      Kinect walk's transition 1.13x the clip's 99th percentile, Bandai's seams
                      1.09x (docs/splicing.md, "Foot locking"); so it is off
+    fade_in_hold:    splice weight, 0 for off: fading in (navigating), up to this weight every foot
+                     the user has down is held, the mocap's plants or not (`lock_mode`). At a fade
+                     in's first ticks the pose is nearly all the user's, whose landing or lifting
+                     foot the Kinect moves 1-1.5 m/s along the floor, and the mocap's swing of a
+                     foot the user stands on blends that along too: the 39 dev replays that walk
+                     slid 0.119 -> 0.112 m/s walking (mean; median 0.092 -> 0.086; a child's
+                     run's fade in 0.258 -> 0.134). Held to 0.5 the released foot's IK outran its sources in the
+                     walk -> run switches (transitions 1.05-1.32 on three dev replays); to 0.25 and
+                     0.35 none did
     fade_low:        m, 0 for off: fading out of a walk (the walk stopped), a foot whose animated
                      sole is under this counts as one the mocap has down, for `fade_lock`. The
                      playback slows to a halt as the fade goes on and can stop at a phase whose
@@ -346,6 +355,7 @@ class FootLockSettings:
     grounded: bool = True
     fade_lock: bool = True
     touch_height: float = 0.0
+    fade_in_hold: float = 0.25
     fade_low: float = 0.01
     chase_share: float = 0.5
     swing_clearance: float = 0.05
@@ -355,6 +365,8 @@ class FootLockSettings:
             raise ValueError(f"swing_clearance must be in [0, 0.5] m, not {self.swing_clearance!r}")
         if not 0.0 <= self.touch_height < 0.05:
             raise ValueError(f"touch_height must be in [0, 0.05) m, not {self.touch_height!r}")
+        if not 0.0 <= self.fade_in_hold <= 0.5:
+            raise ValueError(f"fade_in_hold must be in [0, 0.5] (a splice weight), not {self.fade_in_hold!r}")
         if not 0.0 <= self.fade_low < 0.05:
             raise ValueError(f"fade_low must be in [0, 0.05) m, not {self.fade_low!r}")
         if not 0.0 < self.chase_share <= 1.0:

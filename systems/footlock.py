@@ -223,7 +223,8 @@ CAUGHT_UP = 1e-3        # m: a chasing foot this close to its animation has caug
 
 
 def lock_mode(weight: float, plants: np.ndarray, user: np.ndarray, lock: FootLock,
-              settings: FootLockSettings, acting: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+              settings: FootLockSettings, acting: bool = False,
+              fading_in: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Pure: (contacts, carried, chase), (2,) bool each, of one character's feet for
     `foot_lock_update`, from the splice weight, the mocap's stance feet `plants` (Gait.plants),
     the user's `user` (Contact.in_contact) and its lock.
@@ -233,6 +234,9 @@ def lock_mode(weight: float, plants: np.ndarray, user: np.ndarray, lock: FootLoc
     - Fading (0 < weight <= 0.5, settings.fade_lock): the feet both sources have down lock (the
       puppet's planted foot moves with the character's root as the walk starts, and the blend
       drifts from the mocap's landing toward the puppet's as it ends: held, it does neither).
+      Fading in (`fading_in`: navigating) up to settings.fade_in_hold, every foot the user has
+      down locks: the pose is still nearly the user's, and the mocap's swing of a foot the user
+      stands on moved it along the floor.
     - Not walking (weight 0), grounded: a foot still locked from the fade stays locked while the
       user has it down (the puppet's own, grounded upstream, is elsewhere: letting go would slide
       the foot there); no new lock starts (GroundSystem grounds the puppet).
@@ -256,7 +260,7 @@ def lock_mode(weight: float, plants: np.ndarray, user: np.ndarray, lock: FootLoc
     if not s.fade_lock or acting:
         return NO_FEET, BOTH_FEET, NO_FEET
     if weight > 0.0:
-        held = plants & user
+        held = user if fading_in and weight <= s.fade_in_hold else plants & user
         return held, ~held, held
     locked = np.asarray(lock.locked, dtype=bool)
     if not s.grounded or not (locked.any() or (np.asarray(lock.weight) > 1e-4).any()):
@@ -422,20 +426,22 @@ class FootLockSystem(esper.Processor):
         its splice weight, the mocap's and the user's stance feet and its lock; `share` (2,) of a
         chase's closing move)."""
         s = self.settings
-        user, acting = NO_FEET, False
+        user, acting, nav = NO_FEET, False, None
         if gait is None or gait.weight <= 0.5:      # (above it lock_mode reads neither: walking's ticks skip them)
             contact, action = esper.try_component(ent, Contact), esper.try_component(ent, Action)
             user = np.asarray(contact.in_contact, dtype=bool) if contact is not None else NO_FEET
             acting = action is not None and action.weight > 0.0
+            nav = esper.try_component(ent, Navigation)
         if gait is None:
             contacts, carried, chase = lock_mode(0.0, NO_FEET, user, lock, s, acting)
         else:
             plants = gait.plants
             if s.fade_low > 0.0 and 0.0 < gait.weight < 1.0 and gait.gait == "walk":
-                nav = esper.try_component(ent, Navigation)
+                nav = nav if gait.weight <= 0.5 else esper.try_component(ent, Navigation)
                 if nav is not None and not nav.active:              # fading out: the walk has stopped
                     plants = fading_stance(plants, anim[:, 1] - np.asarray(sole_height, dtype=float), s.fade_low)
-            contacts, carried, chase = lock_mode(gait.weight, plants, user, lock, s, acting)
+            contacts, carried, chase = lock_mode(gait.weight, plants, user, lock, s, acting,
+                                                 nav is not None and nav.active)
             if gait.weight > 0.5 and s.touch_height > 0.0:
                 contacts = contacts | touching(anim, lock.previous, sole_height, s.touch_height, lock.locked)
         # a chasing foot closes its offset only while the user has the foot up: on the ground, the

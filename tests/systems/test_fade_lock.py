@@ -28,9 +28,9 @@ def _lock(locked=(F, F), anchor=((0.0, 0.0, 0.0), (0.3, 0.0, 0.0)), previous=Non
     return FootLock(np.array(locked), anchor, np.array(weight, dtype=float), np.zeros(2), previous, np.zeros(2, bool))
 
 
-def _mode(weight, plants, user, lock, acting=False, **settings):
+def _mode(weight, plants, user, lock, acting=False, fading_in=False, **settings):
     return [m.tolist() for m in lock_mode(weight, np.array(plants), np.array(user), lock, FootLockSettings(**settings),
-                                          acting)]
+                                          acting, fading_in)]
 
 
 def test_walking_locks_the_mocaps_stance_feet():
@@ -44,6 +44,17 @@ def test_fading_locks_only_the_feet_both_sources_plant():
     # while an action plays over the pose, its clip has the legs: nothing held
     assert _mode(0.3, (T, T), (T, T), _lock(), acting=True) == [[F, F], [T, T], [F, F]]
     assert _mode(0.3, (T, T), (T, F), _lock(), fade_lock=False) == [[F, F], [T, T], [F, F]]
+
+
+def test_a_fade_ins_first_quarter_holds_every_foot_the_user_has_down():
+    assert _mode(0.2, (F, T), (T, T), _lock(), fading_in=True) == [[T, T], [F, F], [T, T]]
+    assert _mode(0.25, (F, F), (T, F), _lock(), fading_in=True) == [[T, F], [F, T], [T, F]]
+    # past fade_in_hold, fading out, or with it off: the feet both sources plant
+    assert _mode(0.3, (F, T), (T, T), _lock(), fading_in=True) == [[F, T], [T, F], [F, T]]
+    assert _mode(0.2, (F, T), (T, T), _lock()) == [[F, T], [T, F], [F, T]]
+    assert _mode(0.2, (F, T), (T, T), _lock(), fading_in=True, fade_in_hold=0.0) == [[F, T], [T, F], [F, T]]
+    # an action's clip has the legs
+    assert _mode(0.2, (F, T), (T, T), _lock(), acting=True, fading_in=True) == [[F, F], [T, T], [F, F]]
 
 
 def test_a_foot_held_as_the_fade_ends_stays_held_until_the_user_lifts_it():
@@ -74,7 +85,8 @@ def test_fading_out_a_foot_the_halted_animation_has_on_the_floor_counts_as_the_m
 
 
 def test_the_settings_refuse_a_share_or_a_height_out_of_range():
-    for bad in ({"fade_low": -0.01}, {"fade_low": 0.05}, {"chase_share": 0.0}, {"chase_share": 1.5}):
+    for bad in ({"fade_low": -0.01}, {"fade_low": 0.05}, {"chase_share": 0.0}, {"chase_share": 1.5},
+                {"fade_in_hold": -0.1}, {"fade_in_hold": 0.6}):
         with pytest.raises(ValueError, match=next(iter(bad))):
             FootLockSettings(**bad)
 
@@ -215,3 +227,40 @@ def test_a_runs_fade_out_holds_only_what_the_run_plants():
     m = run_scenario(scenario_for(f"replay:{path}")).metrics
     assert m["foot_sliding_mps"]["running"] is not None
     assert m["skating_ratio_planted"] <= 0.015
+
+
+@pytest.mark.realdata
+def test_a_fade_ins_first_quarter_holds_the_users_standing_feet():
+    """p169's run in place as fast as it can: the walk starts as the user lands the left foot, and
+    the mocap's cycle swings that foot; at the fade in's first ticks the pose is nearly the user's.
+    With fade_in_hold every foot the user has down (on this tick and the one before) while the
+    weight is in (0, 0.25] stands still, and the walking foot sliding of those ticks falls (0.258
+    -> 0.134 m/s: the walk is only the fade in before the run); unheld, the blend moved the
+    user's standing foot at 0.4-0.5 m/s."""
+    from tests.conftest import kinder_gator
+
+    from game.scenario import scenario_for
+
+    (path,) = kinder_gator("p169_20")
+    sc = scenario_for(f"replay:{path}")
+    runs = {}
+    for name, hold in (("held", sc.config.footlock.fade_in_hold), ("unheld", 0.0)):
+        cfg = dataclasses.replace(sc.config, footlock=dataclasses.replace(sc.config.footlock, fade_in_hold=hold))
+        runs[name] = run_scenario(sc.replace(config=cfg))
+    assert runs["held"].trace.weight.max() > 0.0
+    speeds = {}
+    for name, r in runs.items():
+        tr = r.trace
+        down = np.asarray(tr.in_contact, bool)
+        early = (tr.weight > 0.0) & (tr.weight <= 0.25) & (tr.target_speed > 0.0)
+        pick = down & early[:, None]
+        pick[1:] &= down[:-1] & early[:-1, None]
+        pick[0] = False
+        speeds[name] = metrics.horizontal_speed(tr.feet, tr.dt)[pick]
+    assert len(speeds["held"]) >= 3
+    assert speeds["held"].max() < 0.002, speeds["held"]
+    assert speeds["unheld"].max() > 0.2, speeds["unheld"]
+    held, unheld = (runs[k].metrics["foot_sliding_mps"]["walking"] for k in ("held", "unheld"))
+    assert held < 0.7 * unheld, (held, unheld)
+    for r in runs.values():
+        assert r.metrics["transition_ratio"] <= 1.0
