@@ -264,3 +264,18 @@ def test_a_fade_ins_first_quarter_holds_the_users_standing_feet():
     assert held < 0.7 * unheld, (held, unheld)
     for r in runs.values():
         assert r.metrics["transition_ratio"] <= 1.0
+
+
+@pytest.mark.realdata
+def test_the_fade_outs_hold_only_what_both_sources_plant():
+    """fade_in_hold is for the fade ins: holding every foot the user has down in the fade outs as
+    well (to 0.25 of the weight), the released foot's IK turned p169's ladder's joints faster than
+    their sources (transition 1.00 -> 1.02)."""
+    from tests.conftest import kinder_gator
+
+    from game.scenario import scenario_for
+
+    (path,) = kinder_gator("p169_39")
+    m = run_scenario(scenario_for(f"replay:{path}")).metrics
+    assert m["foot_sliding_mps"]["walking"] is not None
+    assert m["transition_ratio"] <= 1.0
