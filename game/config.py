@@ -313,11 +313,10 @@ class FootLockSettings:
                      the user has down is held, the mocap's plants or not (`lock_mode`). At a fade
                      in's first ticks the pose is nearly all the user's, whose landing or lifting
                      foot the Kinect moves 1-1.5 m/s along the floor, and the mocap's swing of a
-                     foot the user stands on blends that along too: the 39 dev replays that walk
-                     slid 0.119 -> 0.112 m/s walking (mean; median 0.092 -> 0.086; a child's
-                     run's fade in 0.258 -> 0.134). Held to 0.5 the released foot's IK outran its sources in the
-                     walk -> run switches (transitions 1.05-1.32 on three dev replays); to 0.25 and
-                     0.35 none did
+                     foot the user stands on blends that along too (docs/scenarios.md, "A fade in's
+                     first quarter holds the user's standing feet"). Held to 0.5, the released
+                     foot's IK outran its sources in walk -> run switches (transitions 1.05-1.32 on
+                     three dev replays); none did at 0.35, and 0.25 keeps a margin under that
     fade_low:        m, 0 for off: fading out of a walk (the walk stopped), a foot whose animated
                      sole is under this counts as one the mocap has down, for `fade_lock`. The
                      playback slows to a halt as the fade goes on and can stop at a phase whose

@@ -129,11 +129,11 @@ def grounded(puppet: Puppet, ground: Grounding | None) -> Puppet:
 
 
 # the stride warp's halflife (s): a target that changes at each landing moves it smoothly over
-# about a step. With the walks warped too, 0.3 s lagged the target a cycle that needs no warp:
-# the 40 dev replays and 8 shipped scenarios read a steady speed RMSE of 0.091 m/s (median; 0.082
-# unwarped), 0.077 at 0.15 s (0.070 at 0.1 s, where `slalom` slid 0.088 against 0.084). (A child's run once read
-# seams of 1.03 at 0.15 s, from the warp's own turn of the hips; no replay or shipped scenario
-# does now: tests/systems/test_stride.py keeps the run's under 1.)
+# about a step. The walks warp too, and at 0.3 s the cycle after a warped one, which needs no
+# warp, lagged its target (steady speed RMSE over the dev replays above the unwarped walks'); at
+# 0.1 s `slalom` slid more (docs/scenarios.md, "The walks' stride warped rather than their turns
+# mixed"). A child's run once read seams of 1.03 at 0.15 s from the warp's own turn of the hips;
+# tests/systems/test_stride.py keeps the run's under 1.
 STRIDE_HALFLIFE = 0.15
 
 

@@ -535,8 +535,8 @@ class BlendSpace:
         gesture's bound on the target speed, `speed_bounds`: a target it asks for is one some
         blend here can walk) are avoided, as they could not keep in step. With the stride warp
         (`min_stride` < 1: the gait is one of SpliceSettings.stride_gaits) a blend also reaches
-        the lengths down to min_stride x its own, and of those that reach the step the query
-        takes the one that mixes turns least (`step_choice`)."""
+        the lengths down to min_stride x its own, and the query takes one that reaches the step
+        where it mixes turns less than the nearest blend (`step_choice`)."""
         max_time_scale = IN_STEP_TIME_SCALE if max_time_scale is None else max_time_scale
         if kernels.AVAILABLE:
             p, w, lengths, durations = self._compiled_candidates(lead, turn, candidates)
@@ -599,9 +599,9 @@ def step_choice(lengths: np.ndarray, durations: np.ndarray, length: float, step_
     least, the least warped), when that is MIX_TOLERANCE less than the nearest blend's own. The
     default set's straight steps shorter than its straight walk's are a left and a right turn
     mixed half and half (spread 0.77 rad/s), whose stance feet slide: the Kinder-Gator
-    recordings' fast walks took 0.52 m steps so, at 2.5x their clips' foot sliding. The straight
-    walk, its stride shortened, keeps its own; a set with slow straight walks of its own (Bandai)
-    keeps those."""
+    recordings' fast walks took their 0.52 m steps so, and slid 2.5x their clips' figure. The
+    straight walk, its stride shortened, keeps its own; a set with slow straight walks of its own
+    (Bandai) keeps those (warped to the longest stride instead, its `curve` seam read 1.08)."""
     lengths, durations = np.asarray(lengths, dtype=float), np.asarray(durations, dtype=float)
     penalty = np.zeros_like(lengths)
     if step_time > 0:
