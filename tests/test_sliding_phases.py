@@ -42,3 +42,11 @@ def test_the_split_leaves_out_the_ticks_an_action_plays_as_the_metric_does():
     metrics = run_scenario(load_scenario("jump_and_kick")).metrics
     assert r["walking"] == pytest.approx(metrics["foot_sliding_mps"]["walking"], abs=5e-5)
     assert r["steady"] + r["fades"] + r["crossfades"] == pytest.approx(r["walking"], abs=1e-12)
+
+
+def test_a_scenario_it_cannot_read_is_one_line_and_exit_2(capsys, tmp_path):
+    missing = tmp_path / "nothing.csv"
+    assert _tool().main([f"replay:{missing}"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    assert "nothing.csv" in err[0]

@@ -28,6 +28,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from game.errors import WipnavError  # noqa: E402
 from game.motion import metrics  # noqa: E402
 from game.scenario import run_scenario, scenario_for, shipped_scenarios  # noqa: E402
 from game.trace import acting  # noqa: E402
@@ -98,7 +99,11 @@ def main(argv: list[str] | None = None) -> int:
                     help="shipped scenario names, files, or replay:FILE (a recording in the corridor; "
                          "default: all shipped)")
     names = ap.parse_args(argv).scenarios or shipped_scenarios()
-    rows = {name: phases(name) for name in names}
+    try:
+        rows = {name: phases(name) for name in names}
+    except WipnavError as e:            # a bad scenario or recording: one line, as the CLI does
+        sys.stderr.write(f"sliding_phases: {e}\n")
+        return 2
     keys = list(next(iter(rows.values())))
     lines = ["| scenario | " + " | ".join(keys) + " |", "|---|" + "---:|" * len(keys)]
     lines += [f"| {Path(name).name} | " + " | ".join(f"{r[k]:.4g}" for k in keys) + " |" for name, r in rows.items()]
