@@ -315,8 +315,8 @@ class FootLockSettings:
                      foot the Kinect moves 1-1.5 m/s along the floor, and the mocap's swing of a
                      foot the user stands on blends that along too (docs/scenarios.md, "A fade in's
                      first quarter holds the user's standing feet"). Held to 0.5, the released
-                     foot's IK outran its sources in walk -> run switches (transitions 1.05-1.32 on
-                     three dev replays); none did at 0.35, and 0.25 keeps a margin under that
+                     foot's IK outran its sources in walk -> run switches (transitions 1.05 and 1.32
+                     on two dev replays); none did at 0.35, and 0.25 keeps a margin under that
     fade_low:        m, 0 for off: fading out of a walk (the walk stopped), a foot whose animated
                      sole is under this counts as one the mocap has down, for `fade_lock`. The
                      playback slows to a halt as the fade goes on and can stop at a phase whose
