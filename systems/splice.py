@@ -32,6 +32,7 @@ from components.locomotion import Locomotion
 from components.navigation import Navigation
 from components.pose import Pose
 from components.character import Character
+from components.contact import Contact
 from components.puppet import Grounding, Puppet
 from components.skeleton import Skeleton
 from components.splice import Gait, Motion, SpliceState
@@ -153,13 +154,16 @@ class SpliceSystem(esper.Processor):
             loc = esper.try_component(ent, Locomotion)
             sk, char = esper.try_component(ent, Skeleton), esper.try_component(ent, Character)
             self.update(grounded(puppet, esper.try_component(ent, Grounding)), nav, gait, pose, state, lib, stepping,
-                        loc, dt, None if sk is None or char is None else (sk, char.feet))
+                        loc, dt, None if sk is None or char is None else (sk, char.feet),
+                        esper.try_component(ent, Contact))
 
     def update(self, puppet: Puppet, nav: Navigation, gait: Gait, pose: Pose, state: SpliceState,
                lib, stepping: Stepping | None, loc: Locomotion | None,
-               dt: float, body: tuple | None = None) -> None:
+               dt: float, body: tuple | None = None, contact: Contact | None = None) -> None:
         """One tick of a character. body: (Skeleton, feet) to judge the sampled plants on the pose
-        shown while an inertialization offset decays (sp.shown_plants); without it they stand."""
+        shown while an inertialization offset decays (sp.shown_plants); without it they stand.
+        contact: the user's (a start's lead and phase count a landing the recogniser has not yet
+        made a step: sp.start_landings)."""
         s = self.settings
         blocked = loc is not None and loc.blocked
         navigating = nav.active and lib is not None and bool(lib.spaces) and not blocked
@@ -183,6 +187,8 @@ class SpliceSystem(esper.Processor):
         joints = lib.joints
         switched = state.active and space.gait != gait.gait     # walk <-> run on this tick
         if not state.active:
+            if contact is not None:
+                last_landing = sp.start_landings(last_landing, contact.in_contact, contact.run_start)
             self._start(state, gait, space, last_landing, t, len(joints))
         elif switched:                                      # keep the phase
             self._switch(state, gait, lib.space(gait.gait), space)

@@ -154,6 +154,20 @@ def user_step_time(history: tuple, cadence: float, step_range: tuple[float, floa
     return float(sum(samples) / len(samples)) if samples else float("nan")
 
 
+def start_landings(last_landing: np.ndarray, in_contact: np.ndarray, run_start: np.ndarray) -> np.ndarray:
+    """Pure: (2,) each foot's last landing (s, NaN if none) for a walk's start: the later of the
+    last valid step's (`last_landing`, Stepping's) and, for a foot the user has down
+    (`in_contact`), the start of its contact run (`run_start`, the Contact's).
+
+    A walk can start on the tick the user lands a foot whose step the recogniser has not counted
+    (yet): started from the valid steps alone, the mocap led with the other foot, swinging the one
+    the user had just put down (3 of the 40 dev replays that walk, run or climb; docs/splicing.md,
+    "Start")."""
+    down = np.asarray(in_contact, dtype=bool)
+    newest = np.where(down, np.asarray(run_start, dtype=float), np.nan)
+    return np.fmax(np.asarray(last_landing, dtype=float), newest)
+
+
 def user_phase(last_landing: np.ndarray, t: float, step_time: float, max_ahead: float = 1.25) -> float:
     """The user's predicted step phase (mod 2) at time t: the foot that landed last (times of each
     foot's last landing in last_landing (2,), NaN if none) plus the steps since at `step_time`.

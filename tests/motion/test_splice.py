@@ -411,6 +411,22 @@ def test_the_walks_shortened_step_is_the_straight_walk_not_a_mix_of_turns(librar
         assert 0.53 / 0.8 >= float(warped @ ex.length) >= 0.53
 
 
+def test_a_start_counts_the_landing_of_a_foot_the_user_has_down():
+    nan = float("nan")
+    # the valid steps' last landings (the right's at 2.1 s) and the left's contact run from 2.3 s
+    out = sp.start_landings(np.array([1.8, 2.1]), np.array([True, True]), np.array([2.3, 2.1]))
+    np.testing.assert_allclose(out, [2.3, 2.1])
+    # a foot that is up: its contact run is over and counts for nothing
+    np.testing.assert_allclose(sp.start_landings(np.array([1.8, 2.1]), np.array([False, True]),
+                                                 np.array([2.3, 2.1])), [1.8, 2.1])
+    # no valid step yet: the contact runs alone; neither: NaN
+    np.testing.assert_allclose(sp.start_landings(np.array([nan, nan]), np.array([True, False]),
+                                                 np.array([0.5, nan])), [0.5, nan])
+    # an older contact run (standing on it since before the last step) does not move the step's
+    np.testing.assert_allclose(sp.start_landings(np.array([1.8, 2.1]), np.array([True, True]),
+                                                 np.array([0.0, 2.1])), [1.8, 2.1])
+
+
 def test_cycle_gait_tells_runs_from_walks(library):
     from game.motion.cycles import load_clip_set
 

@@ -231,12 +231,11 @@ def test_a_runs_fade_out_holds_only_what_the_run_plants():
 
 @pytest.mark.realdata
 def test_a_fade_ins_first_quarter_holds_the_users_standing_feet():
-    """p169's run in place as fast as it can: the walk starts as the user lands the left foot, and
-    the mocap's cycle swings that foot; at the fade in's first ticks the pose is nearly the user's.
-    With fade_in_hold every foot the user has down (on this tick and the one before) while the
-    weight is in (0, 0.25] stands still, and the walking foot sliding of those ticks falls (0.258
-    -> 0.134 m/s: the walk is only the fade in before the run); unheld, the blend moved the
-    user's standing foot at 0.4-0.5 m/s."""
+    """p169's run in place as fast as it can: its walk is only the fade in before the run, where
+    the pose is nearly the user's. With fade_in_hold every foot the user has down (on this tick
+    and the one before) while the weight is in (0, 0.25] stands still, and the walk's foot
+    sliding falls (0.110 -> 0.076 m/s; the clips' own 0.087); unheld, the blend moved the user's
+    standing foot at up to 0.17 m/s."""
     from tests.conftest import kinder_gator
 
     from game.scenario import scenario_for
@@ -259,7 +258,7 @@ def test_a_fade_ins_first_quarter_holds_the_users_standing_feet():
         speeds[name] = metrics.horizontal_speed(tr.feet, tr.dt)[pick]
     assert len(speeds["held"]) >= 3
     assert speeds["held"].max() < 0.002, speeds["held"]
-    assert speeds["unheld"].max() > 0.2, speeds["unheld"]
+    assert speeds["unheld"].max() > 0.1, speeds["unheld"]
     held, unheld = (runs[k].metrics["foot_sliding_mps"]["walking"] for k in ("held", "unheld"))
     assert held < 0.7 * unheld, (held, unheld)
     for r in runs.values():
@@ -279,3 +278,27 @@ def test_the_fade_outs_hold_only_what_both_sources_plant():
     m = run_scenario(scenario_for(f"replay:{path}")).metrics
     assert m["foot_sliding_mps"]["walking"] is not None
     assert m["transition_ratio"] <= 1.0
+
+
+@pytest.mark.realdata
+def test_a_walk_that_starts_on_a_landing_leads_with_that_foot():
+    """p169's fast run in place starts walking on the tick the user lands the left foot, before
+    the recogniser counts that step (sp.start_landings): the mocap leads with the left, so through
+    the fade in it plants no foot the user has up (from the valid steps alone it planted the
+    right, which the user was lifting, for the fade's first five ticks), and the walk slides no
+    more than its clips."""
+    from tests.conftest import kinder_gator
+
+    from game.scenario import scenario_for
+
+    (path,) = kinder_gator("p169_20")
+    r = run_scenario(scenario_for(f"replay:{path}"))
+    tr = r.trace
+    start = int(np.flatnonzero(tr.weight > 0.0)[0])
+    fade = np.arange(start, start + int(np.argmax(tr.weight[start:] >= 0.5)))
+    assert len(fade) >= 4
+    plants, user = np.asarray(tr.mocap_contacts, bool)[fade], np.asarray(tr.in_contact, bool)[fade]
+    assert not (plants & ~user).any(), (plants.astype(int).tolist(), user.astype(int).tolist())
+    assert plants.any()
+    walking, clips = r.metrics["foot_sliding_mps"]["walking"], r.metrics["clip_foot_sliding_mps"]["walking"]
+    assert walking <= clips, (walking, clips)
