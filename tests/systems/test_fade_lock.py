@@ -16,8 +16,9 @@ import pytest
 from components.splice import FootLock
 from game.config import FootLockSettings
 from game.motion import metrics
-from game.scenario import load_scenario, run_scenario
+from game.scenario import load_scenario, run_scenario, scenario_for
 from systems.footlock import CAUGHT_UP, SINKING, fading_stance, lock_mode, touching
+from tests.conftest import kinder_gator
 
 T, F = True, False
 
@@ -31,6 +32,12 @@ def _lock(locked=(F, F), anchor=((0.0, 0.0, 0.0), (0.3, 0.0, 0.0)), previous=Non
 def _mode(weight, plants, user, lock, acting=False, fading_in=False, **settings):
     return [m.tolist() for m in lock_mode(weight, np.array(plants), np.array(user), lock, FootLockSettings(**settings),
                                           acting, fading_in)]
+
+
+def _replay(name: str):
+    """The scenario that replays the Kinder-Gator dev recording `name` (skips without ../shared)."""
+    (path,) = kinder_gator(name)
+    return scenario_for(f"replay:{path}")
 
 
 def test_walking_locks_the_mocaps_stance_feet():
@@ -201,12 +208,7 @@ def test_grounded_puppetry_no_longer_slides_a_chasing_foot_along_the_floor():
     # p290's climbing of an imaginary ladder: a false start's fade leaves a foot behind, which then
     # chased the puppet's foot on every tick, on the ground too (the closing move from the grounded
     # foot's jitter): its standing feet's 95th percentile was 2.2 cm/s; 0.006 closing only while up
-    from tests.conftest import kinder_gator
-
-    from game.scenario import scenario_for
-
-    (path,) = kinder_gator("p290_25")
-    m = run_scenario(scenario_for(f"replay:{path}")).metrics
+    m = run_scenario(_replay("p290_25")).metrics
     assert m["puppetry_foot_slide_cmps"]["p95"] <= 0.5
     assert m["puppetry_foot_slide_cmps"]["median"] <= 0.5
 
@@ -219,12 +221,7 @@ def test_a_runs_fade_out_holds_only_what_the_run_plants():
     # stance. The 0.0057 (0 before the run's stride warp, which moves where its fade out halts) is the
     # halted run's planted left foot, which the lock lets go to the user's lifted one once the weight
     # is under 0.5 (lock_mode), gliding 4 cm a tick at 5-8 cm over the floor for three ticks
-    from tests.conftest import kinder_gator
-
-    from game.scenario import scenario_for
-
-    (path,) = kinder_gator("p103_54")
-    m = run_scenario(scenario_for(f"replay:{path}")).metrics
+    m = run_scenario(_replay("p103_54")).metrics
     assert m["foot_sliding_mps"]["running"] is not None
     assert m["skating_ratio_planted"] <= 0.015
 
@@ -236,12 +233,7 @@ def test_a_fade_ins_first_quarter_holds_the_users_standing_feet():
     and the one before) while the weight is in (0, 0.25] stands still, and the walk's foot
     sliding falls (0.110 -> 0.076 m/s; the clips' own 0.087); unheld, the blend moved the user's
     standing foot at up to 0.17 m/s."""
-    from tests.conftest import kinder_gator
-
-    from game.scenario import scenario_for
-
-    (path,) = kinder_gator("p169_20")
-    sc = scenario_for(f"replay:{path}")
+    sc = _replay("p169_20")
     runs = {}
     for name, hold in (("held", sc.config.footlock.fade_in_hold), ("unheld", 0.0)):
         cfg = dataclasses.replace(sc.config, footlock=dataclasses.replace(sc.config.footlock, fade_in_hold=hold))
@@ -270,12 +262,7 @@ def test_the_fade_outs_hold_only_what_both_sources_plant():
     """fade_in_hold is for the fade ins: holding every foot the user has down in the fade outs as
     well (to 0.25 of the weight), the released foot's IK turned p169's ladder's joints faster than
     their sources (transition 1.00 -> 1.02)."""
-    from tests.conftest import kinder_gator
-
-    from game.scenario import scenario_for
-
-    (path,) = kinder_gator("p169_39")
-    m = run_scenario(scenario_for(f"replay:{path}")).metrics
+    m = run_scenario(_replay("p169_39")).metrics
     assert m["foot_sliding_mps"]["walking"] is not None
     assert m["transition_ratio"] <= 1.0
 
@@ -287,12 +274,7 @@ def test_a_walk_that_starts_on_a_landing_leads_with_that_foot():
     the fade in it plants no foot the user has up (from the valid steps alone it planted the
     right, which the user was lifting, for the fade's first five ticks), and the walk slides no
     more than its clips."""
-    from tests.conftest import kinder_gator
-
-    from game.scenario import scenario_for
-
-    (path,) = kinder_gator("p169_20")
-    r = run_scenario(scenario_for(f"replay:{path}"))
+    r = run_scenario(_replay("p169_20"))
     tr = r.trace
     start = int(np.flatnonzero(tr.weight > 0.0)[0])
     fade = np.arange(start, start + int(np.argmax(tr.weight[start:] >= 0.5)))
