@@ -256,6 +256,11 @@ class SpliceSettings:
         if self.sync_priority not in ("speed", "phase"):
             raise ValueError(f"sync_priority must be 'speed' or 'phase', not {self.sync_priority!r}")
 
+    def shortest_stride(self, gait: str) -> float:
+        """How far `gait`'s strides may be shortened: min_stride_scale for a gait of stride_gaits,
+        else 1 (its clips' own steps only)."""
+        return float(self.min_stride_scale) if gait in self.stride_gaits else 1.0
+
 
 @dataclass(frozen=True)
 class FootLockSettings:

@@ -426,18 +426,18 @@ class FootLockSystem(esper.Processor):
         its splice weight, the mocap's and the user's stance feet and its lock; `share` (2,) of a
         chase's closing move)."""
         s = self.settings
-        user, acting, nav = NO_FEET, False, None
+        user, acting = NO_FEET, False
         if gait is None or gait.weight <= 0.5:      # (above it lock_mode reads neither: walking's ticks skip them)
             contact, action = esper.try_component(ent, Contact), esper.try_component(ent, Action)
             user = np.asarray(contact.in_contact, dtype=bool) if contact is not None else NO_FEET
             acting = action is not None and action.weight > 0.0
-            nav = esper.try_component(ent, Navigation)
+        # fading (in or out) only: a walking tick's lock reads no navigation
+        nav = esper.try_component(ent, Navigation) if gait is not None and gait.weight < 1.0 else None
         if gait is None:
             contacts, carried, chase = lock_mode(0.0, NO_FEET, user, lock, s, acting)
         else:
             plants = gait.plants
             if s.fade_low > 0.0 and 0.0 < gait.weight < 1.0 and gait.gait == "walk":
-                nav = nav if gait.weight <= 0.5 else esper.try_component(ent, Navigation)
                 if nav is not None and not nav.active:              # fading out: the walk has stopped
                     plants = fading_stance(plants, anim[:, 1] - np.asarray(sole_height, dtype=float), s.fade_low)
             contacts, carried, chase = lock_mode(gait.weight, plants, user, lock, s, acting,

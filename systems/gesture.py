@@ -281,9 +281,7 @@ def stepping_cadence(w: gs.WalkState, t: float, settings: gs.WalkSettings) -> fl
 def stride_bound(splice: SpliceSettings | None, gait: str) -> float:
     """How far the splice may shorten `gait`'s strides (SpliceSettings.min_stride_scale where the gait
     is one of its stride_gaits, else 1): the low speed bound of `in_step_speed` falls by it."""
-    if splice is None or gait not in splice.stride_gaits:
-        return 1.0
-    return float(splice.min_stride_scale)
+    return 1.0 if splice is None else splice.shortest_stride(gait)
 
 
 def in_step_speed(view: GestureView, gait: str, cadence: float, wanted: float, stride: float = 1.0) -> float:

@@ -432,9 +432,8 @@ class SpliceSystem(esper.Processor):
             if not new_cycle and state.weights is not None and len(state.weights) == n:
                 return state.weights
             if step_time > 0:
-                shortest = s.min_stride_scale if space.gait in s.stride_gaits else 1.0
                 state.weights = space.query_step_length(lead, state.goal * step_time, state.turn, step_time,
-                                                        min_stride=shortest)[0]
+                                                        min_stride=s.shortest_stride(space.gait))[0]
                 state.by_speed = False
                 return state.weights
         state.weights = space.query(lead, state.speed, state.turn)[0]
@@ -495,10 +494,10 @@ class SpliceSystem(esper.Processor):
         """The stride warp the target asks for (sp.stride_scale of the target and the cycle's root
         speed `clip_speed`) for a gait of SpliceSettings.stride_gaits; 1 otherwise, and without a
         target (fading out: the stride goes back to the clip's own as the legs go to the user's)."""
-        s = self.settings
-        if not (target > 0.0 and gait in s.stride_gaits and s.min_stride_scale < 1.0):
+        shortest = self.settings.shortest_stride(gait)
+        if not (target > 0.0 and shortest < 1.0):
             return 1.0
-        return sp.stride_scale(target, clip_speed, s.min_stride_scale)
+        return sp.stride_scale(target, clip_speed, shortest)
 
     @staticmethod
     def _stride(state: SpliceState, goal: float, dt: float) -> float:
