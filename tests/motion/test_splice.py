@@ -389,6 +389,13 @@ def test_step_choice_takes_the_blend_that_mixes_turns_least_of_those_that_reach_
     # a blend that cannot keep in step (time scale 0.62 / 0.4 = 1.55 > 1.4) loses to one that can
     quick = np.array([0.62, 0.62, 0.5, 0.62])
     assert sp.step_choice(lengths, quick, 0.53, 0.4, 1.4, 0.8, mixed) == 2
+    assert sp.step_choice(lengths, quick, 0.53, 0.4, 1.4) == 2          # so too without the warp
+    # never lengthened: 0.48 and 0.52 do not reach 0.58 however little they mix turns, so the
+    # nearest (0.56) stays, 0.62 (which reaches it) mixing no less
+    assert sp.step_choice(lengths, durations, 0.58, float("nan"), 1.4, 0.8, np.array([0.0, 0.6, 0.6, 0.6])) == 2
+    # no step time (NaN or 0): no time-scale penalty
+    for step_time in (float("nan"), 0.0):
+        assert sp.step_choice(lengths, quick, 0.53, step_time, 1.4) == 1
 
 
 def test_turn_spread_is_how_far_a_blend_mixes_turns():
