@@ -85,11 +85,14 @@ def shared_cues(view: GestureView, settings: ac.ActionSettings, gate: float) -> 
     per frame for every action gesture of the character (kept in GestureState under CUES_KEY;
     `measure_cues` has usually measured them already, for every character at once)."""
     states = esper.component_for_entity(view.entity, GestureState).states
-    if kernels.AVAILABLE:
-        measure_cues([view], settings, gate)            # (nothing to do when measured already)
     t, cues, dps = states.get(CUES_KEY, (math.nan, None, ()))
-    if t == view.puppet.t:
+    if t == view.puppet.t:              # (measured already: the usual case)
         return dps
+    if kernels.AVAILABLE:
+        measure_cues([view], settings, gate)
+        t, cues, dps = states.get(CUES_KEY, (math.nan, None, ()))
+        if t == view.puppet.t:
+            return dps
     row = None if kernels.AVAILABLE else action_row(view)
     if row is None:                     # no sensor frame (or not a fresh one: measure_cues skipped it)
         return ()
@@ -142,6 +145,7 @@ class ActionGesture(GestureSystem):
         self.settings = settings or ac.ActionSettings()
         self.gate = ct.ContactSettings().flight_height if gate is None else float(gate)
         self._scored: dict[int, tuple[float, np.ndarray]] = {}     # prepare's probabilities, per entity
+        self._kept: dict[int, tuple[float, tuple]] = {}            # prepare's decision points (_mine), per entity
 
     def configure(self, config) -> None:
         """Take the simulation's settings: [settings.actions] and the contacts' flight height."""
@@ -157,22 +161,28 @@ class ActionGesture(GestureSystem):
         return self._loaded
 
     def _mine(self, view: GestureView) -> tuple:
-        """This frame's decision points of this gesture's kind."""
+        """This frame's decision points of this gesture's kind (kept from `prepare` for `update`)."""
+        kept = self._kept.get(view.entity)
+        if kept is not None and kept[0] == view.t:
+            return kept[1]
         return tuple(d for d in shared_cues(view, self.settings, self.gate) if d[0] == self.kind)
 
     def prepare(self, views: list[GestureView]) -> None:
         """Every character's cues in one call (measure_cues), then the model's probability of
         every character's decision points that `update` will score, in one more."""
         measure_cues(views, self.settings, self.gate)
-        self._scored = {}
+        self._scored, self._kept = {}, {}
+        fresh = [view for view in views if view.fresh]
+        for view in fresh:
+            self._kept[view.entity] = (view.t, self._mine(view))
         models = self._models()
         model = None if models is None else models.get(self.kind)
         if model is None:
             return
         asked = []
-        for view in views:
-            if view.fresh and view.t - (self.state(view) or {"last": -math.inf})["last"] >= self.settings.refractory:
-                mine = self._mine(view)
+        for view in fresh:
+            if view.t - (self.state(view) or {"last": -math.inf})["last"] >= self.settings.refractory:
+                mine = self._kept[view.entity][1]
                 if mine:
                     asked.append((view, mine))
         if not asked:

@@ -299,7 +299,7 @@ def stride_targets(feet: np.ndarray, centre: np.ndarray, forward: np.ndarray, sc
     so scaled with it that foot stands exactly still; from a hip, which swings about the pelvis
     as it turns, it would move by (scale - 1) x the hip's swing."""
     f = np.asarray(forward, dtype=float)[..., None, :]
-    along = np.sum((feet - centre) * f, axis=-1, keepdims=True)
+    along = np.add.reduce((feet - centre) * f, axis=-1, keepdims=True)      # (np.sum's sum, without its wrapper)
     return feet + (np.asarray(scale, dtype=float)[..., None, None] - 1.0) * along * f
 
 
@@ -383,26 +383,26 @@ class FootLockSystem(esper.Processor):
         """The legs of every character whose splice warps its stride (Gait.stride, by its weight:
         the puppet's legs are not warped) solved onto `stride_targets` by two-bone IK, in place,
         before the lock: the lock then holds the warped stance feet, which stand still."""
+        warped, chars, forward, scale = [], [], [], []
         for k, ((ent, *_), gait) in enumerate(zip(rows, gaits, strict=True)):
             if gait is None or gait.stride == 1.0 or gait.weight <= 0.0:
                 continue
             loc = esper.try_component(ent, Locomotion)
-            char = esper.component_for_entity(ent, Character)
             heading = loc.heading if loc is not None else 0.0
-            forward = np.array([np.sin(heading), 0.0, np.cos(heading)])
-            hips = skel.parents[char.knees]
-            scale = 1.0 + (gait.stride - 1.0) * gait.weight
-            anim = g_pos[k, char.feet]
-            target = stride_targets(anim, g_pos[k, 0], forward, np.asarray(scale))
-            below, side = self._subtrees(skel, char.feet)
-            g_rot[k], g_pos[k] = ik.place_legs(g_rot[k], g_pos[k], hips, char.knees, char.feet, skel.offsets,
-                                               target, below, side)
+            warped.append(k)
+            chars.append(esper.component_for_entity(ent, Character))
+            forward.append((np.sin(heading), 0.0, np.cos(heading)))
+            scale.append(1.0 + (gait.stride - 1.0) * gait.weight)
+        if warped:
+            self._place_rows(skel, g_rot, g_pos, warped, chars, lambda anim: stride_targets(
+                anim, g_pos[warped, 0][:, None], np.array(forward, dtype=float), np.array(scale, dtype=float)))
 
     def _lift_swings(self, rows: list, gaits: list, skel: Skeleton, g_rot: np.ndarray, g_pos: np.ndarray) -> None:
         """On a fade in's ticks, the legs of every character with a blended foot below its `swing_floor`
         solved up onto it by two-bone IK, in place, before the lock (its ground position kept)."""
         if self.settings.swing_clearance <= 0.0:
             return
+        lifted, chars, floors = [], [], []
         for k, ((ent, *_), gait) in enumerate(zip(rows, gaits, strict=True)):
             if gait is None or gait.swing_share <= 0.0 or not np.isfinite(gait.swing_heights).any():
                 continue
@@ -410,15 +410,35 @@ class FootLockSystem(esper.Processor):
             if action is not None and action.weight > 0.0:      # an action's clip plays over the legs
                 continue
             char = esper.component_for_entity(ent, Character)
-            anim = g_pos[k, char.feet]
             floor = swing_floor(gait.swing_heights, char.sole_height, gait.swing_share, self.settings.swing_clearance)
-            if not (anim[:, 1] < floor).any():
-                continue
-            target = anim.copy()
-            target[:, 1] = np.maximum(anim[:, 1], floor)
+            if (g_pos[k, char.feet, 1] < floor).any():
+                lifted.append(k)
+                chars.append(char)
+                floors.append(floor)
+        if lifted:
+            def onto_floor(anim: np.ndarray) -> np.ndarray:
+                target = anim.copy()
+                target[..., 1] = np.maximum(anim[..., 1], np.array(floors, dtype=float))
+                return target
+            self._place_rows(skel, g_rot, g_pos, lifted, chars, onto_floor)
+
+    def _place_rows(self, skel: Skeleton, g_rot: np.ndarray, g_pos: np.ndarray, rows: list[int],
+                    chars: list[Character], targets) -> None:
+        """The legs of the characters at `rows` of the batch solved by two-bone IK onto
+        targets(their feet's positions (R, 2, 3)), in place: one compiled call for all of them
+        (kernels.place_legs_rows), else ik.place_legs each."""
+        if kernels.AVAILABLE:
+            hips, knees, feet, knee_off, foot_off, _, below, side = self._leg_batch(skel, chars)
+            at = np.array(rows, dtype=np.int64)
+            kernels.place_legs_rows(g_rot, g_pos, at, hips, knees, feet, knee_off, foot_off,
+                                    np.ascontiguousarray(targets(g_pos[at[:, None], feet]), dtype=float), below, side)
+            return
+        anim = np.array([g_pos[k, char.feet] for k, char in zip(rows, chars, strict=True)])
+        target = targets(anim)
+        for i, (k, char) in enumerate(zip(rows, chars, strict=True)):
             below, side = self._subtrees(skel, char.feet)
             g_rot[k], g_pos[k] = ik.place_legs(g_rot[k], g_pos[k], skel.parents[char.knees], char.knees, char.feet,
-                                               skel.offsets, target, below, side)
+                                               skel.offsets, target[i], below, side)
 
     def _mode(self, ent: int, lock: FootLock, gait: Gait | None, anim: np.ndarray,
               sole_height) -> tuple[np.ndarray, tuple]:
@@ -467,7 +487,8 @@ class FootLockSystem(esper.Processor):
         bend = (np.array(straighten, dtype=float) if straighten is not None
                 else np.full(n, np.radians(s.straighten_deg)))
         ground = s.ground if ground is None else ground
-        share = np.broadcast_to(np.asarray(s.chase_share if share is None else share, dtype=float), (n, 2)).copy()
+        shares = np.empty((n, 2))     # (an assignment broadcasts a float or n rows at a tenth of broadcast_to's cost)
+        shares[:] = np.asarray(s.chase_share if share is None else share, dtype=float)
         if kernels.AVAILABLE:                  # the same step in one compiled call (kernels.foot_lock)
             if len(locking) == 1:               # _stacked of one: each array with the batch axis
                 lock, c = locking[0][1], locking[0][3]
@@ -478,7 +499,7 @@ class FootLockSystem(esper.Processor):
                 batch = FootLock(*(_stacked([getattr(lock, f) for _, lock, _, _ in locking]) for f in fields))
                 contacts = _stacked([np.asarray(c, dtype=bool) for *_, c in locking])
             self._lock_feet_compiled(locking, skel, g_rot, g_pos, out, dt, batch, contacts, carry, chasing, bend,
-                                     ground, share)
+                                     ground, shares)
             return
         batch = FootLock(*(np.array([getattr(lock, f) for _, lock, _, _ in locking]) for f in fields))
         contacts = np.array([c for *_, c in locking], dtype=bool)
@@ -490,7 +511,7 @@ class FootLockSystem(esper.Processor):
         shin = np.array([leg[9] for leg in legs])
         lift = chasing.any(axis=-1, keepdims=True) & np.ones((1, 2), dtype=bool)       # grounded characters
         new, target = foot_lock_update(batch, contacts, anim, dt, s, sole if ground else None, carry,
-                                       (hips, thigh, shin, bend[:, None], lift), chasing, share)
+                                       (hips, thigh, shin, bend[:, None], lift), chasing, shares)
         weight_on = ((new.weight > 1e-4) | (target[..., 1] > anim[..., 1])).any(axis=-1).tolist()
         for i, (k, lock, char, _) in enumerate(locking):
             lock.locked, lock.anchor, lock.weight = new.locked[i], new.anchor[i], new.weight[i]

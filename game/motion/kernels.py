@@ -45,8 +45,8 @@ def _njit(fn):
 
 # kernels every walking tick calls (the splice, foot locking, contacts, the walk and action gestures): loading a
 # scenario already compiles others (forward kinematics, the retargeting solver)
-TICK_KERNELS = ("sample_blend", "decay_and_apply", "foot_lock", "place_legs", "contact_update", "swing_update",
-                "local_rows", "mocap_feet_heights", "action_frames")
+TICK_KERNELS = ("sample_blend", "decay_and_apply", "foot_lock", "place_legs", "place_legs_rows", "contact_update",
+                "swing_update", "local_rows", "mocap_feet_heights", "action_frames")
 
 
 def compiled_on_disk(dirs: list[Path] | None = None, names: tuple[str, ...] = TICK_KERNELS) -> bool:
@@ -713,6 +713,20 @@ def place_legs(g_rot, g_pos, hips, knees, feet, knee_off, foot_off, target, belo
         for i in range(3):
             pos[below[m], i] = g_pos[below[m], i] + shift[side[m], i]
     return rot, pos
+
+
+@_njit
+def place_legs_rows(g_rot, g_pos, rows, hips, knees, feet, knee_off, foot_off, target, below, side):
+    """`place_legs` for the poses `rows` (R,) of a batch (g_rot (C, J, 4), g_pos (C, J, 3), world),
+    in place: row r's legs (hips, knees, feet (R, 2); knee_off, foot_off, target (R, 2, 3)) solved
+    onto target[r]; the joints `below` the feet (side: which foot) are the skeleton's, shared by
+    all. One call for every character whose legs a system moves this tick, instead of one each."""
+    for r in range(rows.shape[0]):
+        c = rows[r]
+        rot, pos = place_legs(g_rot[c], g_pos[c], hips[r], knees[r], feet[r], knee_off[r], foot_off[r], target[r],
+                              below, side)
+        g_rot[c] = rot
+        g_pos[c] = pos
 
 
 @_njit

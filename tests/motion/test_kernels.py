@@ -323,6 +323,36 @@ def test_sample_blend_kernel_equals_sample_then_blend(rng):
                                 smp.track, atol=1e-12)
 
 
+def test_place_legs_rows_solves_only_its_rows_as_place_legs_does(rng):
+    """Three of five poses' legs solved in one call, in place: each is what place_legs gives that
+    pose alone, bit for bit, and the two poses not named are untouched."""
+    from game.character import default_character
+
+    spec = default_character()
+    sk = spec.skeleton
+    feet, knees = np.asarray(spec.feet, dtype=np.int64), np.asarray(spec.knees, dtype=np.int64)
+    hips = np.asarray(sk.parents, dtype=np.int64)[knees]
+    below, side = np.array([1, 2], dtype=np.int64), np.array([0, 1], dtype=np.int64)   # (as if below the feet)
+    poses = [kinematics.forward(quat.from_rotvec(rng.normal(scale=0.3, size=(len(sk), 3))), sk.offsets, sk.parents,
+                                sk.levels) for _ in range(5)]
+    g_rot = np.array([p[0] for p in poses])
+    g_pos = np.array([p[1] for p in poses])
+    before = g_rot.copy(), g_pos.copy()
+    rows = np.array([3, 0, 4], dtype=np.int64)
+    target = g_pos[rows[:, None], feet] + rng.normal(scale=0.1, size=(3, 2, 3))
+    offsets = np.asarray(sk.offsets, dtype=float)
+    kernels.place_legs_rows(g_rot, g_pos, rows, np.tile(hips, (3, 1)), np.tile(knees, (3, 1)), np.tile(feet, (3, 1)),
+                            np.tile(offsets[knees], (3, 1, 1)), np.tile(offsets[feet], (3, 1, 1)), target, below, side)
+    for r, c in enumerate(rows):
+        rot, pos = kernels.place_legs(before[0][c], before[1][c], hips, knees, feet, offsets[knees], offsets[feet],
+                                      target[r], below, side)
+        assert np.array_equal(g_rot[c], rot) and np.array_equal(g_pos[c], pos)
+        moved = np.linalg.norm(g_pos[c][feet] - target[r], axis=-1)
+        assert (moved < np.linalg.norm(before[1][c][feet] - target[r], axis=-1)).all()     # toward the targets
+    for c in (1, 2):
+        assert np.array_equal(g_rot[c], before[0][c]) and np.array_equal(g_pos[c], before[1][c])
+
+
 def test_foot_lock_kernel_equals_numpy_in_a_walking_world(monkeypatch):
     """Two characters walking on mocap with their feet locked: the compiled foot-lock step gives the
     same world poses and lock states as foot_lock_update + ik.place_legs (kernels off)."""
