@@ -346,11 +346,13 @@ def test_place_legs_rows_solves_only_its_rows_as_place_legs_does(rng):
     for r, c in enumerate(rows):
         rot, pos = kernels.place_legs(before[0][c], before[1][c], hips, knees, feet, offsets[knees], offsets[feet],
                                       target[r], below, side)
-        assert np.array_equal(g_rot[c], rot) and np.array_equal(g_pos[c], pos)
+        assert np.array_equal(g_rot[c], rot)
+        assert np.array_equal(g_pos[c], pos)
         moved = np.linalg.norm(g_pos[c][feet] - target[r], axis=-1)
         assert (moved < np.linalg.norm(before[1][c][feet] - target[r], axis=-1)).all()     # toward the targets
     for c in (1, 2):
-        assert np.array_equal(g_rot[c], before[0][c]) and np.array_equal(g_pos[c], before[1][c])
+        assert np.array_equal(g_rot[c], before[0][c])
+        assert np.array_equal(g_pos[c], before[1][c])
 
 
 def test_foot_lock_kernel_equals_numpy_in_a_walking_world(monkeypatch):
