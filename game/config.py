@@ -322,6 +322,13 @@ class FootLockSettings:
                      first quarter holds the user's standing feet"). Held to 0.5, the released
                      foot's IK outran its sources in walk -> run switches (transitions 1.05 and 1.32
                      on two dev replays); none did at 0.35, and 0.25 keeps a margin under that
+    fade_in_low:     m, 0 for off: up to fade_in_hold of a fade in, a foot whose shown sole is within
+                     this of the floor is held too, whatever the user's contacts say. The Kinect moves
+                     a foot the user is landing, lifting or shuffling along the floor at 0.5-1 m/s
+                     while its sole is still down there and the contacts have it up: unheld, a
+                     child's fade in slid 0.3 m/s (docs/scenarios.md, "A fade in holds a foot near
+                     the floor"). 0.025 is the band the foot-sliding measure weighs (H, Zhang et al.
+                     2018); 0.04 gave the same figures, 0.01 half the gain
     fade_low:        m, 0 for off: fading out of a walk (the walk stopped), a foot whose animated
                      sole is under this counts as one the mocap has down, for `fade_lock`. The
                      playback slows to a halt as the fade goes on and can stop at a phase whose
@@ -360,6 +367,7 @@ class FootLockSettings:
     fade_lock: bool = True
     touch_height: float = 0.0
     fade_in_hold: float = 0.25
+    fade_in_low: float = 0.025
     fade_low: float = 0.01
     chase_share: float = 0.5
     swing_clearance: float = 0.05
@@ -371,6 +379,8 @@ class FootLockSettings:
             raise ValueError(f"touch_height must be in [0, 0.05) m, not {self.touch_height!r}")
         if not 0.0 <= self.fade_in_hold <= 0.5:
             raise ValueError(f"fade_in_hold must be in [0, 0.5] (a splice weight), not {self.fade_in_hold!r}")
+        if not 0.0 <= self.fade_in_low < 0.05:
+            raise ValueError(f"fade_in_low must be in [0, 0.05) m, not {self.fade_in_low!r}")
         if not 0.0 <= self.fade_low < 0.05:
             raise ValueError(f"fade_low must be in [0, 0.05) m, not {self.fade_low!r}")
         if not 0.0 < self.chase_share <= 1.0:

@@ -224,7 +224,7 @@ CAUGHT_UP = 1e-3        # m: a chasing foot this close to its animation has caug
 
 def lock_mode(weight: float, plants: np.ndarray, user: np.ndarray, lock: FootLock,
               settings: FootLockSettings, acting: bool = False,
-              fading_in: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+              fading_in: bool = False, low: np.ndarray = NO_FEET) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Pure: (contacts, carried, chase), (2,) bool each, of one character's feet for
     `foot_lock_update`, from the splice weight, the mocap's stance feet `plants` (Gait.plants),
     the user's `user` (Contact.in_contact) and its lock.
@@ -235,8 +235,9 @@ def lock_mode(weight: float, plants: np.ndarray, user: np.ndarray, lock: FootLoc
       puppet's planted foot moves with the character's root as the walk starts, and the blend
       drifts from the mocap's landing toward the puppet's as it ends: held, it does neither).
       Fading in (`fading_in`: navigating) up to settings.fade_in_hold, every foot the user has
-      down locks: the pose is still nearly the user's, and the mocap's swing of a foot the user
-      stands on moved it along the floor.
+      down locks, and every foot `low` (2,) bool, the shown sole within settings.fade_in_low of
+      the floor: the pose is still nearly the user's, the mocap's swing of a foot the user stands
+      on moved it along the floor, and so did the Kinect's of a foot the user is landing or lifting.
     - Not walking (weight 0), grounded: a foot still locked from the fade stays locked while the
       user has it down (the puppet's own, grounded upstream, is elsewhere: letting go would slide
       the foot there); no new lock starts (GroundSystem grounds the puppet).
@@ -260,7 +261,7 @@ def lock_mode(weight: float, plants: np.ndarray, user: np.ndarray, lock: FootLoc
     if not s.fade_lock or acting:
         return NO_FEET, BOTH_FEET, NO_FEET
     if weight > 0.0:
-        held = user if fading_in and weight <= s.fade_in_hold else plants & user
+        held = user | np.asarray(low, dtype=bool) if fading_in and weight <= s.fade_in_hold else plants & user
         return held, ~held, held
     locked = np.asarray(lock.locked, dtype=bool)
     if not s.grounded or not (locked.any() or (np.asarray(lock.weight) > 1e-4).any()):
@@ -460,8 +461,11 @@ class FootLockSystem(esper.Processor):
             if s.fade_low > 0.0 and 0.0 < gait.weight < 1.0 and gait.gait == "walk":
                 if nav is not None and not nav.active:              # fading out: the walk has stopped
                     plants = fading_stance(plants, anim[:, 1] - np.asarray(sole_height, dtype=float), s.fade_low)
-            contacts, carried, chase = lock_mode(gait.weight, plants, user, lock, s, acting,
-                                                 nav is not None and nav.active)
+            fading_in = nav is not None and nav.active
+            low = NO_FEET
+            if fading_in and 0.0 < gait.weight <= s.fade_in_hold and s.fade_in_low > 0.0:
+                low = anim[:, 1] - np.asarray(sole_height, dtype=float) < s.fade_in_low
+            contacts, carried, chase = lock_mode(gait.weight, plants, user, lock, s, acting, fading_in, low)
             if gait.weight > 0.5 and s.touch_height > 0.0:
                 contacts = contacts | touching(anim, lock.previous, sole_height, s.touch_height, lock.locked)
         # a chasing foot closes its offset only while the user has the foot up: on the ground, the

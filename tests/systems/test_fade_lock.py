@@ -29,9 +29,9 @@ def _lock(locked=(F, F), anchor=((0.0, 0.0, 0.0), (0.3, 0.0, 0.0)), previous=Non
     return FootLock(np.array(locked), anchor, np.array(weight, dtype=float), np.zeros(2), previous, np.zeros(2, bool))
 
 
-def _mode(weight, plants, user, lock, acting=False, fading_in=False, **settings):
+def _mode(weight, plants, user, lock, acting=False, fading_in=False, low=(F, F), **settings):
     return [m.tolist() for m in lock_mode(weight, np.array(plants), np.array(user), lock, FootLockSettings(**settings),
-                                          acting, fading_in)]
+                                          acting, fading_in, np.array(low))]
 
 
 def _replay(name: str):
@@ -64,6 +64,16 @@ def test_a_fade_ins_first_quarter_holds_every_foot_the_user_has_down():
     assert _mode(0.2, (F, T), (T, T), _lock(), acting=True, fading_in=True) == [[F, F], [T, T], [F, F]]
 
 
+def test_a_fade_ins_first_quarter_also_holds_a_foot_near_the_floor():
+    # the user's left foot up (landing or lifting) but its sole within fade_in_low: held with the right
+    assert _mode(0.2, (F, F), (F, T), _lock(), fading_in=True, low=(T, F)) == [[T, T], [F, F], [T, T]]
+    assert _mode(0.2, (F, F), (F, F), _lock(), fading_in=True, low=(T, F)) == [[T, F], [F, T], [T, F]]
+    # not in the first quarter, not fading in, or an action playing: the low foot is not held
+    assert _mode(0.3, (F, F), (F, T), _lock(), fading_in=True, low=(T, F)) == [[F, F], [T, T], [F, F]]
+    assert _mode(0.2, (F, F), (F, T), _lock(), low=(T, F)) == [[F, F], [T, T], [F, F]]
+    assert _mode(0.2, (F, F), (F, T), _lock(), acting=True, fading_in=True, low=(T, F)) == [[F, F], [T, T], [F, F]]
+
+
 def test_a_foot_held_as_the_fade_ends_stays_held_until_the_user_lifts_it():
     held = _lock(locked=(T, T))
     assert _mode(0.0, (F, F), (T, F), held) == [[T, F], [F, T], [T, F]]
@@ -93,7 +103,7 @@ def test_fading_out_a_foot_the_halted_animation_has_on_the_floor_counts_as_the_m
 
 def test_the_settings_refuse_a_share_or_a_height_out_of_range():
     for bad in ({"fade_low": -0.01}, {"fade_low": 0.05}, {"chase_share": 0.0}, {"chase_share": 1.5},
-                {"fade_in_hold": -0.1}, {"fade_in_hold": 0.6}):
+                {"fade_in_hold": -0.1}, {"fade_in_hold": 0.6}, {"fade_in_low": -0.01}, {"fade_in_low": 0.05}):
         with pytest.raises(ValueError, match=next(iter(bad))):
             FootLockSettings(**bad)
 
@@ -255,6 +265,24 @@ def test_a_fade_ins_first_quarter_holds_the_users_standing_feet():
     assert held < 0.7 * unheld, (held, unheld)
     for r in runs.values():
         assert r.metrics["transition_ratio"] <= 1.0
+
+
+@pytest.mark.realdata
+def test_a_fade_in_holds_a_foot_the_kinect_moves_along_the_floor():
+    """p290's run in place (a child): its walk is the two fade-in ticks before the run. The user's
+    contacts have the left foot up, but its sole stays under 1 cm and the Kinect moves it 1.5 cm a
+    tick along the floor. With fade_in_low a foot that low is held in the fade's first quarter (from
+    the fade's second tick: the lock starts on its first), so the walk's foot sliding falls
+    (0.299 -> 0.180 m/s) and no transition outruns its sources."""
+    sc = _replay("p290_54")
+    runs = {}
+    for name, low in (("held", sc.config.footlock.fade_in_low), ("unheld", 0.0)):
+        cfg = dataclasses.replace(sc.config, footlock=dataclasses.replace(sc.config.footlock, fade_in_low=low))
+        runs[name] = run_scenario(sc.replace(config=cfg)).metrics
+    held, unheld = (runs[k]["foot_sliding_mps"]["walking"] for k in ("held", "unheld"))
+    assert held < 0.7 * unheld, (held, unheld)
+    for m in runs.values():
+        assert m["transition_ratio"] <= 1.0, m["transition_ratio"]
 
 
 @pytest.mark.realdata
