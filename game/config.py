@@ -321,7 +321,9 @@ class FootLockSettings:
                      foot the user stands on blends that along too (docs/scenarios.md, "A fade in's
                      first quarter holds the user's standing feet"). Held to 0.5, the released
                      foot's IK outran its sources in walk -> run switches (transitions 1.05 and 1.32
-                     on two dev replays); none did at 0.35, and 0.25 keeps a margin under that
+                     on two dev replays); none did at 0.35, and 0.25 keeps a margin under that.
+                     These holds start where the animation had the foot on the tick before
+                     (`held_where_it_was`), so a fade's first tick lets no step of the user's through
     fade_in_low:     m, 0 for off: up to fade_in_hold of a fade in, a foot whose shown sole is within
                      this of the floor is held too, whatever the user's contacts say. The Kinect moves
                      a foot the user is landing, lifting or shuffling along the floor at 0.5-1 m/s

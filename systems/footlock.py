@@ -217,6 +217,19 @@ def fading_stance(plants: np.ndarray, sole: np.ndarray, fade_low: float) -> np.n
         return np.asarray(plants, dtype=bool) | (np.asarray(sole, dtype=float) < fade_low)
 
 
+def held_where_it_was(lock: FootLock, held: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pure: the lock's (locked, anchor) with each foot of `held` (2,) bool that is not locked yet
+    (nor spent this stance) locked where the animation had it on the last tick (lock.previous;
+    none before a first tick). A lock otherwise starts where the foot is on this tick, and the
+    tick's own step (up to 2.5 cm on a fade in's first tick, the Kinect moving the user's foot)
+    is not held."""
+    new = (np.asarray(held, dtype=bool) & ~np.asarray(lock.locked, dtype=bool) & ~np.asarray(lock.spent, dtype=bool)
+           & np.isfinite(lock.previous).all(axis=-1))
+    if not new.any():
+        return lock.locked, lock.anchor
+    return np.asarray(lock.locked, dtype=bool) | new, np.where(new[:, None], lock.previous, lock.anchor)
+
+
 NO_FEET = np.zeros(2, dtype=bool)
 BOTH_FEET = np.ones(2, dtype=bool)
 CAUGHT_UP = 1e-3        # m: a chasing foot this close to its animation has caught up
@@ -462,10 +475,13 @@ class FootLockSystem(esper.Processor):
                 if nav is not None and not nav.active:              # fading out: the walk has stopped
                     plants = fading_stance(plants, anim[:, 1] - np.asarray(sole_height, dtype=float), s.fade_low)
             fading_in = nav is not None and nav.active
+            holding = fading_in and 0.0 < gait.weight <= s.fade_in_hold
             low = NO_FEET
-            if fading_in and 0.0 < gait.weight <= s.fade_in_hold and s.fade_in_low > 0.0:
+            if holding and s.fade_in_low > 0.0:
                 low = anim[:, 1] - np.asarray(sole_height, dtype=float) < s.fade_in_low
             contacts, carried, chase = lock_mode(gait.weight, plants, user, lock, s, acting, fading_in, low)
+            if holding and s.fade_lock and not acting:
+                lock.locked, lock.anchor = held_where_it_was(lock, contacts)
             if gait.weight > 0.5 and s.touch_height > 0.0:
                 contacts = contacts | touching(anim, lock.previous, sole_height, s.touch_height, lock.locked)
         # a chasing foot closes its offset only while the user has the foot up: on the ground, the

@@ -17,7 +17,7 @@ from components.splice import FootLock
 from game.config import FootLockSettings
 from game.motion import metrics
 from game.scenario import load_scenario, run_scenario, scenario_for
-from systems.footlock import CAUGHT_UP, SINKING, fading_stance, lock_mode, touching
+from systems.footlock import CAUGHT_UP, SINKING, fading_stance, held_where_it_was, lock_mode, touching
 from tests.conftest import kinder_gator
 
 T, F = True, False
@@ -72,6 +72,23 @@ def test_a_fade_ins_first_quarter_also_holds_a_foot_near_the_floor():
     assert _mode(0.3, (F, F), (F, T), _lock(), fading_in=True, low=(T, F)) == [[F, F], [T, T], [F, F]]
     assert _mode(0.2, (F, F), (F, T), _lock(), low=(T, F)) == [[F, F], [T, T], [F, F]]
     assert _mode(0.2, (F, F), (F, T), _lock(), acting=True, fading_in=True, low=(T, F)) == [[F, F], [T, T], [F, F]]
+
+
+def test_a_fade_ins_hold_starts_where_the_animation_had_the_foot_last_tick():
+    lock = _lock(locked=(F, T), anchor=((0.0, 0.0, 0.0), (0.3, 0.0, 0.0)),
+                 previous=((0.02, 0.01, 0.0), (0.35, 0.0, 0.0)))
+    locked, anchor = held_where_it_was(lock, np.array([T, T]))
+    assert locked.tolist() == [T, T]
+    assert anchor.tolist() == [[0.02, 0.01, 0.0], [0.3, 0.0, 0.0]]     # a foot already locked keeps its anchor
+    assert lock.locked.tolist() == [F, T]                               # (pure: the lock is not changed)
+    # not held, released this stance already, or no last tick: as it was
+    for held, spent, previous in (((F, F), (F, F), None), ((T, F), (T, F), None),
+                                  ((T, F), (F, F), ((np.nan,) * 3, (0.3, 0.0, 0.0)))):
+        lk = _lock(previous=previous)
+        lk.spent = np.array(spent)
+        locked, anchor = held_where_it_was(lk, np.array(held))
+        assert locked.tolist() == [F, F]
+        assert np.array_equal(anchor, lk.anchor)
 
 
 def test_a_foot_held_as_the_fade_ends_stays_held_until_the_user_lifts_it():
@@ -241,8 +258,8 @@ def test_a_fade_ins_first_quarter_holds_the_users_standing_feet():
     """p169's run in place as fast as it can: its walk is only the fade in before the run, where
     the pose is nearly the user's. With fade_in_hold every foot the user has down (on this tick
     and the one before) while the weight is in (0, 0.25] stands still, and the walk's foot
-    sliding falls (0.110 -> 0.076 m/s; the clips' own 0.087); unheld, the blend moved the user's
-    standing foot at up to 0.17 m/s."""
+    sliding falls (0.110 m/s unheld, 0 held; the clips' own 0.087); unheld, the blend moved the
+    user's standing foot at up to 0.17 m/s."""
     sc = _replay("p169_20")
     runs = {}
     for name, hold in (("held", sc.config.footlock.fade_in_hold), ("unheld", 0.0)):
@@ -271,9 +288,9 @@ def test_a_fade_ins_first_quarter_holds_the_users_standing_feet():
 def test_a_fade_in_holds_a_foot_the_kinect_moves_along_the_floor():
     """p290's run in place (a child): its walk is the two fade-in ticks before the run. The user's
     contacts have the left foot up, but its sole stays under 1 cm and the Kinect moves it 1.5 cm a
-    tick along the floor. With fade_in_low a foot that low is held in the fade's first quarter (from
-    the fade's second tick: the lock starts on its first), so the walk's foot sliding falls
-    (0.299 -> 0.180 m/s) and no transition outruns its sources."""
+    tick along the floor. With fade_in_low a foot that low is held in the fade's first quarter, so
+    the walk's foot sliding falls (0.239 m/s with fade_in_low at 0, 0 held) and no transition
+    outruns its sources."""
     sc = _replay("p290_54")
     runs = {}
     for name, low in (("held", sc.config.footlock.fade_in_low), ("unheld", 0.0)):
@@ -283,6 +300,19 @@ def test_a_fade_in_holds_a_foot_the_kinect_moves_along_the_floor():
     assert held < 0.7 * unheld, (held, unheld)
     for m in runs.values():
         assert m["transition_ratio"] <= 1.0, m["transition_ratio"]
+
+
+@pytest.mark.realdata
+def test_a_fade_ins_first_tick_holds_the_feet_where_they_were():
+    """p290's fast walk in place (a child): its walk is one tick, the fade in's first, before the
+    run takes over. The user's left foot comes down with its sole under 1 cm, moving 2.6 cm that
+    tick; a lock that started where the foot was on that tick let the tick's step through, and the
+    walk slid 0.357 m/s (its clips' 0.086). Held where it was the tick before, the walk's feet
+    stand still."""
+    m = run_scenario(_replay("p290_53")).metrics
+    walking, clips = m["foot_sliding_mps"]["walking"], m["clip_foot_sliding_mps"]["walking"]
+    assert walking <= 0.5 * clips, (walking, clips)
+    assert m["transition_ratio"] <= 1.0
 
 
 @pytest.mark.realdata
