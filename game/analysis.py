@@ -172,7 +172,10 @@ def motion_intervals(t: np.ndarray, speed: np.ndarray, gesture: Sequence[str],
 def analyze_sequence(seq: FrameSequence, name: str = "recording", config: SimConfig | None = None, *,
                      keep_trace: bool = False, on_tick: Callable[[Any], None] | None = None,
                      gestures: Sequence[str] = ()) -> Analysis:
-    """Run the whole pipeline (a headless Simulation) over a recording held in memory.
+    """Run the pipeline (a headless Simulation) over a recording held in memory, without its last
+    stage, foot locking: nothing measured here reads the shown legs (Simulation's final_pose),
+    and the results are the same with it (tests/test_analyze.py), in 0.89 of the time (the 152
+    Kinder-Gator dev recordings, docs/performance.md).
 
     on_tick(sim) is called after every tick (for tests and traces that need more than the Trace).
     gestures: more gesture systems by name or MODULE:CLASS (game.gestures), besides those the
@@ -193,7 +196,7 @@ def analyze_sequence(seq: FrameSequence, name: str = "recording", config: SimCon
     source = ReplaySource(seq, name=f"replay:{name}")
     ts, speed, target, gest, events, lands, acting, played = [], [], [], [], [], [], [], []
     length = duration(seq)
-    with Simulation(source, config=config, gestures=plugins) as sim:
+    with Simulation(source, config=config, gestures=plugins, final_pose=False) as sim:
         ent = sim.entities[0]
         loc, nav = sim.get(Locomotion, ent), sim.get(Navigation, ent)
         contact, gestures_c, action = sim.get(Contact, ent), sim.get(Gestures, ent), sim.get(Action, ent)

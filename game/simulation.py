@@ -44,12 +44,16 @@ class Simulation:
     level:     a game.level Level, a shipped level's name, a path, or None (open ground)
     config:    SimConfig (defaults if None)
     gestures:  extra gesture systems (run after walking/running in place)
+    final_pose: run the last stage, foot locking (FootLockSystem: the shown legs' foot locks and
+               IK, and GlobalPose, which it alone writes). Nothing a gesture, the splice or
+               locomotion reads comes from it, so a run that measures only motion and events
+               (game.analysis) leaves it out: without it GlobalPose stays the rest pose
     """
 
     def __init__(self, source=None, *, character: CharacterSpec | None = None, level: Any = None,
                  config: SimConfig | None = None, gestures: Iterable[esper.Processor] = (),
                  position: np.ndarray | None = None, heading: float | None = None,
-                 name: str | None = None) -> None:
+                 name: str | None = None, final_pose: bool = True) -> None:
         self.config = config or SimConfig()
         self.level = _as_level(level)
         self.clock = Clock()
@@ -61,7 +65,7 @@ class Simulation:
         self.sources: list[Any] = []
         self._default_character = character
         with self._in_world():
-            for system in default_systems(self.clock, self.config, self.level):
+            for system in default_systems(self.clock, self.config, self.level, final_pose):
                 self._add(system)
             for g in gestures:
                 self._add(g)

@@ -74,10 +74,11 @@ def new_world_name(prefix: str = "wipnav") -> str:
     return f"{prefix}-{next(_names)}"
 
 
-def default_systems(clock: Clock, config: SimConfig, level=None) -> list[esper.Processor]:
+def default_systems(clock: Clock, config: SimConfig, level=None, final_pose: bool = True) -> list[esper.Processor]:
     """The standard systems in order: walk and run in place, then the shipped action gestures that
     config.actions.gestures names (game.gestures; plug-ins are added after them), the ActionSystem's
-    two stages around navigation, splice and locomotion."""
+    two stages around navigation, splice and locomotion; with `final_pose`, foot locking last
+    (FootLockSystem, the only writer of GlobalPose)."""
     from systems.contact import ContactSystem
     from systems.footlock import FootLockSystem
     from systems.gesture import RunInPlaceSystem, WalkInPlaceSystem
@@ -98,7 +99,8 @@ def default_systems(clock: Clock, config: SimConfig, level=None) -> list[esper.P
             RunInPlaceSystem(clock, config.run, config.splice), *(load_gesture(g) for g in config.actions.gestures),
             ActionDirector(clock), NavigationSystem(config.locomotion.stop_s), GroundSystem(config.footlock),
             SpliceSystem(config.splice, clock), LocomotionSystem(config.locomotion, level),
-            ActionPerformer(config.splice, level, config.locomotion.radius), FootLockSystem(config.footlock)]
+            ActionPerformer(config.splice, level, config.locomotion.radius),
+            *([FootLockSystem(config.footlock)] if final_pose else [])]
 
 
 def character_components(spec: CharacterSpec, source, config: SimConfig, position: np.ndarray,

@@ -115,6 +115,33 @@ def test_analysis_json_shape():
 # ------------------------------------------------------------------------------ the commands
 
 @pytest.mark.realdata
+@pytest.mark.parametrize("name", ["p565_17", "p565_21", "p565_49"])     # a walk in place, a jump, a kick
+def test_an_analysis_without_the_final_pose_is_the_analysis_with_it(name, monkeypatch):
+    """analyze_sequence leaves out foot locking (the shown legs only): its analysis, landings,
+    intervals, events and actions, is the same as with the whole pipeline, and the final pose is
+    indeed never computed (GlobalPose stays where the character started)."""
+    from components.pose import GlobalPose
+    from game import simulation
+
+    seq = read(name)
+    poses = []
+    lean = an.analyze_sequence(seq, name, on_tick=lambda s: poses.append(s.get(GlobalPose).positions.copy()))
+    assert all(np.array_equal(p, poses[0]) for p in poses)
+
+    class Whole(simulation.Simulation):
+        def __init__(self, *args, **kw):
+            kw["final_pose"] = True
+            super().__init__(*args, **kw)
+
+    monkeypatch.setattr(simulation, "Simulation", Whole)
+    moved = []
+    whole = an.analyze_sequence(seq, name, on_tick=lambda s: moved.append(s.get(GlobalPose).positions.copy()))
+    assert not all(np.array_equal(p, moved[0]) for p in moved)
+    assert repr(whole) == repr(lean)            # (every float to its last digit; NaN == NaN)
+    assert lean.intervals or lean.actions
+
+
+@pytest.mark.realdata
 def test_analyze_json_one_file(capsys):
     path = kg("p565_17-Walk-in-place")
     assert main(["analyze", "--json", str(path)]) == 0
