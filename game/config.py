@@ -336,7 +336,10 @@ class FootLockSettings:
                      playback slows to a halt as the fade goes on and can stop at a phase whose
                      contact labels plant neither foot with both on the floor (the left's plant
                      ended, the right's not begun): unheld, the blend then slid both to the user's
-                     feet at 0.6-1.5 m/s for the fade's last 6-8 ticks (`jump_and_kick`, every stop)
+                     feet at 0.6-1.5 m/s for the fade's last 6-8 ticks (`jump_and_kick`, every stop).
+                     0.025 (the band the foot-sliding measure weighs, as fade_in_low's); at 0.01 the
+                     feet a halting fade left 1-2.5 cm up slid along to the user's (p290's ladder
+                     0.148 m/s walking, 0.101 now); 0.04 gained nothing more and raised transitions
     chase_share:     a chasing foot closes its offset by this share of the most that keeps its step
                      within the animated foot's (`chase_step`): at 1, a foot held 20 cm from the
                      user's as a fade out ended, chased as the user lifted it to kick, turned the
@@ -370,7 +373,7 @@ class FootLockSettings:
     touch_height: float = 0.0
     fade_in_hold: float = 0.25
     fade_in_low: float = 0.025
-    fade_low: float = 0.01
+    fade_low: float = 0.025
     chase_share: float = 0.5
     swing_clearance: float = 0.05
 

@@ -241,6 +241,23 @@ def test_grounded_puppetry_no_longer_slides_a_chasing_foot_along_the_floor():
 
 
 @pytest.mark.realdata
+def test_a_halting_fade_out_holds_the_feet_within_the_sliding_band():
+    """p290's ladder (a child): its fade outs halt with soles 1-2.5 cm up, which at fade_low 0.01
+    neither source held, and the blend slid them to the user's feet (walking 0.148 m/s); at the
+    default 0.025 they are held (0.101), with no transition outrunning its sources."""
+    sc = _replay("p290_25")
+    runs = {}
+    for name, low in (("default", sc.config.footlock.fade_low), ("1 cm", 0.01)):
+        cfg = dataclasses.replace(sc.config, footlock=dataclasses.replace(sc.config.footlock, fade_low=low))
+        runs[name] = run_scenario(sc.replace(config=cfg)).metrics
+    assert sc.config.footlock.fade_low == 0.025
+    held, unheld = (runs[k]["foot_sliding_mps"]["walking"] for k in ("default", "1 cm"))
+    assert held < 0.8 * unheld, (held, unheld)
+    for m in runs.values():
+        assert m["transition_ratio"] <= 1.0, m["transition_ratio"]
+
+
+@pytest.mark.realdata
 def test_a_runs_fade_out_holds_only_what_the_run_plants():
     # fade_low is for a walk's stop: with a run's fade outs too, p103's run in place skated planted
     # feet (skating_ratio_planted 0.0057 -> 0.017; 0.0101 -> 0.0202 since the harvest takes each
