@@ -217,6 +217,16 @@ def fading_stance(plants: np.ndarray, sole: np.ndarray, fade_low: float) -> np.n
         return np.asarray(plants, dtype=bool) | (np.asarray(sole, dtype=float) < fade_low)
 
 
+def near_floor(anim: np.ndarray, sole_height, height: float) -> np.ndarray:
+    """Pure: (2,) bool, the animated feet (foot joints `anim` (2, 3)) whose sole (less `sole_height`)
+    is under `height` m over the floor (FootLockSettings.fade_in_low); none at 0 (off), a sole sunk
+    below the floor included."""
+    if height <= 0.0:
+        return NO_FEET
+    with np.errstate(invalid="ignore"):
+        return np.asarray(anim, dtype=float)[:, 1] - np.asarray(sole_height, dtype=float) < height
+
+
 def held_where_it_was(lock: FootLock, held: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Pure: the lock's (locked, anchor) with each foot of `held` (2,) bool that is not locked yet
     (nor spent this stance) locked where the animation had it on the last tick (lock.previous;
@@ -476,11 +486,9 @@ class FootLockSystem(esper.Processor):
                     plants = fading_stance(plants, anim[:, 1] - np.asarray(sole_height, dtype=float), s.fade_low)
             fading_in = nav is not None and nav.active
             holding = fading_in and 0.0 < gait.weight <= s.fade_in_hold
-            low = NO_FEET
-            if holding and s.fade_in_low > 0.0:
-                low = anim[:, 1] - np.asarray(sole_height, dtype=float) < s.fade_in_low
+            low = near_floor(anim, sole_height, s.fade_in_low) if holding else NO_FEET
             contacts, carried, chase = lock_mode(gait.weight, plants, user, lock, s, acting, fading_in, low)
-            if holding and s.fade_lock and not acting:
+            if holding:         # (with an action playing, or fade_lock off, the contacts hold nothing)
                 lock.locked, lock.anchor = held_where_it_was(lock, contacts)
             if gait.weight > 0.5 and s.touch_height > 0.0:
                 contacts = contacts | touching(anim, lock.previous, sole_height, s.touch_height, lock.locked)

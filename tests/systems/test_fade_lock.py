@@ -17,7 +17,7 @@ from components.splice import FootLock
 from game.config import FootLockSettings
 from game.motion import metrics
 from game.scenario import load_scenario, run_scenario, scenario_for
-from systems.footlock import CAUGHT_UP, SINKING, fading_stance, held_where_it_was, lock_mode, touching
+from systems.footlock import CAUGHT_UP, SINKING, fading_stance, held_where_it_was, lock_mode, near_floor, touching
 from tests.conftest import kinder_gator
 
 T, F = True, False
@@ -72,6 +72,15 @@ def test_a_fade_ins_first_quarter_also_holds_a_foot_near_the_floor():
     assert _mode(0.3, (F, F), (F, T), _lock(), fading_in=True, low=(T, F)) == [[F, F], [T, T], [F, F]]
     assert _mode(0.2, (F, F), (F, T), _lock(), low=(T, F)) == [[F, F], [T, T], [F, F]]
     assert _mode(0.2, (F, F), (F, T), _lock(), acting=True, fading_in=True, low=(T, F)) == [[F, F], [T, T], [F, F]]
+
+
+def test_a_foot_near_the_floor_is_one_whose_sole_is_under_the_height():
+    sole = np.array([0.04, 0.04])
+    anim = np.array([[0.1, 0.06, 0.0], [0.2, 0.07, 0.0]])            # soles 2 and 3 cm up
+    assert near_floor(anim, sole, 0.025).tolist() == [T, F]
+    assert near_floor(anim, sole, 0.04).tolist() == [T, T]
+    assert near_floor(anim - [0, 0.05, 0], sole, 0.025).tolist() == [T, T]     # sunk into the floor: on it
+    assert near_floor(anim - [0, 0.05, 0], sole, 0.0).tolist() == [F, F]       # 0: off, whatever the soles
 
 
 def test_a_fade_ins_hold_starts_where_the_animation_had_the_foot_last_tick():
