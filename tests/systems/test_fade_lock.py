@@ -40,6 +40,19 @@ def _replay(name: str):
     return scenario_for(f"replay:{path}")
 
 
+def _holding_lowers_the_walks_sliding(name: str, field: str, held: float, unheld: float, factor: float) -> None:
+    """The dev recording `name` replayed with FootLockSettings.`field` at `held` slides its walk's
+    feet less than `factor` x at `unheld`, and at neither does a transition outrun its sources."""
+    sc = _replay(name)
+    runs = []
+    for value in (held, unheld):
+        cfg = dataclasses.replace(sc.config, footlock=dataclasses.replace(sc.config.footlock, **{field: value}))
+        runs.append(run_scenario(sc.replace(config=cfg)).metrics)
+    sliding = [m["foot_sliding_mps"]["walking"] for m in runs]
+    assert sliding[0] < factor * sliding[1], sliding
+    assert all(m["transition_ratio"] <= 1.0 for m in runs), [m["transition_ratio"] for m in runs]
+
+
 def test_walking_locks_the_mocaps_stance_feet():
     assert _mode(0.8, (T, F), (F, T), _lock()) == [[T, F], [F, F], [F, F]]
 
@@ -254,16 +267,8 @@ def test_a_halting_fade_out_holds_the_feet_within_the_sliding_band():
     """p290's ladder (a child): its fade outs halt with soles 1-2.5 cm up, which at fade_low 0.01
     neither source held, and the blend slid them to the user's feet (walking 0.148 m/s); at the
     default 0.025 they are held (0.101), with no transition outrunning its sources."""
-    sc = _replay("p290_25")
-    runs = {}
-    for name, low in (("default", sc.config.footlock.fade_low), ("1 cm", 0.01)):
-        cfg = dataclasses.replace(sc.config, footlock=dataclasses.replace(sc.config.footlock, fade_low=low))
-        runs[name] = run_scenario(sc.replace(config=cfg)).metrics
-    assert sc.config.footlock.fade_low == 0.025
-    held, unheld = (runs[k]["foot_sliding_mps"]["walking"] for k in ("default", "1 cm"))
-    assert held < 0.8 * unheld, (held, unheld)
-    for m in runs.values():
-        assert m["transition_ratio"] <= 1.0, m["transition_ratio"]
+    assert FootLockSettings().fade_low == 0.025
+    _holding_lowers_the_walks_sliding("p290_25", "fade_low", 0.025, 0.01, 0.8)
 
 
 @pytest.mark.realdata
@@ -317,15 +322,7 @@ def test_a_fade_in_holds_a_foot_the_kinect_moves_along_the_floor():
     tick along the floor. With fade_in_low a foot that low is held in the fade's first quarter, so
     the walk's foot sliding falls (0.239 m/s with fade_in_low at 0, 0 held) and no transition
     outruns its sources."""
-    sc = _replay("p290_54")
-    runs = {}
-    for name, low in (("held", sc.config.footlock.fade_in_low), ("unheld", 0.0)):
-        cfg = dataclasses.replace(sc.config, footlock=dataclasses.replace(sc.config.footlock, fade_in_low=low))
-        runs[name] = run_scenario(sc.replace(config=cfg)).metrics
-    held, unheld = (runs[k]["foot_sliding_mps"]["walking"] for k in ("held", "unheld"))
-    assert held < 0.7 * unheld, (held, unheld)
-    for m in runs.values():
-        assert m["transition_ratio"] <= 1.0, m["transition_ratio"]
+    _holding_lowers_the_walks_sliding("p290_54", "fade_in_low", FootLockSettings().fade_in_low, 0.0, 0.7)
 
 
 @pytest.mark.realdata
