@@ -231,7 +231,7 @@ def held_where_it_was(lock: FootLock, held: np.ndarray) -> tuple[np.ndarray, np.
     """Pure: the lock's (locked, anchor) with each foot of `held` (2,) bool that is not locked yet
     (nor spent this stance) locked where the animation had it on the last tick (lock.previous;
     none before a first tick). A lock otherwise starts where the foot is on this tick, and the
-    tick's own step (up to 2.5 cm on a fade in's first tick, the Kinect moving the user's foot)
+    tick's own step (up to 2.6 cm on a fade in's first tick, the Kinect moving the user's foot)
     is not held."""
     new = (np.asarray(held, dtype=bool) & ~np.asarray(lock.locked, dtype=bool) & ~np.asarray(lock.spent, dtype=bool)
            & np.isfinite(lock.previous).all(axis=-1))
