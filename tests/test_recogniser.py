@@ -217,6 +217,16 @@ def test_cross_validated_msr_action3d(cross_validated):
 
 @pytest.mark.realdata
 @pytest.mark.slow
+def test_cross_validated_false_starts_end_within_half_a_second(cross_validated):
+    """Over all three folders, every negative's longest span of forward motion: 0.47 s measured
+    (p290's Jump; p734's make-the-letter-X 0.37 s, 0.70 s while the standing fence needed three
+    double supports kept from before the bout)."""
+    s = an.summarize(cross_validated)
+    assert 0.0 < s.longest_false_start <= an.TARGET_FALSE_START_S
+
+
+@pytest.mark.realdata
+@pytest.mark.slow
 def test_a_user_who_enters_the_view_already_stepping_is_recognised():
     """The Kinder-Gator walks and runs cut to begin a second after the first lift: no standing
     phase to calibrate on (the leg ratio's window is the first second of stepping) and the steps

@@ -92,12 +92,16 @@ class WalkSettings:
                     on the Kinder-Gator walks 1.6 restarted the walk 5 times, 2.5 three times, with
                     no new false start); standing still and a held foot stop it sooner
     stand_factor, stand_min: stop when both feet stay down longer than factor x period (>= min) (s)
-    stand_fence:    instead, once three double supports of this walk are known: stop when both feet
-                    stay down beyond the upper fence of the user's own double supports (Tukey's:
-                    q3 + 1.5 IQR of the last `history` + 2, the IQR at least the two frames a
-                    measured duration may be off by), within [stand_floor, stand_min], braking from
-                    their third quartile; a user who steps briskly is seen to stop sooner than one
-                    whose feet linger
+    stand_fence:    instead, once fence_supports double supports of this bout of stepping are known
+                    (a pause of T or more starts a new bout): stop when both feet stay down beyond
+                    the upper fence of the user's own double supports (Tukey's: q3 + 1.5 IQR of the
+                    last `history` + 2, the IQR at least the two frames a measured duration may be
+                    off by), within [stand_floor, stand_min], braking from their third quartile; a
+                    user who steps briskly is seen to stop sooner than one whose feet linger
+    fence_supports: how many double supports the fence needs (>= 2): two, those of the steps that
+                    started a walk, are the user's rhythm by the time it starts; three kept a walk
+                    that stopped after its first steps going for the period's 0.45 s or more
+                    (docs/recogniser.md, "The first steps' own rhythm")
     stand_floor:    the shortest standing deadline (s): a double support shorter than this is within a
                     frame or two of the contact detector's own timing
     brake_after:    both feet down this long (s) starts braking: the target speed falls linearly to
@@ -130,6 +134,7 @@ class WalkSettings:
     stand_factor: float = 0.9
     stand_min: float = 0.45
     stand_fence: bool = True
+    fence_supports: int = 2
     stand_floor: float = 0.1
     brake_after: float = 0.25
     lost_stop: float = 0.25
@@ -138,6 +143,8 @@ class WalkSettings:
     def __post_init__(self) -> None:
         if self.start_rule not in START_RULES:
             raise ValueError(f"start_rule must be one of {', '.join(START_RULES)}, not {self.start_rule!r}")
+        if self.fence_supports < 2:
+            raise ValueError(f"fence_supports must be at least 2 (one has no spread), not {self.fence_supports}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -497,10 +504,10 @@ TUKEY_K = 1.5          # Tukey's outlier fence, q3 + k IQR: a standard rule, not
 SUPPORT_RESOLUTION = 2.0 / 30.0
 
 
-def support_quartiles(supports: tuple) -> tuple[float, float]:
+def support_quartiles(supports: tuple, count: int = WalkSettings.fence_supports) -> tuple[float, float]:
     """(q3, upper fence q3 + 1.5 max(IQR, SUPPORT_RESOLUTION)) of a user's double-support times (s);
-    NaNs for fewer than 3."""
-    if len(supports) < 3:
+    NaNs for fewer than `count`."""
+    if len(supports) < count:
         return float("nan"), float("nan")
     ordered = sorted(float(x) for x in supports)
     q1, q3 = percentile_linear(ordered, 0.25), percentile_linear(ordered, 0.75)
@@ -530,7 +537,7 @@ def standing_deadline(period: float, settings: WalkSettings, supports: tuple = (
 def _standing(period: float, settings: WalkSettings, supports: tuple) -> tuple[float, float]:
     """(when braking starts, the standing deadline) (s) of both feet down."""
     if settings.stand_fence:
-        q3, fence = support_quartiles(supports[-(settings.history + 2):])
+        q3, fence = support_quartiles(supports[-(settings.history + 2):], settings.fence_supports)
         if math.isfinite(fence):
             end = min(max(fence, settings.stand_floor), settings.stand_min)
             # braking from a measurement's spread past the user's third quartile: their own
@@ -844,6 +851,8 @@ def walk_update(state: WalkState, settings: WalkSettings, obs: Footwork, measure
         held = t - state.both_down_since
         if math.isfinite(held) and held < s.T:          # a double support ends: the user's rhythm
             events["supports"] = (*state.supports, held)[-(s.history + 2):]
+        elif math.isfinite(held):
+            events["supports"] = ()          # a pause of T or more: the next bout's rhythm is its own
     if land_l or land_r:
         events["land_t"] = np.where(landed, t, state.land_t)
     w = _next_frame(state, t=t, yaw_avg=yaw_avg, event="", swings=swings,

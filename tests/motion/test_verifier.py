@@ -252,7 +252,11 @@ def test_the_verified_rule_starts_on_the_first_decision_point_its_verifier_accep
 # ------------------------------------------------------------------------------ the support fence
 
 def test_support_fence_is_tukeys_with_the_frames_resolution():
-    assert math.isnan(gs.support_quartiles((0.1, 0.2))[1])                        # fewer than three
+    assert math.isnan(gs.support_quartiles((0.1,))[1])                            # fewer than two
+    assert math.isnan(gs.support_quartiles((0.1, 0.2), count=3)[1])
+    q3, fence = gs.support_quartiles((0.07, 0.1))                                # two: q1 0.0775, q3 0.0925
+    assert q3 == pytest.approx(0.0925)
+    assert fence == pytest.approx(0.0925 + 1.5 * gs.SUPPORT_RESOLUTION)
     q3, fence = gs.support_quartiles((0.1, 0.1, 0.1, 0.1))
     assert q3 == pytest.approx(0.1)
     assert fence == pytest.approx(0.1 + 1.5 * gs.SUPPORT_RESOLUTION)
@@ -274,6 +278,24 @@ def test_standing_stops_at_the_users_own_fence():
     assert st.supports[-3:] == pytest.approx((0.2, 0.2, 0.2), abs=1e-9)
     assert stop[1] == "stop:standing"
     assert stop[0] == pytest.approx(4.4 + 0.3, abs=1.5 * DT)
+
+
+def test_a_pause_of_two_seconds_or_more_starts_the_next_bouts_double_supports_afresh():
+    *_, st = _run(_frames([(0.5, 0.7)], [(1.5, 1.7)], 2.5))
+    assert st.supports == pytest.approx((0.5, 0.8))             # both down 0-0.5, then 0.7-1.5
+    *_, st = _run(_frames([(0.5, 0.7)], [(3.0, 3.2)], 4.0))
+    assert st.supports == ()                                    # 0.7-3.0 is a pause, not a step's support
+
+
+def test_two_double_supports_of_a_bout_set_the_standing_deadline():
+    """The first steps' own rhythm ends a walk that stops after them (the make-the-letter-X false
+    start of docs/recogniser.md: two supports of 0.07 and 0.1 s, then both feet down), where the
+    period's deadline would wait 0.45 s or more."""
+    s = gs.WalkSettings()
+    assert gs.standing_deadline(0.6, s, (0.07, 0.1)) == pytest.approx(0.0925 + 1.5 * gs.SUPPORT_RESOLUTION)
+    assert gs.standing_deadline(0.6, s, (0.1,)) == pytest.approx(max(s.stand_min, s.stand_factor * 0.6))
+    three = dataclasses.replace(s, fence_supports=3)
+    assert gs.standing_deadline(0.6, three, (0.07, 0.1)) == pytest.approx(max(s.stand_min, s.stand_factor * 0.6))
 
 
 def test_brake_starts_two_frames_past_the_third_quartile_and_ends_at_the_fence():
