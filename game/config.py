@@ -298,6 +298,12 @@ class FootLockSettings:
                      moves, so it gets there without a pop. The user's standing feet carry the
                      sensor's jitter into the puppet (1.7-8.3 cm/s median on the Kinect
                      recordings: a standing avatar that shuffles); grounded, they stand still
+    forward_knees:   with `grounded`, a puppet knee bent backward (the sensor's knee joint behind
+                     the hip-ankle line: 38% of the Kinder-Gator legs' frames by more than 5
+                     degrees) is mirrored across that line to the front before grounding, the
+                     feet where they were (systems.ground.forward_knees): a fade that blended it
+                     with the mocap's forward knee passed straight, and the lock's IK flipped the
+                     knee from one side to the other in a tick (p604_52: transition 1.90, now 0.85)
     fade_lock:       through the splice's fades in and out (weight 0 to 0.5, where the lower body
                      is mostly the puppet's and the mocap's plants lock nothing), a foot both the
                      mocap and the user have down is held where it is (`lock_mode`); with
@@ -369,6 +375,7 @@ class FootLockSettings:
     carry_full: float = 1.0
     straighten_deg: float = 10.0
     grounded: bool = True
+    forward_knees: bool = True
     fade_lock: bool = True
     touch_height: float = 0.0
     fade_in_hold: float = 0.25

@@ -17,6 +17,10 @@ A foot held down whose leg cannot reach it (the hips rose from a foot the contac
 is raised to where the leg reaches rather than slid; a held foot is never dragged after a
 wandering puppet foot (the user's is where it landed; the chase begins when it lifts).
 
+First (settings.forward_knees), a knee the sensor puts behind its hip-ankle line is mirrored to the
+front, the foot kept (`forward_knees`): the splice's fades blend these legs with the mocap's, whose
+knees bend forward, and the lock's IK must not meet a blend that passes straight.
+
 The root, the upper body and every other joint are the puppet's exactly: only the hips', knees'
 and feet's local rotations change (the feet keep their world rotations). The splice blends the
 grounded puppet's legs (Grounding.rotations) wherever it blends the puppet's; FootLockSystem then
@@ -67,6 +71,9 @@ class GroundSystem(FootLockSystem):
         else:
             g_rot = np.array([p.global_rotations for _, p, _, _ in rows], dtype=float)
             g_pos = np.array([p.positions for _, p, _, _ in rows], dtype=float)
+        if self.settings.forward_knees:
+            char = esper.component_for_entity(rows[0][0], Character)
+            g_rot, g_pos = forward_knees(g_rot, g_pos, char.hips, char.knees, char.feet)
         out = [(g_rot[k], g_pos[k]) for k in range(len(rows))]
         locking, chars = [], []
         for k, (ent, _, ground, _) in enumerate(rows):
@@ -94,6 +101,55 @@ class GroundSystem(FootLockSystem):
         if hit is None or hit[0] is not char:
             hit = self._joints[key] = (char, np.concatenate([char.hips, char.knees, char.feet]).astype(np.int64))
         return hit[1]
+
+
+def forward_knees(g_rot: np.ndarray, g_pos: np.ndarray, hips: np.ndarray, knees: np.ndarray,
+                  feet: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pure: (g_rot, g_pos) (..., J, 4), (..., J, 3) world pose with every knee bent backward
+    (hyperextended) mirrored across its hip-ankle line to the front: hips (2,), knees (2,), feet (2,)
+    joints; the hip and knee world rotations turned in the leg's own plane, the knee re-placed, the
+    foot joint (and everything under it) where it was, its world rotation kept. A knee already bent
+    forward is left bit for bit. New arrays.
+
+    Why: the sensor's knee joints scatter either side of the hip-ankle line (Kinect v1: 38% of the
+    Kinder-Gator legs' frames more than 5 degrees back), so the puppet stands with knees bent
+    backward. A fade blends such a knee with the mocap's forward one; where the blend passes
+    straight while a held foot needs the knee bent, the foot lock's IK, which bends in the animated
+    leg's plane, jumped from one side to the other in one tick (p604_52's fade out: 23 degrees,
+    1.9x the walk's 99th percentile knee speed). Mirroring is continuous (a straight knee is its
+    own mirror), keeps the feet, and leaves a knee only one way to bend: forward, about the hip's
+    -X (the character's knee hinge: every bent knee the clips walk with turns that way).
+    One compiled call where numba is installed (kernels.forward_knees); `forward_knees_numpy` is
+    its reference."""
+    if kernels.AVAILABLE:
+        g_rot = np.array(g_rot, dtype=float, order="C")
+        g_pos = np.array(g_pos, dtype=float, order="C")
+        kernels.forward_knees(g_rot.reshape(-1, *g_rot.shape[-2:]), g_pos.reshape(-1, *g_pos.shape[-2:]),
+                              *(np.asarray(x, dtype=np.int64) for x in (hips, knees, feet)))
+        return g_rot, g_pos
+    return forward_knees_numpy(g_rot, g_pos, hips, knees, feet)
+
+
+def forward_knees_numpy(g_rot: np.ndarray, g_pos: np.ndarray, hips: np.ndarray, knees: np.ndarray,
+                        feet: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`forward_knees` in NumPy (the kernel's reference)."""
+    g_rot, g_pos = np.array(g_rot, dtype=float), np.array(g_pos, dtype=float)
+    a, b, c = g_pos[..., hips, :], g_pos[..., knees, :], g_pos[..., feet, :]
+    hinge = -quat.rotate(g_rot[..., hips, :], np.array([1.0, 0.0, 0.0]))
+    back = np.sum(np.cross(a - b, c - b) * hinge, axis=-1) < 0.0
+    if not back.any():
+        return g_rot, g_pos
+    u = c - a
+    u = u / np.maximum(np.linalg.norm(u, axis=-1, keepdims=True), 1e-12)
+    mirrored = 2.0 * (a + np.sum((b - a) * u, axis=-1, keepdims=True) * u) - b
+    turn_hip = quat.between(b - a, mirrored - a)
+    turn_knee = quat.between(quat.rotate(turn_hip, c - b), c - mirrored)
+    hip_rot = quat.normalize(quat.mul(turn_hip, g_rot[..., hips, :]))
+    knee_rot = quat.normalize(quat.mul(turn_knee, quat.mul(turn_hip, g_rot[..., knees, :])))
+    g_rot[..., hips, :] = np.where(back[..., None], hip_rot, g_rot[..., hips, :])
+    g_rot[..., knees, :] = np.where(back[..., None], knee_rot, g_rot[..., knees, :])
+    g_pos[..., knees, :] = np.where(back[..., None], mirrored, b)
+    return g_rot, g_pos
 
 
 def grounded_locals(rotations: np.ndarray, g_rot: np.ndarray, parents: np.ndarray, joints: np.ndarray) -> np.ndarray:

@@ -46,7 +46,7 @@ def _njit(fn):
 # kernels every walking tick calls (the splice, foot locking, contacts, the walk and action gestures): loading a
 # scenario already compiles others (forward kinematics, the retargeting solver)
 TICK_KERNELS = ("sample_blend", "decay_and_apply", "foot_lock", "place_legs", "place_legs_rows", "contact_update",
-                "swing_update", "local_rows", "mocap_feet_heights", "action_frames")
+                "swing_update", "local_rows", "mocap_feet_heights", "action_frames", "forward_knees")
 
 
 def compiled_on_disk(dirs: list[Path] | None = None, names: tuple[str, ...] = TICK_KERNELS) -> bool:
@@ -727,6 +727,60 @@ def place_legs_rows(g_rot, g_pos, rows, hips, knees, feet, knee_off, foot_off, t
                               below, side)
         g_rot[c] = rot
         g_pos[c] = pos
+
+
+@_njit
+def forward_knees(g_rot, g_pos, hips, knees, feet):
+    """systems.ground.forward_knees in place over a batch of world poses (g_rot (C, J, 4), g_pos
+    (C, J, 3)); hips, knees, feet (2,) joints (its NumPy reference: ground.forward_knees_numpy)."""
+    x_axis = np.array([1.0, 0.0, 0.0])
+    hinge = np.empty(3)
+    ba = np.empty(3)
+    bc = np.empty(3)
+    n = np.empty(3)
+    u = np.empty(3)
+    m = np.empty(3)
+    d = np.empty(3)
+    e = np.empty(3)
+    shin = np.empty(3)
+    turn_hip = np.empty(4)
+    turn_knee = np.empty(4)
+    tmp = np.empty(4)
+    out = np.empty(4)
+    for ci in range(g_rot.shape[0]):
+        for leg in range(2):
+            h, k, f = hips[leg], knees[leg], feet[leg]
+            _qrot(g_rot[ci, h], x_axis, hinge)
+            for i in range(3):
+                ba[i] = g_pos[ci, h, i] - g_pos[ci, k, i]
+                bc[i] = g_pos[ci, f, i] - g_pos[ci, k, i]
+            _cross(ba, bc, n)
+            if -(n[0] * hinge[0] + n[1] * hinge[1] + n[2] * hinge[2]) >= 0.0:
+                continue                        # bent forward (or straight): as it is
+            for i in range(3):
+                d[i] = g_pos[ci, f, i] - g_pos[ci, h, i]
+            _unit(d, u, 1e-12)
+            along = 0.0
+            for i in range(3):
+                along += (g_pos[ci, k, i] - g_pos[ci, h, i]) * u[i]
+            for i in range(3):
+                m[i] = 2.0 * (g_pos[ci, h, i] + along * u[i]) - g_pos[ci, k, i]
+                d[i] = g_pos[ci, k, i] - g_pos[ci, h, i]
+                e[i] = m[i] - g_pos[ci, h, i]
+            _between(d, e, turn_hip)
+            _qrot(turn_hip, bc, shin)
+            for i in range(3):
+                e[i] = g_pos[ci, f, i] - m[i]
+            _between(shin, e, turn_knee)
+            _qmul(turn_hip, g_rot[ci, h], out)
+            _qnormalize(out, 1e-12)
+            _qmul(turn_hip, g_rot[ci, k], tmp)
+            g_rot[ci, h] = out
+            _qmul(turn_knee, tmp, out)
+            _qnormalize(out, 1e-12)
+            g_rot[ci, k] = out
+            for i in range(3):
+                g_pos[ci, k, i] = m[i]
 
 
 @_njit

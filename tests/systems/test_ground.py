@@ -197,3 +197,83 @@ def test_grounded_locals_kernel_equals_numpy(rng):
         np.testing.assert_allclose(got, grounded_locals_numpy(local, g_rot, parents, joints), atol=1e-14)
         keep = np.setdiff1d(np.arange(7), joints)
         assert np.array_equal(got[keep], local[keep])           # every other joint bit for bit
+
+
+# ------------------------------------------------------------------------------ forward knees
+
+# pelvis, then per leg hip - knee - ankle - toe; +Z forward, so a knee bent about its hip's +X by a
+# positive angle swings the shin back (a forward knee: ba x bc along -X, the character's hinge)
+LEGS_PARENTS = np.array([-1, 0, 1, 2, 3, 0, 5, 6, 7], dtype=np.int64)
+LEGS_OFFSETS = np.array([[0.0, 0.9, 0.0], [0.1, 0.0, 0.0], [0.0, -0.42, 0.0], [0.0, -0.4, 0.0], [0.0, -0.06, 0.12],
+                         [-0.1, 0.0, 0.0], [0.0, -0.42, 0.0], [0.0, -0.4, 0.0], [0.0, -0.06, 0.12]])
+HIPS, KNEES, FEET = np.array([1, 5]), np.array([2, 6]), np.array([3, 7])
+
+
+def _legs(knee_deg: tuple[float, float], hip_deg: float = 8.0, ankle_deg: float = -5.0):
+    """World rotations and positions of the two-leg skeleton: each hip flexed hip_deg about X,
+    each knee knee_deg (negative: bent backward), each ankle ankle_deg."""
+    local = quat.identity((9,))
+    for leg, k in enumerate(knee_deg):
+        local[HIPS[leg]] = quat.from_axis_angle(np.array([1.0, 0.0, 0.0]), np.radians(-hip_deg))
+        local[KNEES[leg]] = quat.from_axis_angle(np.array([1.0, 0.0, 0.0]), np.radians(k))
+        local[FEET[leg]] = quat.from_axis_angle(np.array([1.0, 0.0, 0.0]), np.radians(ankle_deg))
+    return kinematics.forward(local, LEGS_OFFSETS, LEGS_PARENTS, kinematics.depth_levels(LEGS_PARENTS))
+
+
+def _knee_flex_deg(g_rot: np.ndarray) -> np.ndarray:
+    """Each knee's local rotation about X (deg; positive: bent forward)."""
+    local = kinematics.local_rotations(g_rot, LEGS_PARENTS)[..., KNEES, :]
+    return np.degrees(2.0 * np.arctan2(local[..., 1], local[..., 0]))
+
+
+def test_forward_knees_mirrors_a_backward_knee_and_keeps_the_foot():
+    from systems.ground import forward_knees
+
+    g_rot, g_pos = _legs((-12.0, 20.0))               # the left bent 12 degrees backward, the right forward
+    rot, pos = forward_knees(g_rot, g_pos, HIPS, KNEES, FEET)
+    np.testing.assert_allclose(_knee_flex_deg(rot), [12.0, 20.0], atol=1e-9)
+    np.testing.assert_allclose(pos[[3, 4, 7, 8]], g_pos[[3, 4, 7, 8]], atol=1e-12)    # feet and toes stay
+    np.testing.assert_allclose(rot[[3, 4]], g_rot[[3, 4]], atol=1e-12)                 # the foot's world turn
+    # the pose is a pose of the skeleton: its locals put every joint where it is
+    again = kinematics.forward(kinematics.local_rotations(rot, LEGS_PARENTS), LEGS_OFFSETS, LEGS_PARENTS,
+                               kinematics.depth_levels(LEGS_PARENTS))
+    np.testing.assert_allclose(again[1], pos, atol=1e-12)
+    assert pos[2, 2] > g_pos[2, 2]                                    # the knee in front now
+    assert np.array_equal(rot[5:], g_rot[5:])                         # the forward leg bit for bit
+    assert np.array_equal(pos[5:], g_pos[5:])
+
+
+def test_forward_knees_is_continuous_through_straight():
+    from systems.ground import forward_knees
+
+    flex = []
+    for k in np.linspace(-3.0, 3.0, 61):
+        rot, _ = forward_knees(*_legs((k, k)), HIPS, KNEES, FEET)
+        flex.append(_knee_flex_deg(rot))
+    flex = np.array(flex)
+    np.testing.assert_allclose(flex[:, 0], np.abs(np.linspace(-3.0, 3.0, 61)), atol=1e-7)
+    assert np.abs(np.diff(flex, axis=0)).max() < 0.11                 # 0.1 degree steps in, no jump out
+
+
+def test_forward_knees_kernel_equals_numpy(rng):
+    from systems.ground import forward_knees, forward_knees_numpy
+
+    for _ in range(10):
+        g_rot, g_pos = _legs(tuple(rng.uniform(-25.0, 40.0, 2)), rng.uniform(-20.0, 40.0), rng.uniform(-20.0, 20.0))
+        turn = quat.from_axis_angle(np.array([0.0, 1.0, 0.0]), rng.uniform(-np.pi, np.pi))
+        g_rot, g_pos = quat.mul(turn, g_rot), quat.rotate(turn, g_pos)
+        a, b = forward_knees(g_rot[None], g_pos[None], HIPS, KNEES, FEET), \
+            forward_knees_numpy(g_rot[None], g_pos[None], HIPS, KNEES, FEET)
+        np.testing.assert_allclose(a[0], b[0], atol=1e-12)
+        np.testing.assert_allclose(a[1], b[1], atol=1e-12)
+
+
+@pytest.mark.realdata
+def test_a_fade_out_over_a_backward_knee_does_not_flip_it():
+    """p604_52 (an adult walking in place; the Kinect's left knee 13.5 degrees back while standing):
+    its fade out blended that knee with the mocap's forward one, and where the blend passed straight
+    with the left foot held the IK flipped the knee 23 degrees in one tick (transition 1.90, the
+    largest of the 48 runs). With the puppet's knees mirrored forward, 0.85."""
+    path = shared("kinect", "kinder-gator-dev", "Adults/POSE-p604_52-Walk-in-place-1468578116750.csv")
+    m = run_scenario(scenario_for(f"replay:{path}")).metrics
+    assert m["transition_ratio"] <= 1.0
