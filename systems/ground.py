@@ -71,17 +71,16 @@ class GroundSystem(FootLockSystem):
         else:
             g_rot = np.array([p.global_rotations for _, p, _, _ in rows], dtype=float)
             g_pos = np.array([p.positions for _, p, _, _ in rows], dtype=float)
-        if self.settings.forward_knees:
-            char = esper.component_for_entity(rows[0][0], Character)
-            g_rot, g_pos = forward_knees(g_rot, g_pos, char.hips, char.knees, char.feet)
+        chars = [esper.component_for_entity(ent, Character) for ent, _, _, _ in rows]
+        if self.settings.forward_knees:          # (characters sharing a skeleton share its leg joints)
+            legs = self._solved(chars[0])
+            g_rot, g_pos = forward_knees(g_rot, g_pos, legs[0:2], legs[2:4], legs[4:6])
         out = [(g_rot[k], g_pos[k]) for k in range(len(rows))]
-        locking, chars = [], []
-        for k, (ent, _, ground, _) in enumerate(rows):
-            char = esper.component_for_entity(ent, Character)
+        locking = []
+        for k, ((ent, _, ground, _), char) in enumerate(zip(rows, chars, strict=True)):
             contact = esper.try_component(ent, Contact)
             down = np.array(contact.in_contact, dtype=bool) if contact is not None else np.zeros(2, dtype=bool)
             locking.append((k, ground.lock, char, down))
-            chars.append(char)
         n = len(locking)
         # no sole lifted onto the floor here: the puppet already stands on it (RetargetSystem), and the
         # final pose's ground contact is FootLockSystem's
