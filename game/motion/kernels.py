@@ -679,7 +679,8 @@ def contact_results(out_f: np.ndarray, out_b: np.ndarray) -> tuple:
 @_njit
 def place_legs(g_rot, g_pos, hips, knees, feet, knee_off, foot_off, target, below, side):
     """The legs of one pose (g_rot (J, 4), g_pos (J, 3), world) solved by two-bone IK so each foot
-    joint reaches its target (2, 3), the bend axis of a straight leg being the hip's +X: new hip
+    joint reaches its target (2, 3), the bend axis of a straight leg being the hip's -X (the knee's
+    hinge: the characters' bent knees have (hip - knee) x (ankle - knee) along it): new hip
     and knee rotations, knee and foot positions re-placed from their rest offsets, and the joints
     `below` each foot (side: which foot) carried along. Returns new (g_rot, g_pos)."""
     n = hips.shape[0]
@@ -689,7 +690,7 @@ def place_legs(g_rot, g_pos, hips, knees, feet, knee_off, foot_off, target, belo
     ga = np.empty((n, 4))
     gb = np.empty((n, 4))
     axis = np.empty((n, 3))
-    ex = np.array([1.0, 0.0, 0.0])
+    ex = np.array([-1.0, 0.0, 0.0])
     for k in range(n):
         a[k], b[k], c[k] = g_pos[hips[k]], g_pos[knees[k]], g_pos[feet[k]]
         ga[k], gb[k] = g_rot[hips[k]], g_rot[knees[k]]

@@ -83,3 +83,20 @@ def test_soft_floor_leaves_soles_above_the_ground_and_catches_sinking_ones_smoot
     slope = np.diff(f) / np.diff(s)
     assert np.max(np.abs(np.diff(slope))) < 0.01                      # C1: no kink at the ground
     np.testing.assert_array_equal(ik.soft_floor(s, 0.0), np.maximum(s, 0.0))
+
+
+def test_a_straight_leg_asked_to_bend_bends_its_knee_forward():
+    """place_legs on a leg exactly straight (hip, knee, ankle in a line: its plane undefined) bends
+    about the hip's -X, the characters' knee hinge: the knee comes forward (+Z), the foot reaches.
+    About +X, as it once did, the knee went 14 cm backward."""
+    offsets = np.array([[0.0, 0.9, 0.0], [0.0, -0.45, 0.0], [0.0, -0.45, 0.0]])
+    g_rot = quat.identity((3,))
+    g_pos = np.array([[0.0, 0.9, 0.0], [0.0, 0.45, 0.0], [0.0, 0.0, 0.0]])
+    target = np.array([[0.0, 0.05, 0.0]])
+    rot, pos = ik.place_legs(g_rot, g_pos, np.array([0]), np.array([1]), np.array([2]), offsets, target,
+                             np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
+    np.testing.assert_allclose(pos[2], target[0], atol=1e-6)
+    assert pos[1, 2] > 0.1
+    numpy_rot, numpy_pos = ik.place_legs_numpy(g_rot, g_pos, np.array([0]), np.array([1]), np.array([2]), offsets,
+                                               target, np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
+    np.testing.assert_allclose(numpy_pos, pos, atol=1e-9)
