@@ -735,7 +735,7 @@ def forward_knees(g_rot, g_pos, hips, knees, feet):
     """systems.ground.forward_knees in place over a batch of world poses (g_rot (C, J, 4), g_pos
     (C, J, 3)); hips, knees, feet (2,) joints (its NumPy reference: ground.forward_knees_numpy)."""
     x_axis = np.array([1.0, 0.0, 0.0])
-    hinge = np.empty(3)
+    hinge = np.empty(3)                 # the hip's +X: a knee bent forward has (a - b) x (c - b) against it
     ba = np.empty(3)
     bc = np.empty(3)
     n = np.empty(3)
@@ -756,8 +756,8 @@ def forward_knees(g_rot, g_pos, hips, knees, feet):
                 ba[i] = g_pos[ci, h, i] - g_pos[ci, k, i]
                 bc[i] = g_pos[ci, f, i] - g_pos[ci, k, i]
             _cross(ba, bc, n)
-            if -(n[0] * hinge[0] + n[1] * hinge[1] + n[2] * hinge[2]) >= 0.0:
-                continue                        # bent forward (or straight): as it is
+            if not n[0] * hinge[0] + n[1] * hinge[1] + n[2] * hinge[2] > 0.0:
+                continue                        # bent forward, straight (or not finite): as it is
             for i in range(3):
                 d[i] = g_pos[ci, f, i] - g_pos[ci, h, i]
             _unit(d, u, 1e-12)

@@ -266,6 +266,11 @@ def test_forward_knees_kernel_equals_numpy(rng):
             forward_knees_numpy(g_rot[None], g_pos[None], HIPS, KNEES, FEET)
         np.testing.assert_allclose(a[0], b[0], atol=1e-12)
         np.testing.assert_allclose(a[1], b[1], atol=1e-12)
+    g_rot, g_pos = _legs((-12.0, 20.0))
+    g_pos[2] = np.nan                                                 # a knee the pose does not have
+    for got in (forward_knees(g_rot, g_pos, HIPS, KNEES, FEET), forward_knees_numpy(g_rot, g_pos, HIPS, KNEES, FEET)):
+        assert np.array_equal(got[0], g_rot)                          # left as it is, not made NaN
+        np.testing.assert_array_equal(got[1], g_pos)
 
 
 @pytest.mark.realdata
