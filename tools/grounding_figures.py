@@ -2,10 +2,12 @@
 """Issue 21's before/after figures: the standing feet and the foot sliding of every shipped
 scenario and of replays of the Kinder-Gator walk- and run-in-place recordings.
 
-    .venv/bin/python tools/grounding_figures.py OUT.json [--ungrounded] [NAME | replay:FILE ...]
+    .venv/bin/python tools/grounding_figures.py OUT.json [--ungrounded] [--ladder] [NAME | replay:FILE ...]
 
 Without names: the shipped scenarios and the 32 dev recordings (../shared/data/kinect/
-kinder-gator-dev/*/*in-place*.csv, each replayed in the corridor). Per run: the planted feet's
+kinder-gator-dev/*/*in-place*.csv, each replayed in the corridor); `--ladder` adds the 8
+"climb an imaginary ladder" recordings (alternating knee lifts that walk): the "48 runs" the
+docs compare. Per run: the planted feet's
 speed while not walking (the user's contacts, median and 95th percentile, cm/s), the same over
 soles under 1 cm (the measure issue 21 was filed with), foot sliding per state (Zhang et al.
 2018; and the clips' own, where the code has it), seam and transition ratios, phase, steady
@@ -86,10 +88,12 @@ def main(argv: list[str]) -> int:
     if not argv or argv[0].startswith("-"):
         print(__doc__, file=sys.stderr)  # noqa: T201
         return 2
-    out_path, names = Path(argv[0]), [a for a in argv[1:] if a != "--ungrounded"]
+    out_path, names = Path(argv[0]), [a for a in argv[1:] if a not in ("--ungrounded", "--ladder")]
     if not names:
         dev = ROOT.parent / "shared" / "data" / "kinect" / "kinder-gator-dev"
         names = shipped_scenarios() + [f"replay:{p}" for p in sorted(dev.glob("*/*in-place*.csv"))]
+        if "--ladder" in argv:
+            names += [f"replay:{p}" for p in sorted(dev.glob("*/*Climb-and-imaginary-ladder*.csv"))]
     results = {}
     for name in names:
         sc = scenario_of(name)
