@@ -116,8 +116,8 @@ def forward_knees(g_rot: np.ndarray, g_pos: np.ndarray, hips: np.ndarray, knees:
     straight while a held foot needs the knee bent, the foot lock's IK, which bends in the animated
     leg's plane, jumped from one side to the other in one tick (p604_52's fade out: 23 degrees,
     1.9x the walk's 99th percentile knee speed). Mirroring is continuous (a straight knee is its
-    own mirror), keeps the feet, and leaves a knee only one way to bend: forward, about the hip's
-    -X (the character's knee hinge: every bent knee the clips walk with turns that way).
+    own mirror), keeps the feet, and leaves a knee only one way to bend: forward, about its hip's
+    kernels.KNEE_HINGE (every bent knee the clips walk with turns that way).
     One compiled call where numba is installed (kernels.forward_knees); `forward_knees_numpy` is
     its reference."""
     if kernels.AVAILABLE:
@@ -134,8 +134,8 @@ def forward_knees_numpy(g_rot: np.ndarray, g_pos: np.ndarray, hips: np.ndarray, 
     """`forward_knees` in NumPy (the kernel's reference)."""
     g_rot, g_pos = np.array(g_rot, dtype=float), np.array(g_pos, dtype=float)
     a, b, c = g_pos[..., hips, :], g_pos[..., knees, :], g_pos[..., feet, :]
-    hinge = -quat.rotate(g_rot[..., hips, :], np.array([1.0, 0.0, 0.0]))
-    back = np.sum(np.cross(a - b, c - b) * hinge, axis=-1) < 0.0
+    hinge = quat.rotate(g_rot[..., hips, :], kernels.KNEE_HINGE)
+    back = np.sum(quat.cross(a - b, c - b) * hinge, axis=-1) < 0.0
     if not back.any():
         return g_rot, g_pos
     u = c - a

@@ -30,7 +30,7 @@ def two_bone_ik(a: np.ndarray, b: np.ndarray, c: np.ndarray, t: np.ndarray, g_a:
     """New world rotations (..., 4) of the upper (a) and lower (b) joints so that c reaches t.
 
     All positions (..., 3), rotations (..., 4). The knee's bend axis is the normal of the plane
-    (a, b, c); for a straight leg, `fallback_axis` (..., 3) (world; place_legs: the hip's -X) is used:
+    (a, b, c); for a straight leg, `fallback_axis` (..., 3) (world; place_legs: the hip's KNEE_HINGE) is used:
     the knee bends so that (a - b) x (c - b) points along it.
     Targets beyond reach straighten the leg toward them (less `eps` of the full length).
     Runs the compiled kernel (game.motion.kernels.two_bone_ik: ~1/20 of the NumPy time for two
@@ -85,7 +85,7 @@ def place_legs(g_rot: np.ndarray, g_pos: np.ndarray, hips: np.ndarray, knees: np
                ) -> tuple[np.ndarray, np.ndarray]:
     """A pose (g_rot (J, 4), g_pos (J, 3), world) with its legs solved by `two_bone_ik` so each foot
     joint reaches target (L, 3): the hip and knee rotations replaced (a straight leg bends about its
-    hip's -X, the knee's hinge, so forward), knee and foot re-placed from their rest `offsets`
+    hip's kernels.KNEE_HINGE, so forward), knee and foot re-placed from their rest `offsets`
     (J, 3), and the joints `below` each foot (`side`: which foot) carried along with it. New arrays;
     the input is not changed. One compiled call where numba is installed (game.motion.kernels.place_legs)."""
     if kernels.AVAILABLE:
@@ -102,7 +102,7 @@ def place_legs_numpy(g_rot: np.ndarray, g_pos: np.ndarray, hips: np.ndarray, kne
                      offsets: np.ndarray, target: np.ndarray, below: np.ndarray, side: np.ndarray
                      ) -> tuple[np.ndarray, np.ndarray]:
     """`place_legs` in NumPy (the kernel's reference)."""
-    side_axis = quat.rotate(g_rot[hips], np.array([-1.0, 0.0, 0.0]))
+    side_axis = quat.rotate(g_rot[hips], kernels.KNEE_HINGE)
     h_rot, k_rot = two_bone_ik_numpy(g_pos[hips], g_pos[knees], g_pos[feet], target, g_rot[hips], g_rot[knees],
                                      fallback_axis=side_axis)
     g_rot = g_rot.copy()

@@ -43,6 +43,12 @@ def _njit(fn):
     return numba.njit(cache=True, nogil=True, error_model="numpy")(fn)
 
 
+# The knee's hinge in its hip's frame: the characters' bent knees (the default humanoid's and Bandai's,
+# every bent leg-frame of their walks) have (hip - knee) x (ankle - knee) along it. A straight leg
+# bends about it (place_legs) and a knee bent against it is bent backward (forward_knees).
+KNEE_HINGE = np.array([-1.0, 0.0, 0.0])
+KNEE_HINGE.flags.writeable = False
+
 # kernels every walking tick calls (the splice, foot locking, contacts, the walk and action gestures): loading a
 # scenario already compiles others (forward kinematics, the retargeting solver)
 TICK_KERNELS = ("sample_blend", "decay_and_apply", "foot_lock", "place_legs", "place_legs_rows", "contact_update",
@@ -679,8 +685,7 @@ def contact_results(out_f: np.ndarray, out_b: np.ndarray) -> tuple:
 @_njit
 def place_legs(g_rot, g_pos, hips, knees, feet, knee_off, foot_off, target, below, side):
     """The legs of one pose (g_rot (J, 4), g_pos (J, 3), world) solved by two-bone IK so each foot
-    joint reaches its target (2, 3), the bend axis of a straight leg being the hip's -X (the knee's
-    hinge: the characters' bent knees have (hip - knee) x (ankle - knee) along it): new hip
+    joint reaches its target (2, 3), the bend axis of a straight leg being KNEE_HINGE: new hip
     and knee rotations, knee and foot positions re-placed from their rest offsets, and the joints
     `below` each foot (side: which foot) carried along. Returns new (g_rot, g_pos)."""
     n = hips.shape[0]
@@ -690,11 +695,10 @@ def place_legs(g_rot, g_pos, hips, knees, feet, knee_off, foot_off, target, belo
     ga = np.empty((n, 4))
     gb = np.empty((n, 4))
     axis = np.empty((n, 3))
-    ex = np.array([-1.0, 0.0, 0.0])
     for k in range(n):
         a[k], b[k], c[k] = g_pos[hips[k]], g_pos[knees[k]], g_pos[feet[k]]
         ga[k], gb[k] = g_rot[hips[k]], g_rot[knees[k]]
-        _qrot(ga[k], ex, axis[k])
+        _qrot(ga[k], KNEE_HINGE, axis[k])
     h_rot, k_rot = two_bone_ik(a, b, c, target, ga, gb, 1e-4, axis, True)
     rot = g_rot.copy()
     pos = g_pos.copy()
@@ -734,8 +738,7 @@ def place_legs_rows(g_rot, g_pos, rows, hips, knees, feet, knee_off, foot_off, t
 def forward_knees(g_rot, g_pos, hips, knees, feet):
     """systems.ground.forward_knees in place over a batch of world poses (g_rot (C, J, 4), g_pos
     (C, J, 3)); hips, knees, feet (2,) joints (its NumPy reference: ground.forward_knees_numpy)."""
-    x_axis = np.array([1.0, 0.0, 0.0])
-    hinge = np.empty(3)                 # the hip's +X: a knee bent forward has (a - b) x (c - b) against it
+    hinge = np.empty(3)
     ba = np.empty(3)
     bc = np.empty(3)
     n = np.empty(3)
@@ -751,12 +754,12 @@ def forward_knees(g_rot, g_pos, hips, knees, feet):
     for ci in range(g_rot.shape[0]):
         for leg in range(2):
             h, k, f = hips[leg], knees[leg], feet[leg]
-            _qrot(g_rot[ci, h], x_axis, hinge)
+            _qrot(g_rot[ci, h], KNEE_HINGE, hinge)
             for i in range(3):
                 ba[i] = g_pos[ci, h, i] - g_pos[ci, k, i]
                 bc[i] = g_pos[ci, f, i] - g_pos[ci, k, i]
             _cross(ba, bc, n)
-            if not n[0] * hinge[0] + n[1] * hinge[1] + n[2] * hinge[2] > 0.0:
+            if not n[0] * hinge[0] + n[1] * hinge[1] + n[2] * hinge[2] < 0.0:
                 continue                        # bent forward, straight (or not finite): as it is
             for i in range(3):
                 d[i] = g_pos[ci, f, i] - g_pos[ci, h, i]
