@@ -28,6 +28,9 @@ class Gait:
                  inertialization offset still holds above the sample's stance (sp.shown_plants). The
                  trace, the quality measures and the sole colours take these; the lock holds a
                  plant from the sample's first tick, so the foot does not slide while it comes down
+    landing:     (2,) bool, the feet the sampled blend plants on the next tick (at this tick's rate)
+                 and not on this one: FootLockSystem's touch-down lock holds a foot coming down onto
+                 the floor only on that tick before its plant (FootLockSettings.touch_height)
     rate:        playback rate (clip seconds per second)
     clip_speed:  speed of the blended clip at this rate (m/s)
     phase_error: step phase error to the user, in steps (+: avatar ahead), NaN if unknown
@@ -56,6 +59,7 @@ class Gait:
     pelvis_rotation: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0, 0.0]))
     plants: np.ndarray = field(default_factory=lambda: np.zeros(2, dtype=bool))
     contacts: np.ndarray = field(default_factory=lambda: np.zeros(2, dtype=bool))
+    landing: np.ndarray = field(default_factory=lambda: np.zeros(2, dtype=bool))
     rate: float = 1.0
     clip_speed: float = 0.0
     phase_error: float = float("nan")

@@ -291,6 +291,12 @@ class FootLockSettings:
                      is dragged toward the animated foot instead. Pinned straight while the body
                      moved on, the knee snapped back to the animation's bend on release (8.2 rad/s
                      at a Kinect recording's seam, 1.22x the walks' 99th percentile)
+    heel_rise:       a locked foot that would straighten the knee below that bend is raised to
+                     where the leg keeps it (its heel rises, as a stance's does before toe-off)
+                     rather than pulled along the ground after the body; pulled only where raising
+                     cannot reach. Pulled in one tick, it skated at 0.52-0.58 m/s (the Bandai
+                     walks' splice test, the dev replays' planted skating: 0.0040 -> 0.0012 mean
+                     over docs/scenarios.md's 48 runs, seams and transitions as they were)
     grounded:        grounded puppetry (systems.ground.GroundSystem): a foot the user has on the
                      ground (Contact.in_contact) stays planted where it landed in the puppet's
                      own space, by the same lock and IK, before the splice takes the puppet's
@@ -311,15 +317,16 @@ class FootLockSettings:
                      it, then chases the puppet's foot as grounding does. Unheld, the foot both
                      sources plant slid 0.1-0.6 m/s with the root's start and the blend's drift
                      toward the puppet's (two fifths of the fades' foot sliding on the shipped walks)
-    touch_height:    m, 0 for off (the default): with the lower body mostly the mocap's, a foot
-                     coming down whose sole is under this (1 cm: the skin's planted-sole bound) locks
-                     then, before the mocap's plant (`touching`): the clips' plants begin once the
-                     ankle is slow (blend.PLANT_SPEED), and from the heel's touch until then the
-                     sole skims the floor at 1-2 m/s. At 0.01 it takes a quarter off the shipped
-                     walks' foot sliding (`straight` 0.085 -> 0.062 m/s), but the ankle held
-                     through the heel's roll turns the knee faster than the clip does: a real
-                     Kinect walk's transition 1.13x the clip's 99th percentile, Bandai's seams
-                     1.09x (docs/splicing.md, "Foot locking"); so it is off
+    touch_height:    m, 0 for off: the touch-down lock. Walking (not running, nor in a walk <-> run
+                     crossfade), a foot coming down whose sole is under this on the tick before the
+                     mocap plants it (Gait.landing) locks then (`touching`): the clips' plants begin
+                     once the ankle is slow (blend.PLANT_SPEED), and on that last tick the sole
+                     skims the floor at 1-2 m/s. 0.02 is the clips' own plant height
+                     (blend.PLANT_HEIGHT). With heel_rise it took the shipped walks' foot sliding
+                     0.074-0.092 -> 0.055-0.070 m/s, under their clips' on all eight
+                     (docs/scenarios.md, "The touch-down lock and the heel rise"). Held from the touch itself to the plant (3-6 ticks of
+                     the Bandai walks' heel roll, up to 25 cm), the ankle turned the knee faster
+                     than the clip does (seams 1.04-1.08x) and slid planted feet
     fade_in_hold:    splice weight, 0 for off: fading in (navigating), up to this weight every foot
                      the user has down is held, the mocap's plants or not (`lock_mode`). At a fade
                      in's first ticks the pose is nearly all the user's, whose landing or lifting
@@ -374,10 +381,11 @@ class FootLockSettings:
     carry_from: float = 0.5
     carry_full: float = 1.0
     straighten_deg: float = 10.0
+    heel_rise: bool = True
     grounded: bool = True
     forward_knees: bool = True
     fade_lock: bool = True
-    touch_height: float = 0.0
+    touch_height: float = 0.02
     fade_in_hold: float = 0.25
     fade_in_low: float = 0.025
     fade_low: float = 0.025

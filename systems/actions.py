@@ -345,7 +345,7 @@ class ActionPerformer(esper.Processor):
                 if action.weight > 0.0:
                     gait = esper.try_component(ent, Gait)
                     if gait is not None:
-                        gait.plants = gait.contacts = np.zeros(2, dtype=bool)
+                        gait.plants = gait.contacts = gait.landing = np.zeros(2, dtype=bool)
             action.previous_position = np.array(loc.position, dtype=float)
 
     def update(self, action: Action, pose: Pose, loc: Locomotion, char: Character, dt: float,

@@ -5,15 +5,18 @@ Reads: Pose (world), Skeleton, Character, Gait (the mocap's stance feet and the 
 (the user's, for the fades), Action (whether one plays).
 Writes: GlobalPose (the only writer), FootLock.
 
-A foot locks when the mocap has it down (Gait.plants, with the lower body mostly from mocap) or
-is coming down onto the ground (its sole under settings.touch_height: `touching`), and slower
-than `settle_speed`: its anchor is where it is at that instant, so locking starts
-without a jump. While locked, the leg (hip, knee) is solved so the foot joint keeps the anchor's
-ground position (its height follows the animation, so the heel still rises), the foot keeping its
-animated world rotation. An anchor further than `unlock_distance` from the animated foot (a sharp
-turn, an inertialized switch) is dragged after it by the excess, so the leg never stretches. The
-foot is released when the mocap lifts it: the lock's weight then springs to zero with the
-halflife, so the foot glides back onto the animation (no pop); it locks again in its next stance.
+A foot locks when the mocap has it down (Gait.plants, with the lower body mostly from mocap),
+or on the walk's tick before that plant (Gait.landing) when it is already coming down onto
+the ground (its sole under settings.touch_height: `touching`), and slower than `settle_speed`:
+its anchor is where it is at that instant, so locking starts without a jump. While locked, the
+leg (hip, knee) is solved so the foot joint keeps the anchor's ground position (its height
+follows the animation, so the heel still rises), the foot keeping its animated world rotation.
+An anchor further than `unlock_distance` from the animated foot (a sharp turn, an inertialized
+switch) is dragged after it by the excess, so the leg never stretches; one that would straighten
+the knee rises at the heel instead (`heel_rise`; where raising cannot reach, it yields toward
+the animation: `reach_limit`). The foot is released when the mocap lifts it: the lock's weight then
+springs to zero with the halflife, so the foot glides back onto the animation (no pop); it locks
+again in its next stance.
 A released foot the animation takes away fast (a run's toe-off: carry_from, carry_full) carries
 its anchor along, so it does not lag the animation and snap the leg after it.
 
@@ -58,7 +61,7 @@ GROUND_PLANE = np.array([1.0, 0.0, 1.0])     # keeps a vector's horizontal (x, z
 
 def reach_limit(target: np.ndarray, anim: np.ndarray, anchor: np.ndarray, hips: np.ndarray,
                 thigh: np.ndarray, shin: np.ndarray, straighten: float | np.ndarray,
-                lift: bool | np.ndarray = False) -> tuple[np.ndarray, np.ndarray]:
+                lift: bool | np.ndarray = False, held: bool | np.ndarray = False) -> tuple[np.ndarray, np.ndarray]:
     """(target, anchor) with every leg's target (..., 3) pulled horizontally toward its animated
     foot `anim` just enough that the leg (hip `hips`, bone lengths `thigh`, `shin` (...,)) keeps
     its knee bent at least `straighten` (rad), or the animation's own bend where that is less;
@@ -66,7 +69,9 @@ def reach_limit(target: np.ndarray, anim: np.ndarray, anchor: np.ndarray, hips: 
     (..., bool), a target the leg cannot reach is raised instead, straight up to where it can
     (its ground position kept: the hip rose from a foot still held down, as in a bounce the
     contacts missed, and the foot leaves the ground rather than slide on it); pulled only where
-    even that is too far.
+    even that is too far. So is a `held` foot (..., bool: locked this tick,
+    FootLockSettings.heel_rise): late in a stance the body has moved on from the foot, and its
+    heel rises rather than the foot skate after the body.
 
     A knee bent by b puts the foot at sqrt(thigh^2 + shin^2 + 2 thigh shin cos b) from the hip; the
     pull s in [0, 1] along (anim - target), horizontal, is the first root of |u + s v| = that
@@ -82,7 +87,7 @@ def reach_limit(target: np.ndarray, anim: np.ndarray, anchor: np.ndarray, hips: 
     c = np.sum(u * u, axis=-1) - d_max2
     root = (-b - np.sqrt(np.maximum(b * b - 4.0 * a * c, 0.0))) / np.maximum(2.0 * a, 1e-12)
     h2 = u[..., 0] ** 2 + u[..., 2] ** 2
-    raise_ = np.asarray(lift, dtype=bool) & (c > 0.0) & (h2 < d_max2)
+    raise_ = (np.asarray(lift, dtype=bool) | np.asarray(held, dtype=bool)) & (c > 0.0) & (h2 < d_max2)
     pull = np.where((c > 0.0) & (a > 1e-12) & ~raise_, np.clip(root, 0.0, 1.0), 0.0)[..., None]
     out = target + pull * v
     out[..., 1] = np.where(raise_, np.maximum(out[..., 1], hips[..., 1] - np.sqrt(np.maximum(d_max2 - h2, 0.0))),
@@ -184,7 +189,8 @@ def foot_lock_update(lock: FootLock, contacts: np.ndarray, anim: np.ndarray, dt:
     target = anim + (anchor - anim) * weight[..., None] * GROUND_PLANE
     if reach is not None:
         bend = reach[3] if len(reach) > 3 else np.radians(settings.straighten_deg)
-        target, anchor = reach_limit(target, anim, anchor, *reach[:3], bend, reach[4] if len(reach) > 4 else False)
+        target, anchor = reach_limit(target, anim, anchor, *reach[:3], bend, reach[4] if len(reach) > 4 else False,
+                                     held=locked & settings.heel_rise)
     if sole_height is not None and settings.ground:
         sole = np.asarray(sole_height, dtype=float)
         target[..., 1] = sole + ik.soft_floor(target[..., 1] - sole, settings.ground_allowance)
@@ -298,18 +304,14 @@ def lock_mode(weight: float, plants: np.ndarray, user: np.ndarray, lock: FootLoc
 SINKING = 1e-4          # m a tick: a foot lower than last tick by more than this is coming down
 
 
-def touching(anim: np.ndarray, previous: np.ndarray, sole_height, touch_height: float,
-             locked: np.ndarray | None = None) -> np.ndarray:
-    """(2,) bool: the animated feet (their foot joints `anim` (2, 3), last tick's `previous`) on
-    the ground: the sole (foot joint less `sole_height`) under `touch_height`, and coming down
+def touching(anim: np.ndarray, previous: np.ndarray, sole_height, touch_height: float) -> np.ndarray:
+    """(2,) bool: the animated feet (their foot joints `anim` (2, 3), last tick's `previous`)
+    touching down: the sole (foot joint less `sole_height`) under `touch_height` and coming down
     (lower than last tick by SINKING: a foot standing still is not landing, however the rounding
-    goes) or already `locked` (2,) (a foot that touched down stays down while its sole is low,
-    until the mocap's plant takes over: released in between, it would lock again where the
-    animation had slid it)."""
+    goes). FootLockSystem locks such a foot on the tick before the mocap's plant (Gait.landing)."""
     sole = anim[:, 1] - np.asarray(sole_height, dtype=float)
-    held = NO_FEET if locked is None else np.asarray(locked, dtype=bool)
     with np.errstate(invalid="ignore"):
-        return (sole < touch_height) & ((previous[:, 1] - anim[:, 1] > SINKING) | held)
+        return (sole < touch_height) & (previous[:, 1] - anim[:, 1] > SINKING)
 
 
 def stride_targets(feet: np.ndarray, centre: np.ndarray, forward: np.ndarray, scale: np.ndarray) -> np.ndarray:
@@ -490,8 +492,10 @@ class FootLockSystem(esper.Processor):
             contacts, carried, chase = lock_mode(gait.weight, plants, user, lock, s, acting, fading_in, low)
             if holding:         # (with an action playing, or fade_lock off, the contacts hold nothing)
                 lock.locked, lock.anchor = held_where_it_was(lock, contacts)
-            if gait.weight > 0.5 and s.touch_height > 0.0:
-                contacts = contacts | touching(anim, lock.previous, sole_height, s.touch_height, lock.locked)
+            # the touch-down lock: a walking foot coming down, on the tick before its plant (a
+            # walk <-> run crossfade's mixed foot dips and rises again; the run is left as it was)
+            if gait.weight > 0.5 and s.touch_height > 0.0 and gait.gait == "walk" and not gait.crossfade:
+                contacts = contacts | (touching(anim, lock.previous, sole_height, s.touch_height) & gait.landing)
         # a chasing foot closes its offset only while the user has the foot up: on the ground, the
         # puppet's foot all but still, the closing move would slide it a centimetre or so a second
         return contacts, (carried, chase, np.radians(s.straighten_deg), s.chase_share * ~user)
@@ -566,7 +570,7 @@ class FootLockSystem(esper.Processor):
             batch.locked, batch.anchor, batch.weight, batch.velocity, batch.previous, batch.spent,
             contacts, float(dt), float(s.settle_speed), float(s.unlock_distance), float(s.halflife),
             sole, bool(ground), float(s.ground_allowance), float(s.carry_from), float(s.carry_full), carried,
-            chase, np.ascontiguousarray(straighten, dtype=float), share)
+            chase, np.ascontiguousarray(straighten, dtype=float), share, bool(s.heel_rise))
         locked, anchor, weight, velocity, previous, spent = state
         for i, (k, lock, _, _) in enumerate(locking):
             lock.locked, lock.anchor, lock.weight = locked[i], anchor[i], weight[i]

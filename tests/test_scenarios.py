@@ -410,6 +410,16 @@ def test_shipped_scenario_meets_its_expectations(name):
     assert np.all(level.penetration_many(res.trace.root_position) == 0.0)
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_scenario_walks_with_no_more_foot_sliding_than_its_clips(name):
+    """Issue 21: foot sliding while walking (Zhang et al. 2018) no more than the clips' own, as
+    captured, on every shipped scenario (0.057-0.074 m/s against 0.078-0.087 with the touch-down
+    lock; demo and slalom were over theirs without it: docs/scenarios.md)."""
+    m = result_of(name).metrics
+    assert m["foot_sliding_mps"]["walking"] <= m["clip_foot_sliding_mps"]["walking"], m["foot_sliding_mps"]
+
+
 # the demo runs: Bandai's walks have no run; jump_and_kick jumps and kicks: its clip set has no actions
 WALKING = tuple(n for n in SHIPPED if n not in ("demo", "jump_and_kick"))
 BANDAI_SEAM = 1.03      # the Bandai walks' seams with the noise fitted to a real Kinect (below)

@@ -541,6 +541,17 @@ def _rows(ex: Examples, g: float, knots: np.ndarray) -> tuple[np.ndarray, np.nda
     return i0, i0 + 1, f - i0
 
 
+def plants_at(ex: Examples, g: float, w: np.ndarray, knots: np.ndarray) -> np.ndarray:
+    """(2,) bool: the feet the blend (weights `w`) plants at generic time g, as `blend_sample`'s
+    weighted majority of the examples' nearer rows has them (without sampling the pose; compiled
+    where numba is installed, kernels.plants_at)."""
+    if kernels.AVAILABLE:
+        return kernels.plants_at(float(g), np.asarray(knots, dtype=float), ex.keys, ex.rows, ex.planted,
+                                 np.asarray(w, dtype=float))
+    i0, i1, t = _rows(ex, g, knots)
+    return (np.asarray(w, dtype=float) @ ex.planted[np.arange(len(ex)), np.where(t < 0.5, i0, i1)]) > 0.5
+
+
 def sample(ex: Examples, g: float, knots: np.ndarray) -> Sample:
     """Every example at generic time g (eq. 9 per example with the blend's knots), interpolated
     between table rows (rows are one clip frame apart, so nlerp is within 1e-4 rad of slerp)."""

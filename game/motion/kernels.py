@@ -872,6 +872,21 @@ def sample_track(g, knots, keys, rows, track):
 
 
 @_njit
+def plants_at(g, knots, keys, rows, planted, w):
+    """blend.plants_at: (2,) bool, the feet planted by a weighted majority of the examples' nearer
+    rows at generic time g, as sample_blend's (the NumPy reference is blend.plants_at's own)."""
+    plant = np.zeros(2)
+    for n in range(planted.shape[0]):
+        i0, t = _row(g, knots, keys, rows, n)
+        row = i0 if t < 0.5 else i0 + 1
+        plant[0] += w[n] * planted[n, row, 0]
+        plant[1] += w[n] * planted[n, row, 1]
+    out = np.empty(2, dtype=np.bool_)
+    out[0], out[1] = plant[0] > 0.5, plant[1] > 0.5
+    return out
+
+
+@_njit
 def sample_blend(g, knots, keys, rows, rotations, pelvis_rot, pelvis_pos, track, planted, w):
     """blend.blend_sample(blend.sample(ex, g, knots), w) and the examples' heading frames at g in
     one pass (the NumPy reference is those two functions): eq. (9) rows of every example at
@@ -1044,7 +1059,7 @@ def mocap_feet_heights(rotations, offsets, parents, joints, feet, legs, prot, pp
 @_njit
 def foot_lock(g_rot, g_pos, hips, knees, feet, knee_off, foot_off, below, side, locked, anchor, weight, velocity,
               previous, spent, contacts, dt, settle_speed, unlock_distance, halflife, sole, ground, allowance,
-              carry_from, carry_full, carried, chase, straighten, chase_share):
+              carry_from, carry_full, carried, chase, straighten, chase_share, heel_rise):
     """systems.footlock's lock step for C characters of one skeleton (its NumPy reference is
     foot_lock_update then ik.place_legs): each stance foot locks once slower than settle_speed,
     its anchor dragged after the animation beyond unlock_distance (not a held foot of a character
@@ -1056,7 +1071,8 @@ def foot_lock(g_rot, g_pos, hips, knees, feet, knee_off, foot_off, below, side, 
     target whose sole (the foot joint less `sole`) is below y = 0 raised onto ik.soft_floor
     (`allowance`); a target pulled toward the animated foot where it would straighten the knee
     below `straighten` (C,) (rad; the animation's bend if less; raised instead, where it can be,
-    for the characters with a `chase`: systems.footlock.reach_limit);
+    for the characters with a `chase`: systems.footlock.reach_limit; with `heel_rise`, a locked
+    foot raised rather than pulled, where raising reaches);
     the legs with a lock in force or a lifted foot solved onto their targets.
     Per character: g_rot (C, J, 4), g_pos (C, J, 3) world, hips/knees/feet (C, 2), knee_off and
     foot_off (C, 2, 3) rest offsets, sole (C, 2) the feet's rest heights over their soles; lock
@@ -1141,7 +1157,8 @@ def foot_lock(g_rot, g_pos, hips, knees, feet, knee_off, foot_off, below, side, 
             qb = 2.0 * (ux * vx + uz * vz)
             qc = ux * ux + uy * uy + uz * uz - d_max2
             h2 = ux * ux + uz * uz
-            if qc > 0.0 and lift and h2 < d_max2:          # raised to where the leg reaches, not pulled
+            # raised to where the leg reaches, not pulled: a grounded foot, and a held one's heel
+            if qc > 0.0 and (lift or (now and heel_rise)) and h2 < d_max2:
                 target[f, 1] = max(target[f, 1], hp[1] - math.sqrt(max(d_max2 - h2, 0.0)))
             elif qc > 0.0 and qa > 1e-12:
                 pull = min(max((-qb - math.sqrt(max(qb * qb - 4.0 * qa * qc, 0.0))) / max(2.0 * qa, 1e-12), 0.0), 1.0)

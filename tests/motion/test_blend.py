@@ -137,6 +137,28 @@ def test_root_motion_over_a_cycle_is_the_examples_step_length_and_turn(walk):
         assert yaw == pytest.approx(ex.turn[i] * ex.duration[i], abs=0.06)
 
 
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_plants_at_is_the_sampled_blends_plants_without_the_pose(walk, rng, compiled, monkeypatch):
+    """blend.plants_at (the splice's Gait.landing asks it of the next tick's phase): the feet
+    blend.sample_blend plants at the same generic time, for random blends of either lead, compiled
+    (kernels.plants_at) and in NumPy."""
+    from game.motion import kernels
+
+    monkeypatch.setattr(kernels, "AVAILABLE", compiled and kernels.AVAILABLE)
+    seen = set()
+    for lead in (0, 1):
+        ex = walk.examples[lead]
+        for _ in range(5):
+            w = rng.dirichlet(np.ones(len(ex)))
+            knots = blend.knots_for(ex, w)
+            for g in np.linspace(0.0, 0.999, 61):
+                (_, _, _, planted), _ = blend.sample_blend(ex, float(g), w, knots)
+                got = blend.plants_at(ex, float(g), w, knots)
+                assert got.tolist() == np.asarray(planted, dtype=bool).tolist(), (lead, g)
+                seen.add(tuple(got.tolist()))
+    assert len(seen) >= 3                     # single and double supports both came up
+
 def test_the_moving_average_is_scipys_uniform_filter_with_the_ends_repeated(rng):
     from scipy import ndimage
 

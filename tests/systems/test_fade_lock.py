@@ -160,12 +160,11 @@ def test_a_foot_touches_down_when_its_sole_comes_under_the_touch_height():
     assert touching(anim + [0, 0.002, 0], prev + [0, 0.002, 0], sole, 0.01).tolist() == [F, F]   # 11 mm up
     assert touching(anim, anim - [0, 0.004, 0], sole, 0.01).tolist() == [F, F]                  # rising
     assert touching(anim, np.full((2, 3), np.nan), sole, 0.01).tolist() == [F, F]              # no last tick
-    # a foot that touched down stays down while its sole is low, sinking or not
-    assert touching(anim, anim, sole, 0.01, locked=np.array([T, F])).tolist() == [T, F]
-    assert touching(anim, anim, sole, 0.01).tolist() == [F, F]
+    assert touching(anim, anim, sole, 0.01).tolist() == [F, F]                                 # standing low
 
 
-VARIANTS = {"shipped": {}, "no fade lock": {"fade_lock": False}, "touch lock": {"touch_height": 0.01}}
+VARIANTS = {"shipped": {}, "no fade lock": {"fade_lock": False}, "no touch lock": {"touch_height": 0.0},
+            "no heel rise": {"heel_rise": False}}
 
 
 def _variants(scenario: str, variants: dict) -> dict:
@@ -205,8 +204,9 @@ def test_the_fades_hold_the_feet_both_sources_plant(straight):
 def test_each_lock_lowers_the_walking_foot_sliding_and_keeps_the_seams(straight):
     sliding = {k: m["foot_sliding_mps"]["walking"] for k, (_, m) in straight.items()}
     assert sliding["shipped"] < sliding["no fade lock"] - 0.001, sliding
-    assert sliding["touch lock"] < sliding["shipped"] - 0.01, sliding
-    assert sliding["touch lock"] < straight["shipped"][1]["clip_foot_sliding_mps"]["walking"] - 0.01
+    # the touch-down lock: 0.081 -> 0.062, the clips' own 0.086
+    assert sliding["shipped"] < sliding["no touch lock"] - 0.01, sliding
+    assert sliding["shipped"] < straight["shipped"][1]["clip_foot_sliding_mps"]["walking"] - 0.01
     for _, m in straight.values():
         assert m["seam_ratio"] <= 1.0, m
         assert m["transition_ratio"] <= 1.0, m

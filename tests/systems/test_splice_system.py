@@ -213,6 +213,29 @@ def test_footlock_system_holds_a_planted_foot_while_the_body_moves_on(world, spe
     np.testing.assert_allclose(bones, rest, atol=1e-9)
 
 
+
+@pytest.mark.parametrize(("gait", "landing", "locks"), [
+    ({"gait": "walk"}, (True, False), (True, False)),      # the tick before the clip plants the left foot
+    ({"gait": "walk"}, (False, False), (False, False)),    # not landing next tick: left to the animation
+    ({"gait": "run"}, (True, True), (False, False)),       # the run is left as it was
+    ({"gait": "walk", "crossfade": "run"}, (True, True), (False, False)),   # a crossfade's mixed feet dip and rise
+])
+def test_the_touch_down_lock_holds_a_walking_foot_coming_down_on_the_tick_before_its_plant(world, spec, gait,
+                                                                                        landing, locks):
+    sk = spec.skeleton
+    j = len(sk)
+    pose = Pose(quat.identity((j,)), spec.plan.p0 + np.array([0.0, 0.01, 0.0]))     # soles 1 cm up
+    g = Gait(weight=1.0, **gait)
+    ent = esper.create_entity(sk, pose, GlobalPose(quat.identity((j,)), np.zeros((j, 3))), FootLock(), g,
+                              Character("t", spec.feet, spec.hips, spec.knees, spec.sole_height, spec.lower_body))
+    esper.add_processor(FootLockSystem(FootLockSettings()))
+    esper.process(DT)
+    assert not esper.component_for_entity(ent, FootLock).locked.any()
+    g.landing = np.array(landing)
+    pose.root_position = spec.plan.p0 + np.array([0.0, 0.005, 0.03])    # coming down (and forward)
+    esper.process(DT)
+    assert esper.component_for_entity(ent, FootLock).locked.tolist() == list(locks)
+
 def test_footlock_system_lifts_a_sole_below_the_ground_onto_the_floor_by_bending_the_knee(world, spec):
     sk = spec.skeleton
     j = len(sk)
@@ -803,6 +826,82 @@ def test_reach_limit_lets_the_lock_yield_rather_than_pin_a_leg_straight():
     target, _ = reach_limit(straight + np.array([0.0, 0.0, -0.2]), straight, straight, hip, l1, l2,
                             np.radians(10.0))
     assert bend_of(target) == pytest.approx(4.0, abs=1e-6)      # its own bend, not 10 deg
+
+
+
+def test_a_held_foot_rises_at_the_heel_rather_than_slide_after_the_body():
+    """reach_limit with `held` (FootLockSettings.heel_rise): the same leg, its target held 60 cm
+    behind, keeps its ground position and is raised to where the knee keeps its 10 degrees; a
+    foot not held is pulled forward, as before; and one that raising cannot help (past the leg's
+    reach horizontally) is pulled as far as it must be."""
+    from systems.footlock import reach_limit
+
+    l1 = l2 = 0.45
+    hip = np.array([0.0, 0.9, 0.0])
+    d10 = np.sqrt(l1 * l1 + l2 * l2 + 2 * l1 * l2 * np.cos(np.radians(10.0)))
+    anim = hip + np.array([0.0, -np.sqrt((2 * l1 * np.cos(np.radians(15.0))) ** 2 - 0.01), 0.1])
+    held = anim + np.array([0.0, 0.0, -0.6])
+    free, _ = reach_limit(held, anim, held.copy(), hip, l1, l2, np.radians(10.0))
+    target, anchor = reach_limit(held, anim, held.copy(), hip, l1, l2, np.radians(10.0), held=True)
+    np.testing.assert_array_equal(target[[0, 2]], held[[0, 2]])                # not slid
+    assert target[1] > held[1] + 0.01                                         # the heel rose
+    assert np.linalg.norm(target - hip) == pytest.approx(d10, abs=1e-9)       # to the 10 degrees' reach
+    np.testing.assert_array_equal(anchor, held)                               # the lock holds on
+    assert free[2] - held[2] > 0.1                                            # not held: pulled,
+    assert free[1] == held[1]                                                 # not raised
+    unheld, _ = reach_limit(held, anim, held.copy(), hip, l1, l2, np.radians(10.0), held=False)
+    np.testing.assert_array_equal(unheld, free)
+    far = anim + np.array([0.0, 0.0, -1.2])                                   # beyond the leg's reach
+    target, _ = reach_limit(far, anim, far.copy(), hip, l1, l2, np.radians(10.0), held=True)
+    assert target[2] - far[2] > 0.2
+    assert target[1] == far[1]
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_footlock_system_keeps_a_held_foot_in_place_its_heel_rising_when_the_body_moves_on(world, spec, compiled,
+                                                                                          monkeypatch):
+    """The body moves on at 0.15 m/s from a locked foot whose knee is bent 11.5 degrees: within nine
+    ticks the leg would straighten past 10 degrees, and from then on the foot stays where it is
+    on the ground while its heel rises tick by tick (the unlock distance, 12 cm, is not reached);
+    without the heel rise it slides after the body. The compiled lock step (kernels.foot_lock) and its
+    NumPy reference agree."""
+    from game.motion import kernels
+
+    def run(use_kernels: bool, heel_rise: bool = True) -> np.ndarray:
+        monkeypatch.setattr(kernels, "AVAILABLE", use_kernels and kernels.AVAILABLE)
+        name = f"{world}-{use_kernels}-{heel_rise}"
+        esper.switch_world(name)                             # each run in a world of its own
+        sk = spec.skeleton
+        j = len(sk)
+        rot = quat.identity((j,))
+        rot[spec.hips] = quat.from_axis_angle(np.array([1.0, 0, 0]), 0.1)
+        rot[spec.knees] = quat.from_axis_angle(np.array([1.0, 0, 0]), -0.2)
+        pose = Pose(rot, spec.plan.p0.copy())
+        ent = esper.create_entity(sk, pose, GlobalPose(quat.identity((j,)), np.zeros((j, 3))), FootLock(),
+                                  Gait(weight=1.0, plants=np.array([True, False]), gait="walk"),
+                                  Character("t", spec.feet, spec.hips, spec.knees, spec.sole_height,
+                                            spec.lower_body))
+        esper.add_processor(FootLockSystem(FootLockSettings(heel_rise=heel_rise)))
+        feet = []
+        for k in range(20):
+            pose.root_position = spec.plan.p0 + np.array([0.0, 0.0, 0.005 * k])
+            esper.process(DT)
+            feet.append(esper.component_for_entity(ent, GlobalPose).positions[spec.feet[0]].copy())
+        esper.switch_world(world)
+        esper.delete_world(name)
+        return np.array(feet)
+
+    def slides(feet: np.ndarray) -> np.ndarray:
+        return np.linalg.norm(np.diff(feet[:, [0, 2]], axis=0), axis=-1) / DT
+
+    feet = run(compiled)
+    assert slides(feet).max() < 1e-9                         # held where it landed
+    rise = np.diff(feet[:, 1])
+    assert feet[-1, 1] > feet[0, 1] + 0.001                 # its heel rising
+    assert (rise > 0.0).sum() >= 8                           # tick by tick
+    assert (slides(run(compiled, heel_rise=False)) > 0.1).sum() >= 8        # without: it slides on
+    if compiled:
+        np.testing.assert_allclose(feet, run(False), atol=1e-9)
 
 
 # the four Kinder-Gator participants issue 5's splice was built and measured on (the dev folder
