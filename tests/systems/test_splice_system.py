@@ -188,16 +188,25 @@ def test_locomotion_system_turns_the_clip_motion_onto_the_heading_and_stops_at_w
     assert pose.root_position[1] == pytest.approx(0.9)
 
 
-def test_footlock_system_holds_a_planted_foot_while_the_body_moves_on(world, spec):
+def _locking(spec, hips: float = 0.3, knees: float = -0.6, rise: float = 0.0, **gait) -> tuple[int, Pose, Gait]:
+    """A character for FootLockSystem alone, in the current world: its hips and knees bent by these
+    angles (rad, about X; the default leaves the legs slack to reach), its root `rise` (m) over the
+    plan's start, the lower body fully from mocap (Gait(weight=1, **gait)). (entity, pose, gait)."""
     sk = spec.skeleton
     j = len(sk)
     rot = quat.identity((j,))
-    rot[spec.hips] = quat.from_axis_angle(np.array([1.0, 0, 0]), 0.3)      # knees bent: slack to reach
-    rot[spec.knees] = quat.from_axis_angle(np.array([1.0, 0, 0]), -0.6)
-    pose = Pose(rot, spec.plan.p0.copy())
-    gait = Gait(weight=1.0, plants=np.array([True, False]))
-    ent = esper.create_entity(sk, pose, GlobalPose(quat.identity((j,)), np.zeros((j, 3))), FootLock(), gait,
+    rot[spec.hips] = quat.from_axis_angle(np.array([1.0, 0, 0]), hips)
+    rot[spec.knees] = quat.from_axis_angle(np.array([1.0, 0, 0]), knees)
+    pose = Pose(rot, spec.plan.p0 + np.array([0.0, rise, 0.0]))
+    g = Gait(weight=1.0, **gait)
+    ent = esper.create_entity(sk, pose, GlobalPose(quat.identity((j,)), np.zeros((j, 3))), FootLock(), g,
                               Character("t", spec.feet, spec.hips, spec.knees, spec.sole_height, spec.lower_body))
+    return ent, pose, g
+
+
+def test_footlock_system_holds_a_planted_foot_while_the_body_moves_on(world, spec):
+    sk = spec.skeleton
+    ent, pose, _ = _locking(spec, plants=np.array([True, False]))
     esper.add_processor(FootLockSystem(FootLockSettings()))
     esper.process(DT)
     planted = esper.component_for_entity(ent, GlobalPose).positions[spec.feet].copy()
@@ -222,12 +231,7 @@ def test_footlock_system_holds_a_planted_foot_while_the_body_moves_on(world, spe
 ])
 def test_the_touch_down_lock_holds_a_walking_foot_coming_down_on_the_tick_before_its_plant(world, spec, gait,
                                                                                         landing, locks):
-    sk = spec.skeleton
-    j = len(sk)
-    pose = Pose(quat.identity((j,)), spec.plan.p0 + np.array([0.0, 0.01, 0.0]))     # soles 1 cm up
-    g = Gait(weight=1.0, **gait)
-    ent = esper.create_entity(sk, pose, GlobalPose(quat.identity((j,)), np.zeros((j, 3))), FootLock(), g,
-                              Character("t", spec.feet, spec.hips, spec.knees, spec.sole_height, spec.lower_body))
+    ent, pose, g = _locking(spec, 0.0, 0.0, rise=0.01, **gait)                     # soles 1 cm up
     esper.add_processor(FootLockSystem(FootLockSettings()))
     esper.process(DT)
     assert not esper.component_for_entity(ent, FootLock).locked.any()
@@ -236,16 +240,10 @@ def test_the_touch_down_lock_holds_a_walking_foot_coming_down_on_the_tick_before
     esper.process(DT)
     assert esper.component_for_entity(ent, FootLock).locked.tolist() == list(locks)
 
+
 def test_footlock_system_lifts_a_sole_below_the_ground_onto_the_floor_by_bending_the_knee(world, spec):
     sk = spec.skeleton
-    j = len(sk)
-    rot = quat.identity((j,))
-    rot[spec.hips] = quat.from_axis_angle(np.array([1.0, 0, 0]), 0.3)
-    rot[spec.knees] = quat.from_axis_angle(np.array([1.0, 0, 0]), -0.6)
-    pose = Pose(rot, spec.plan.p0.copy())
-    ent = esper.create_entity(sk, pose, GlobalPose(quat.identity((j,)), np.zeros((j, 3))), FootLock(),
-                              Gait(weight=1.0), Character("t", spec.feet, spec.hips, spec.knees, spec.sole_height,
-                                                          spec.lower_body))
+    ent, pose, _ = _locking(spec)
     # (no touch-down lock: the ground contact alone, for a foot no lock holds)
     esper.add_processor(FootLockSystem(FootLockSettings(touch_height=0.0)))
     esper.process(DT)
@@ -871,16 +869,7 @@ def test_footlock_system_keeps_a_held_foot_in_place_its_heel_rising_when_the_bod
         monkeypatch.setattr(kernels, "AVAILABLE", use_kernels and kernels.AVAILABLE)
         name = f"{world}-{use_kernels}-{heel_rise}"
         esper.switch_world(name)                             # each run in a world of its own
-        sk = spec.skeleton
-        j = len(sk)
-        rot = quat.identity((j,))
-        rot[spec.hips] = quat.from_axis_angle(np.array([1.0, 0, 0]), 0.1)
-        rot[spec.knees] = quat.from_axis_angle(np.array([1.0, 0, 0]), -0.2)
-        pose = Pose(rot, spec.plan.p0.copy())
-        ent = esper.create_entity(sk, pose, GlobalPose(quat.identity((j,)), np.zeros((j, 3))), FootLock(),
-                                  Gait(weight=1.0, plants=np.array([True, False]), gait="walk"),
-                                  Character("t", spec.feet, spec.hips, spec.knees, spec.sole_height,
-                                            spec.lower_body))
+        ent, pose, _ = _locking(spec, 0.1, -0.2, plants=np.array([True, False]), gait="walk")
         esper.add_processor(FootLockSystem(FootLockSettings(heel_rise=heel_rise)))
         feet = []
         for k in range(20):
