@@ -324,9 +324,10 @@ class FootLockSettings:
                      skims the floor at 1-2 m/s. 0.02 is the clips' own plant height
                      (blend.PLANT_HEIGHT). With heel_rise it took the shipped walks' foot sliding
                      0.074-0.092 -> 0.055-0.070 m/s, under their clips' on all eight
-                     (docs/scenarios.md, "The touch-down lock and the heel rise"). Held from the touch itself to the plant (3-6 ticks of
-                     the Bandai walks' heel roll, up to 25 cm), the ankle turned the knee faster
-                     than the clip does (seams 1.04-1.08x) and slid planted feet
+                     (docs/scenarios.md, "The touch-down lock and the heel rise"). Held from the
+                     touch itself to the plant (3-6 ticks of the Bandai walks' heel roll, up to 25
+                     cm), the ankle turned the knee faster than the clip does (seams 1.04-1.08x)
+                     and slid planted feet
     fade_in_hold:    splice weight, 0 for off: fading in (navigating), up to this weight every foot
                      the user has down is held, the mocap's plants or not (`lock_mode`). At a fade
                      in's first ticks the pose is nearly all the user's, whose landing or lifting
