@@ -494,7 +494,8 @@ class FootLockSystem(esper.Processor):
                 lock.locked, lock.anchor = held_where_it_was(lock, contacts)
             # the touch-down lock: a walking foot coming down, on the tick before its plant (a
             # walk <-> run crossfade's mixed foot dips and rises again; the run is left as it was)
-            if gait.weight > 0.5 and s.touch_height > 0.0 and gait.gait == "walk" and not gait.crossfade:
+            if (gait.weight > 0.5 and s.touch_height > 0.0 and gait.gait == "walk" and not gait.crossfade
+                    and gait.landing.any()):
                 contacts = contacts | (touching(anim, lock.previous, sole_height, s.touch_height) & gait.landing)
         # a chasing foot closes its offset only while the user has the foot up: on the ground, the
         # puppet's foot all but still, the closing move would slide it a centimetre or so a second
