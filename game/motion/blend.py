@@ -548,8 +548,17 @@ def plants_at(ex: Examples, g: float, w: np.ndarray, knots: np.ndarray) -> np.nd
     if kernels.AVAILABLE:
         return kernels.plants_at(float(g), np.asarray(knots, dtype=float), ex.keys, ex.rows, ex.planted,
                                  np.asarray(w, dtype=float))
-    i0, i1, t = _rows(ex, g, knots)
-    return (np.asarray(w, dtype=float) @ ex.planted[np.arange(len(ex)), np.where(t < 0.5, i0, i1)]) > 0.5
+    return _majority(w, _nearer_plants(ex, *_rows(ex, g, knots)))
+
+
+def _nearer_plants(ex: Examples, i0: np.ndarray, i1: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """(N, 2) each example's plants at the table row nearer its time (rows i0, i1, fraction t)."""
+    return ex.planted[np.arange(len(ex)), np.where(t < 0.5, i0, i1)]
+
+
+def _majority(w: np.ndarray, planted: np.ndarray) -> np.ndarray:
+    """(2,) bool: the feet planted by examples of more than half the blend's weight `w`."""
+    return (np.asarray(w, dtype=float) @ planted) > 0.5
 
 
 def sample(ex: Examples, g: float, knots: np.ndarray) -> Sample:
@@ -562,8 +571,7 @@ def sample(ex: Examples, g: float, knots: np.ndarray) -> Sample:
     prot = quat.nlerp(ex.pelvis_rot[n, i0], ex.pelvis_rot[n, i1], t)
     ppos = ex.pelvis_pos[n, i0] + (ex.pelvis_pos[n, i1] - ex.pelvis_pos[n, i0]) * tt
     trk = ex.track[n, i0] + (ex.track[n, i1] - ex.track[n, i0]) * tt
-    plant = ex.planted[n, np.where(t < 0.5, i0, i1)]
-    return Sample(rot, prot, ppos, trk, plant)
+    return Sample(rot, prot, ppos, trk, _nearer_plants(ex, i0, i1, t))
 
 
 def blend_sample(s: Sample, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -581,7 +589,7 @@ def blend_sample(s: Sample, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.n
     q = quat.blend(np.concatenate([s.rotations, pr[:, None]], axis=1), w, axis=0)   # one pass
     yaw, ground = blended_heading(s.track, w)
     inv = quat.from_yaw(-yaw)
-    return q[:-1], quat.mul(inv, q[-1]), quat.rotate(inv, w @ pp - ground), (w @ s.planted) > 0.5
+    return q[:-1], quat.mul(inv, q[-1]), quat.rotate(inv, w @ pp - ground), _majority(w, s.planted)
 
 
 def cycle_pelvis(track: np.ndarray, pelvis_rot: np.ndarray, pelvis_pos: np.ndarray
