@@ -104,18 +104,11 @@ NO_SWING = np.full(2, np.nan)
 NO_SWING.flags.writeable = False
 
 
-def _landing_next(space: sp.BlendSpace, ex, lead: int, g_next: float, w: np.ndarray, knots: np.ndarray,
-                  planted: np.ndarray) -> np.ndarray:
+def _landing_next(ex, g_next: float, w: np.ndarray, knots: np.ndarray, planted: np.ndarray) -> np.ndarray:
     """Gait.landing: the feet the blend plants at g_next (the next tick's phase at this tick's
-    rate) and not now. Past the cycle's end the next cycle's weights are not chosen yet: there the
-    clips that lead it say, by a majority of their first frames (the default walks plant the
-    landing foot on the cycle's first frame; the Bandai walks' heels roll 3-6 frames first)."""
-    if g_next < 1.0:
-        nxt = blend.plants_at(ex, g_next, w, knots)
-    else:
-        first = space.examples[1 - lead].planted
-        nxt = remembered("first plants", (first,), lambda: first[:, 0].mean(axis=0) > 0.5)
-    return nxt & ~np.asarray(planted, dtype=bool)
+    rate) and not now; past the cycle's end, at its end (the next cycle's weights are not chosen
+    yet, and its landing is the cycle's last row)."""
+    return blend.plants_at(ex, min(g_next, 1.0), w, knots) & ~np.asarray(planted, dtype=bool)
 
 
 def swing_heights(body: tuple, planted: np.ndarray, state: SpliceState, rotations: np.ndarray,
@@ -296,7 +289,7 @@ class SpliceSystem(esper.Processor):
         gait.rate, gait.clip_speed, gait.phase_error = rate, rate * S * ratio * k, err
         gait.stride = k
         gait.plants = planted
-        gait.landing = _landing_next(space, ex, lead, g + dt * rate / max(D, 1e-6), w, knots, planted)
+        gait.landing = _landing_next(ex, g + dt * rate / max(D, 1e-6), w, knots, planted)
         state.mocap, state.pelvis_rot, state.pelvis_pos = springs.decay_and_apply(   # (the offsets in place)
             state.offset_rot, state.offset_vel, state.offset_pos, state.offset_pos_vel,
             s.inertialization_halflife, dt, rot, prot, ppos)

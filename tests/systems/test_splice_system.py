@@ -241,6 +241,25 @@ def test_the_touch_down_lock_holds_a_walking_foot_coming_down_on_the_tick_before
     assert esper.component_for_entity(ent, FootLock).locked.tolist() == list(locks)
 
 
+
+def test_gait_landing_foretells_the_walks_plants_a_tick_ahead():
+    """Gait.landing (the touch-down lock's lookahead) on `straight`'s steady walking: it names a foot
+    the blend does not plant yet, and nearly every plant that begins was named on the tick before
+    (the rest follow a rate change or a re-sync between the two ticks)."""
+    from game.scenario import load_scenario, run_scenario
+
+    rows = []
+    run_scenario(load_scenario("straight"), on_tick=lambda sim: rows.append(
+        (sim.get(Gait).plants.copy(), sim.get(Gait).landing.copy(), sim.get(Gait).weight)))
+    plants = np.array([p for p, _, _ in rows])
+    landing = np.array([n for _, n, _ in rows])
+    steady = np.array([w for _, _, w in rows]) >= 1.0
+    assert not (landing & plants).any()
+    begins = plants[1:] & ~plants[:-1] & (steady[1:] & steady[:-1])[:, None]
+    assert begins.sum() >= 40
+    assert (landing[:-1] & begins).sum() >= 0.9 * begins.sum()
+    assert (landing[:-1] & ~begins & steady[:-1, None]).sum() <= 0.1 * begins.sum()     # and little else
+
 def test_footlock_system_lifts_a_sole_below_the_ground_onto_the_floor_by_bending_the_knee(world, spec):
     sk = spec.skeleton
     ent, pose, _ = _locking(spec)
