@@ -290,6 +290,7 @@ class SpliceSystem(esper.Processor):
         gait.stride = k
         gait.plants = planted
         gait.landing = _landing_next(ex, g + dt * rate / max(D, 1e-6), w, knots, planted)
+        gait.continues = state.blend_continues
         state.mocap, state.pelvis_rot, state.pelvis_pos = springs.decay_and_apply(   # (the offsets in place)
             state.offset_rot, state.offset_vel, state.offset_pos, state.offset_pos_vel,
             s.inertialization_halflife, dt, rot, prot, ppos)
@@ -615,7 +616,7 @@ class SpliceSystem(esper.Processor):
         gait.gait, gait.root_delta, gait.yaw_delta, gait.clip_speed = "", np.zeros(3), 0.0, 0.0
         gait.crossfade, gait.stride, state.stride, state.stride_vel = "", 1.0, 1.0, 0.0
         gait.plants = gait.contacts = gait.landing = np.zeros(2, dtype=bool)
-        gait.phase_error = float("nan")
+        gait.phase_error, gait.continues = float("nan"), False
         pose.rotations = puppet.rotations
         SpliceSystem._remember(state, gait, puppet, loc, mocap=False)
 
