@@ -371,6 +371,18 @@ class FootLockSettings:
                      turned a knee 1.11x faster than either source (p604's ladder); at 10 cm no
                      joint outran its sources on the 48 runs of docs/sweeps/swing-clearance.toml,
                      and 5 cm keeps half of that as a margin
+    release_clear:   m, 0 for off: walking on the clips' own motion (full weight, no crossfade,
+                     fade, action, nor a cycle start or jump: Gait.continues), the release hold and
+                     the glide's arc. A foot the clip lifts is held where it stood while its animated
+                     sole is under this (a toe-off lifts before the foot swings), at full weight,
+                     while the leg reaches it within unlock_distance; and once it glides back onto
+                     the animation its sole is kept up on a 45-degree arc, at most this high
+                     (`systems.footlock.glide_rise`). At a fast walk's 1.2-1.4x rate the clip's toe-off
+                     slides the lifted foot along the floor at up to 1.9 m/s; unheld it skated
+                     there (docs/scenarios.md, "The release hold"). 0.02 is the clips' own plant
+                     height (blend.PLANT_HEIGHT), as touch_height's; at 0.025 (the foot-sliding
+                     measure's band) the foot caught up so late, with the touch-down lock off,
+                     that a knee outran the clips at a seam (1.002x)
     """
 
     enabled: bool = True
@@ -392,10 +404,13 @@ class FootLockSettings:
     fade_low: float = 0.025
     chase_share: float = 0.5
     swing_clearance: float = 0.05
+    release_clear: float = 0.02
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.swing_clearance <= 0.5:
             raise ValueError(f"swing_clearance must be in [0, 0.5] m, not {self.swing_clearance!r}")
+        if not 0.0 <= self.release_clear <= 0.1:
+            raise ValueError(f"release_clear must be in [0, 0.1] m, not {self.release_clear!r}")
         if not 0.0 <= self.touch_height < 0.05:
             raise ValueError(f"touch_height must be in [0, 0.05) m, not {self.touch_height!r}")
         if not 0.0 <= self.fade_in_hold <= 0.5:

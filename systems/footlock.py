@@ -78,10 +78,7 @@ def reach_limit(target: np.ndarray, anim: np.ndarray, anchor: np.ndarray, hips: 
     distance (at s = 1 the target is at the animation's own distance, so a root exists)."""
     u = target - hips
     v = (anim - target) * GROUND_PLANE
-    l1, l2 = np.asarray(thigh, dtype=float), np.asarray(shin, dtype=float)
-    d_a2 = np.sum((anim - hips) ** 2, axis=-1)
-    bend = np.arccos(np.clip((d_a2 - l1 * l1 - l2 * l2) / np.maximum(2.0 * l1 * l2, 1e-12), -1.0, 1.0))
-    d_max2 = np.maximum(l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * np.cos(np.minimum(bend, straighten)), d_a2)
+    d_max2 = reach2(anim, hips, thigh, shin, straighten)
     a = np.sum(v * v, axis=-1)
     b = 2.0 * np.sum(u * v, axis=-1)
     c = np.sum(u * u, axis=-1) - d_max2
@@ -93,6 +90,34 @@ def reach_limit(target: np.ndarray, anim: np.ndarray, anchor: np.ndarray, hips: 
     out[..., 1] = np.where(raise_, np.maximum(out[..., 1], hips[..., 1] - np.sqrt(np.maximum(d_max2 - h2, 0.0))),
                            out[..., 1])
     return out, anchor + pull * (anim - anchor) * GROUND_PLANE
+
+
+def reach2(anim: np.ndarray, hips: np.ndarray, thigh, shin, straighten) -> np.ndarray:
+    """(...,) the squared distance from the hip at which a leg (bone lengths `thigh`, `shin`) keeps
+    its knee bent at least `straighten` (rad), or the animation's own bend (its foot `anim`) where
+    that is less: how far a lock may hold the foot (`reach_limit`)."""
+    l1, l2 = np.asarray(thigh, dtype=float), np.asarray(shin, dtype=float)
+    d_a2 = np.sum((anim - hips) ** 2, axis=-1)
+    bend = np.arccos(np.clip((d_a2 - l1 * l1 - l2 * l2) / np.maximum(2.0 * l1 * l2, 1e-12), -1.0, 1.0))
+    return np.maximum(l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * np.cos(np.minimum(bend, straighten)), d_a2)
+
+
+def glide_rise(offset, weight, clear) -> np.ndarray:
+    """(...,) how high (m) a released foot's sole is kept while it glides back onto the animation
+    (walking, FootLockSettings.release_clear): the shorter of the way it has come and the way left
+    (its held `offset`, m, times 1 - `weight` and `weight`, the lock's), up to `clear`: a 45-degree
+    arc from where it stood onto the animated foot, none at either end. Gliding at floor level (the
+    clip's toe-off at a fast walk's 1.4x rate, the animation itself up to 3 m/s there) it skated."""
+    w = np.asarray(weight, dtype=float)
+    return np.minimum(clear, np.asarray(offset, dtype=float) * np.minimum(w, 1.0 - w))
+
+
+def raised_sole(anim_y: np.ndarray, sole, rise) -> np.ndarray:
+    """(...,) the foot joint's height with its sole (anim_y less `sole`) raised to `rise` (m) over
+    the floor: by the rise itself where the sole is below the floor (the soft floor's dip is
+    kept), not at all where it is already higher (so no rise of 0 floors a foot)."""
+    h = np.asarray(anim_y, dtype=float) - np.asarray(sole, dtype=float)
+    return anim_y + np.maximum(0.0, np.asarray(rise, dtype=float) - np.maximum(h, 0.0))
 
 
 def swing_floor(swing_heights: np.ndarray, sole_height, share: float, clearance: float) -> np.ndarray:
@@ -117,7 +142,8 @@ def swing_floor(swing_heights: np.ndarray, sole_height, share: float, clearance:
 def foot_lock_update(lock: FootLock, contacts: np.ndarray, anim: np.ndarray, dt: float,
                      settings: FootLockSettings, sole_height: np.ndarray | None = None,
                      carried: np.ndarray | None = None, reach: tuple | None = None,
-                     chase: np.ndarray | None = None, share=None) -> tuple[FootLock, np.ndarray]:
+                     chase: np.ndarray | None = None, share=None,
+                     release: tuple | None = None) -> tuple[FootLock, np.ndarray]:
     """Pure: the new lock state and the (2, 3) foot targets, from the stance feet `contacts` (2,)
     (the mocap's; the user's in grounded puppetry) and the animated foot joint positions `anim`
     (2, 3); or of C characters at once (a FootLock of (C, 2) arrays, contacts (C, 2), anim (C, 2, 3)).
@@ -143,6 +169,11 @@ def foot_lock_update(lock: FootLock, contacts: np.ndarray, anim: np.ndarray, dt:
     below which no lock straightens a leg, (..., 2) or a float, default settings.straighten_deg,
     and whether an unreachable target is raised rather than pulled, (..., 2) bool): the lock
     yields rather than straighten a knee below it (or the animation's bend, if less: `reach_limit`).
+    `release` ((clear, sole), (2,) or (C, 2) m each: FootLockSettings.release_clear per foot, 0
+    where off, and the feet's sole heights): the release hold, a foot released at full weight whose
+    animated sole is still under `clear` held where it stood (at full weight, the spring not started)
+    while the leg reaches it (with `reach`) within unlock_distance; and once it glides, its sole kept
+    up on `glide_rise`'s arc.
     """
     contacts = np.asarray(contacts, dtype=bool)
     seen = np.isfinite(lock.previous).all(axis=-1)
@@ -155,6 +186,17 @@ def foot_lock_update(lock: FootLock, contacts: np.ndarray, anim: np.ndarray, dt:
     locked = contacts & (lock.locked | start)
     anchor = np.where(start[..., None], anim, lock.anchor)
     chasing = ~locked & (np.zeros_like(locked) if chase is None else np.asarray(chase, dtype=bool))
+    keep = np.zeros_like(locked)
+    if release is not None:         # the release hold: where it stood until the animated sole clears
+        clear, rsole = (np.asarray(a, dtype=float) for a in release)
+        keep = (~locked & ~chasing & (np.asarray(lock.weight) >= 1.0) & (np.asarray(lock.velocity) == 0.0)
+                & (clear > 0.0) & (anim[..., 1] - rsole < clear)
+                & (np.sum(((lock.anchor - anim) * GROUND_PLANE) ** 2, axis=-1) <= settings.unlock_distance ** 2))
+        if reach is not None and keep.any():    # (not where holding it would straighten the knee)
+            bend = reach[3] if len(reach) > 3 else np.radians(settings.straighten_deg)
+            stood = lock.anchor.copy()
+            stood[..., 1] = anim[..., 1]
+            keep &= np.sum((stood - reach[0]) ** 2, axis=-1) <= reach2(anim, reach[0], reach[1], reach[2], bend)
     # a released foot leaving fast carries its anchor with it (settings.carry_from, carry_full):
     # what the weight then blends out is the offset held at release, not the way back to where
     # it stood
@@ -162,7 +204,7 @@ def foot_lock_update(lock: FootLock, contacts: np.ndarray, anim: np.ndarray, dt:
     carry = np.clip((speed - lo) / max(hi - lo, 1e-6), 0.0, 1.0)
     if carried is not None:
         carry = np.where(carried, 1.0, carry)
-    carry = carry * ~locked * ~chasing
+    carry = carry * ~locked * ~chasing * ~keep
     anchor = anchor + step * GROUND_PLANE * carry[..., None]
     # a chasing foot moves with the animated one and closes the offset it holds by as much as keeps
     # its own (horizontal) step within the animation's (3-D) step this tick: never faster than the
@@ -184,9 +226,13 @@ def foot_lock_update(lock: FootLock, contacts: np.ndarray, anim: np.ndarray, dt:
     spent = contacts & (lock.spent | (lock.locked & ~locked))
     # held and chasing feet stay at 1; new locks start at 1 (anchor == animation); released ones decay to 0
     w_dec, v_dec = springs.decay_spring(lock.weight, lock.velocity, settings.halflife, dt)
-    weight = np.where(locked | chasing, 1.0, np.clip(w_dec, 0.0, 1.0))
-    velocity = np.where(locked | held | chasing, 0.0, v_dec)
+    weight = np.where(locked | chasing | keep, 1.0, np.clip(w_dec, 0.0, 1.0))
+    velocity = np.where(locked | held | chasing | keep, 0.0, v_dec)
     target = anim + (anchor - anim) * weight[..., None] * GROUND_PLANE
+    if release is not None:         # the glide's arc
+        gliding = (clear > 0.0) & ~locked & ~chasing & ~keep & (weight < 1.0)
+        rise = glide_rise(np.linalg.norm(((anchor - anim) * GROUND_PLANE), axis=-1), weight, clear)
+        target[..., 1] = np.where(gliding, raised_sole(anim[..., 1], rsole, rise), target[..., 1])
     if reach is not None:
         bend = reach[3] if len(reach) > 3 else np.radians(settings.straighten_deg)
         target, anchor = reach_limit(target, anim, anchor, *reach[:3], bend, reach[4] if len(reach) > 4 else False,
@@ -468,9 +514,10 @@ class FootLockSystem(esper.Processor):
 
     def _mode(self, ent: int, lock: FootLock, gait: Gait | None, anim: np.ndarray,
               sole_height) -> tuple[np.ndarray, tuple]:
-        """(contacts, (carried, chase, straighten, share)) of one character this tick (`lock_mode` of
-        its splice weight, the mocap's and the user's stance feet and its lock; `share` (2,) of a
-        chase's closing move)."""
+        """(contacts, (carried, chase, straighten, share, clear)) of one character this tick
+        (`lock_mode` of its splice weight, the mocap's and the user's stance feet and its lock;
+        `share` (2,) of a chase's closing move; `clear` (2,) m, the release hold's and the glide
+        arc's height, 0 where they are off)."""
         s = self.settings
         user, acting = NO_FEET, False
         if gait is None or gait.weight <= 0.5:      # (above it lock_mode reads neither: walking's ticks skip them)
@@ -499,12 +546,22 @@ class FootLockSystem(esper.Processor):
                 contacts = contacts | (touching(anim, lock.previous, sole_height, s.touch_height) & gait.landing)
         # a chasing foot closes its offset only while the user has the foot up: on the ground, the
         # puppet's foot all but still, the closing move would slide it a centimetre or so a second
-        return contacts, (carried, chase, np.radians(s.straighten_deg), s.chase_share * ~user)
+        # the release hold and the glide's arc: walking on the clips' own motion only (not through a
+        # fade, a walk <-> run crossfade, an action, nor on a tick the cycle jumped: a re-sync's
+        # inertialization slides the mocap's foot along the floor, and the hold held it back and
+        # then let it go at the spring's speed: a knee 1.3x the clips' at p106_19's re-sync)
+        release = (s.release_clear > 0.0 and gait is not None and gait.weight >= 1.0 and gait.gait == "walk"
+                   and not gait.crossfade and gait.continues)
+        if release:
+            action = esper.try_component(ent, Action)
+            release = action is None or action.weight <= 0.0
+        clear = np.full(2, s.release_clear if release else 0.0)
+        return contacts, (carried, chase, np.radians(s.straighten_deg), s.chase_share * ~user, clear)
 
     def lock_feet(self, locking: list, skel: Skeleton, g_rot: np.ndarray, g_pos: np.ndarray, out: list,
                   dt: float, carried: list | None = None, chase: list | None = None,
                   straighten: list | None = None, share: list | float | None = None,
-                  ground: bool | None = None) -> None:
+                  clear: list | None = None, ground: bool | None = None) -> None:
         """The lock update of every locking character at once (foot_lock_update over (L, 2)), then
         the legs of those with a lock in force or a sole lifted off the ground's soft floor solved
         onto their targets (ik.place_legs). Per locking character: `carried`, (2,) bool, released
@@ -522,6 +579,7 @@ class FootLockSystem(esper.Processor):
         ground = s.ground if ground is None else ground
         shares = np.empty((n, 2))     # (an assignment broadcasts a float or n rows at a tenth of broadcast_to's cost)
         shares[:] = np.asarray(s.chase_share if share is None else share, dtype=float)
+        clears = np.array(clear, dtype=float) if clear is not None else np.zeros((n, 2))
         if kernels.AVAILABLE:                  # the same step in one compiled call (kernels.foot_lock)
             if len(locking) == 1:               # _stacked of one: each array with the batch axis
                 lock, c = locking[0][1], locking[0][3]
@@ -532,7 +590,7 @@ class FootLockSystem(esper.Processor):
                 batch = FootLock(*(_stacked([getattr(lock, f) for _, lock, _, _ in locking]) for f in fields))
                 contacts = _stacked([np.asarray(c, dtype=bool) for *_, c in locking])
             self._lock_feet_compiled(locking, skel, g_rot, g_pos, out, dt, batch, contacts, carry, chasing, bend,
-                                     ground, shares)
+                                     ground, shares, clears)
             return
         batch = FootLock(*(np.array([getattr(lock, f) for _, lock, _, _ in locking]) for f in fields))
         contacts = np.array([c for *_, c in locking], dtype=bool)
@@ -544,7 +602,7 @@ class FootLockSystem(esper.Processor):
         shin = np.array([leg[9] for leg in legs])
         lift = chasing.any(axis=-1, keepdims=True) & np.ones((1, 2), dtype=bool)       # grounded characters
         new, target = foot_lock_update(batch, contacts, anim, dt, s, sole if ground else None, carry,
-                                       (hips, thigh, shin, bend[:, None], lift), chasing, shares)
+                                       (hips, thigh, shin, bend[:, None], lift), chasing, shares, (clears, sole))
         weight_on = ((new.weight > 1e-4) | (target[..., 1] > anim[..., 1])).any(axis=-1).tolist()
         for i, (k, lock, char, _) in enumerate(locking):
             lock.locked, lock.anchor, lock.weight = new.locked[i], new.anchor[i], new.weight[i]
@@ -557,7 +615,7 @@ class FootLockSystem(esper.Processor):
 
     def _lock_feet_compiled(self, locking: list, skel: Skeleton, g_rot: np.ndarray, g_pos: np.ndarray, out: list,
                             dt: float, batch: FootLock, contacts: np.ndarray, carried: np.ndarray, chase: np.ndarray,
-                            straighten: np.ndarray, ground: bool, share: np.ndarray) -> None:
+                            straighten: np.ndarray, ground: bool, share: np.ndarray, clear: np.ndarray) -> None:
         """`lock_feet` by kernels.foot_lock: foot_lock_update and ik.place_legs of every locking
         character in one call (tests/motion/test_kernels.py checks it against them)."""
         s = self.settings
@@ -571,7 +629,7 @@ class FootLockSystem(esper.Processor):
             batch.locked, batch.anchor, batch.weight, batch.velocity, batch.previous, batch.spent,
             contacts, float(dt), float(s.settle_speed), float(s.unlock_distance), float(s.halflife),
             sole, bool(ground), float(s.ground_allowance), float(s.carry_from), float(s.carry_full), carried,
-            chase, np.ascontiguousarray(straighten, dtype=float), share, bool(s.heel_rise))
+            chase, np.ascontiguousarray(straighten, dtype=float), share, bool(s.heel_rise), clear)
         locked, anchor, weight, velocity, previous, spent = state
         for i, (k, lock, _, _) in enumerate(locking):
             lock.locked, lock.anchor, lock.weight = locked[i], anchor[i], weight[i]

@@ -1059,7 +1059,7 @@ def mocap_feet_heights(rotations, offsets, parents, joints, feet, legs, prot, pp
 @_njit
 def foot_lock(g_rot, g_pos, hips, knees, feet, knee_off, foot_off, below, side, locked, anchor, weight, velocity,
               previous, spent, contacts, dt, settle_speed, unlock_distance, halflife, sole, ground, allowance,
-              carry_from, carry_full, carried, chase, straighten, chase_share, heel_rise):
+              carry_from, carry_full, carried, chase, straighten, chase_share, heel_rise, clear):
     """systems.footlock's lock step for C characters of one skeleton (its NumPy reference is
     foot_lock_update then ik.place_legs): each stance foot locks once slower than settle_speed,
     its anchor dragged after the animation beyond unlock_distance (not a held foot of a character
@@ -1072,7 +1072,10 @@ def foot_lock(g_rot, g_pos, hips, knees, feet, knee_off, foot_off, below, side, 
     (`allowance`); a target pulled toward the animated foot where it would straighten the knee
     below `straighten` (C,) (rad; the animation's bend if less; raised instead, where it can be,
     for the characters with a `chase`: systems.footlock.reach_limit; with `heel_rise`, a locked
-    foot raised rather than pulled, where raising reaches);
+    foot raised rather than pulled, where raising reaches); where `clear` (C, 2) m is above 0 (a
+    walking character: systems.footlock.FootLockSystem._mode), the release hold (a released foot
+    whose animated sole is under it held where it stood, at full weight, while the leg reaches it
+    within unlock_distance) and the glide's arc (`glide_rise`);
     the legs with a lock in force or a lifted foot solved onto their targets.
     Per character: g_rot (C, J, 4), g_pos (C, J, 3) world, hips/knees/feet (C, 2), knee_off and
     foot_off (C, 2, 3) rest offsets, sole (C, 2) the feet's rest heights over their soles; lock
@@ -1108,11 +1111,24 @@ def foot_lock(g_rot, g_pos, hips, knees, feet, knee_off, foot_off, below, side, 
             start = contacts[c, f] and not locked[c, f] and not spent[c, f] and speed < settle_speed
             now = contacts[c, f] and (locked[c, f] or start)
             chasing = chase[c, f] and not now
+            # the release hold: released, its weight not decaying yet, and the animated sole still
+            # under clear[c, f]: held where it stood (a toe-off lifts before the foot swings)
+            keep = (not now and not chasing and weight[c, f] >= 1.0 and velocity[c, f] == 0.0
+                    and clear[c, f] > 0.0 and anim[1] - sole[c, f] < clear[c, f])
+            hp = g_pos[c, hips[c, f]]
+            l1 = math.sqrt(knee_off[c, f, 0] ** 2 + knee_off[c, f, 1] ** 2 + knee_off[c, f, 2] ** 2)
+            l2 = math.sqrt(foot_off[c, f, 0] ** 2 + foot_off[c, f, 1] ** 2 + foot_off[c, f, 2] ** 2)
+            d_a2 = (anim[0] - hp[0]) ** 2 + (anim[1] - hp[1]) ** 2 + (anim[2] - hp[2]) ** 2
+            cb = min(max((d_a2 - l1 * l1 - l2 * l2) / max(2.0 * l1 * l2, 1e-12), -1.0), 1.0)
+            d_max2 = max(l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * math.cos(min(math.acos(cb), straighten[c])), d_a2)
+            if keep and ((ax - hp[0]) ** 2 + (anim[1] - hp[1]) ** 2 + (az - hp[2]) ** 2 > d_max2
+                         or (ax - anim[0]) ** 2 + (az - anim[2]) ** 2 > unlock_distance * unlock_distance):
+                keep = False            # (not where the leg would straighten, nor beyond the unlock distance)
             if start:
                 n_anchor[c, f, 0], n_anchor[c, f, 1], n_anchor[c, f, 2] = anim[0], anim[1], anim[2]
             else:
                 n_anchor[c, f, 0], n_anchor[c, f, 1], n_anchor[c, f, 2] = ax, ay, az
-            if not now and not chasing:                  # released: carried as it leaves
+            if not now and not chasing and not keep:     # released: carried as it leaves
                 cf = 1.0 if carried[c, f] else min(max((speed - carry_from) / max(carry_full - carry_from, 1e-6),
                                                            0.0), 1.0)
                 n_anchor[c, f, 0] += (anim[0] - px) * cf
@@ -1139,18 +1155,19 @@ def foot_lock(g_rot, g_pos, hips, knees, feet, knee_off, foot_off, below, side, 
             j1 = velocity[c, f] + weight[c, f] * y
             w_dec = e * (weight[c, f] + j1 * dt)
             v_dec = e * (velocity[c, f] - j1 * y * dt)
-            n_weight[c, f] = 1.0 if (now or chasing) else min(max(w_dec, 0.0), 1.0)
-            n_velocity[c, f] = 0.0 if (now or held or chasing) else v_dec
+            n_weight[c, f] = 1.0 if (now or chasing or keep) else min(max(w_dec, 0.0), 1.0)
+            n_velocity[c, f] = 0.0 if (now or held or chasing or keep) else v_dec
             target[f, 0] = anim[0] + (n_anchor[c, f, 0] - anim[0]) * n_weight[c, f]
             target[f, 1] = anim[1]
             target[f, 2] = anim[2] + (n_anchor[c, f, 2] - anim[2]) * n_weight[c, f]
+            if clear[c, f] > 0.0 and not now and not chasing and not keep and n_weight[c, f] < 1.0:
+                # the glide's arc (systems.footlock.glide_rise): the sole at least as high as the
+                # shorter of the way it has come and the way left, up to clear[c, f]
+                wf = n_weight[c, f]
+                off = math.sqrt((n_anchor[c, f, 0] - anim[0]) ** 2 + (n_anchor[c, f, 2] - anim[2]) ** 2)
+                rise = min(clear[c, f], off * min(wf, 1.0 - wf))
+                target[f, 1] = anim[1] + max(0.0, rise - max(anim[1] - sole[c, f], 0.0))
             # reach_limit: the knee bent at least min(the animation's bend, `straighten`)
-            hp = g_pos[c, hips[c, f]]
-            l1 = math.sqrt(knee_off[c, f, 0] ** 2 + knee_off[c, f, 1] ** 2 + knee_off[c, f, 2] ** 2)
-            l2 = math.sqrt(foot_off[c, f, 0] ** 2 + foot_off[c, f, 1] ** 2 + foot_off[c, f, 2] ** 2)
-            d_a2 = (anim[0] - hp[0]) ** 2 + (anim[1] - hp[1]) ** 2 + (anim[2] - hp[2]) ** 2
-            cb = min(max((d_a2 - l1 * l1 - l2 * l2) / max(2.0 * l1 * l2, 1e-12), -1.0), 1.0)
-            d_max2 = max(l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * math.cos(min(math.acos(cb), straighten[c])), d_a2)
             ux, uy, uz = target[f, 0] - hp[0], target[f, 1] - hp[1], target[f, 2] - hp[2]
             vx, vz = anim[0] - target[f, 0], anim[2] - target[f, 2]
             qa = vx * vx + vz * vz

@@ -359,7 +359,7 @@ def test_foot_lock_kernel_equals_numpy_in_a_walking_world(monkeypatch):
     """Two characters walking on mocap with their feet locked: the compiled foot-lock step gives the
     same world poses and lock states as foot_lock_update + ik.place_legs (kernels off)."""
     from components.pose import GlobalPose
-    from components.splice import FootLock
+    from components.splice import FootLock, Gait
     from game import bench
     from game.sensor.replay import ReplaySource
 
@@ -367,15 +367,18 @@ def test_foot_lock_kernel_equals_numpy_in_a_walking_world(monkeypatch):
 
     def run():
         sim = bench.make_simulation([ReplaySource(f) for f in frames])
-        poses, locks = [], []
+        poses, locks, kept = [], [], []
         try:
             for _ in range(150):
                 sim.tick()
                 poses.append([sim.get(GlobalPose, e).positions.copy() for e in sim.entities])
                 locks.append([sim.get(FootLock, e).weight.copy() for e in sim.entities])
+                # the release hold: released, at full weight, walking (no chase then)
+                kept.append([(~sim.get(FootLock, e).locked & (sim.get(FootLock, e).weight == 1.0)).any()
+                             and sim.get(Gait, e).weight >= 1.0 for e in sim.entities])
         finally:
             sim.close()
-        return np.array(poses), np.array(locks)
+        return np.array(poses), np.array(locks), np.array(kept)
 
     fast = run()
     monkeypatch.setattr(kernels, "AVAILABLE", False)
@@ -383,6 +386,8 @@ def test_foot_lock_kernel_equals_numpy_in_a_walking_world(monkeypatch):
     assert_allclose(fast[0], slow[0], atol=1e-9)
     assert_allclose(fast[1], slow[1], atol=1e-12)
     assert (fast[1] > 0.5).any()                   # feet were locked
+    assert np.array_equal(fast[2], slow[2])
+    assert fast[2].any()                           # and held at their toe-offs
 
 
 def test_swing_update_kernel_equals_numpy(rng):

@@ -4,7 +4,9 @@ halted animation has on the floor (fade_low); walking, with touch_height set (of
 foot from the moment it comes down onto the ground (systems.footlock.touching). Known answers;
 on the shipped `straight` walk the held feet standing still and the walking foot sliding each
 takes off; on `jump_and_kick` the stops' fade outs, and the joints within their sources after them
-whatever the chase's share (chase_share; its own known answers are in tests/systems/test_ground.py)."""
+whatever the chase's share (chase_share; its own known answers are in tests/systems/test_ground.py);
+on the dev recordings the release hold (release_clear: tests/systems/test_splice_system.py has its
+known answers)."""
 
 from __future__ import annotations
 
@@ -365,3 +367,49 @@ def test_a_walk_that_starts_on_a_landing_leads_with_that_foot():
     assert plants.any()
     walking, clips = r.metrics["foot_sliding_mps"]["walking"], r.metrics["clip_foot_sliding_mps"]["walking"]
     assert walking <= clips, (walking, clips)
+
+
+@pytest.mark.realdata
+def test_the_release_hold_takes_a_fast_walk_within_its_clips():
+    """p106's fast walk in place (a child, the walk played up to 1.4x): at each toe-off the clip
+    slides the lifted foot along the floor at up to 1.9 m/s. Held where it stood until its sole
+    clears the floor, and gliding back on the arc (FootLockSettings.release_clear), the walk slides
+    its feet less than its clips do (0.104 -> 0.079 m/s, the clips' 0.087), and no joint outruns
+    its sources at a seam or a transition either way."""
+    sc = _replay("p106_18")
+    shipped = sc.config.footlock.release_clear
+    assert shipped > 0.0
+    runs = {}
+    for clear in (shipped, 0.0):
+        cfg = dataclasses.replace(sc.config, footlock=dataclasses.replace(sc.config.footlock, release_clear=clear))
+        runs[clear] = run_scenario(sc.replace(config=cfg)).metrics
+    held, unheld = (runs[c]["foot_sliding_mps"]["walking"] for c in (shipped, 0.0))
+    assert held < 0.85 * unheld, (held, unheld)
+    assert held <= runs[shipped]["clip_foot_sliding_mps"]["walking"], runs[shipped]["clip_foot_sliding_mps"]
+    for m in runs.values():
+        assert m["seam_ratio"] <= 1.0, m["seam_ratio"]
+        assert m["transition_ratio"] <= 1.0, m["transition_ratio"]
+
+
+@pytest.mark.realdata
+def test_the_release_hold_leaves_a_resyncs_jump_alone():
+    """p106's run in place walked: the user lands the left foot again while the avatar's left is
+    late in its stance, and the re-sync restarts the left's cycle, whose inertialization slides
+    the mocap's left foot 23 cm along the floor. Gait.continues is False on that tick (and on every
+    cycle start or jump), so the hold does not take that foot: held, then let go at the spring's
+    speed, it turned the knee 1.3x faster than the clips do at that seam."""
+    from components.splice import Gait
+
+    rows = []
+    r = run_scenario(_replay("p106_19"), on_tick=lambda sim: rows.append(
+        (sim.get(Gait).lead, sim.get(Gait).phase, sim.get(Gait).continues, sim.get(Gait).weight)))
+    lead, phase, continues, weight = (np.array(c) for c in zip(*rows, strict=True))
+    walking = weight >= 1.0
+    back = np.flatnonzero(walking[1:] & walking[:-1] & (lead[1:] == lead[:-1]) & (phase[1:] < phase[:-1])) + 1
+    assert len(back) >= 1                                   # the re-sync (the test's premise)
+    assert not continues[back].any()
+    starts = np.flatnonzero(walking[1:] & walking[:-1] & (lead[1:] != lead[:-1])) + 1
+    assert len(starts) >= 4
+    assert not continues[starts].any()
+    assert continues[walking].mean() > 0.8
+    assert r.metrics["seam_ratio"] <= 1.0, r.metrics["seam_ratio"]

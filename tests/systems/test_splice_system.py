@@ -812,6 +812,103 @@ def test_a_released_foot_is_held_while_slow_and_carried_once_it_leaves_fast():
     assert max(fixed) > 3 * fast[0]                     # the lag a fixed anchor left behind
 
 
+def _toe_off(step: np.ndarray, clear: float, ticks: int = 8, settings: FootLockSettings | None = None,
+             reach: tuple | None = None) -> tuple[list[FootLock], list[np.ndarray], np.ndarray]:
+    """The left foot planted (its sole on the floor, sole height 0.05), then released with its
+    animation moving by `step` (3,) a tick: the lock states and targets of the `ticks` ticks after
+    the release, with FootLockSettings.release_clear `clear` (0: off), and where it stood."""
+    from systems.footlock import foot_lock_update
+
+    dt, s = 1.0 / 30.0, settings or FootLockSettings()
+    sole = np.array([0.05, 0.05])
+    release = (np.array([clear, clear]), sole)
+    lock, anim = FootLock(), np.array([[0.0, 0.05, 0.0], [0.3, 0.05, 0.0]])
+    for _ in range(2):
+        lock, _ = foot_lock_update(lock, np.array([True, True]), anim, dt, s, release=release, reach=reach)
+    stood = lock.anchor[0].copy()
+    locks, targets = [], []
+    for _ in range(ticks):
+        anim = anim + np.stack([step, np.zeros(3)])
+        lock, target = foot_lock_update(lock, np.array([False, True]), anim, dt, s, release=release, reach=reach)
+        locks.append(lock)
+        targets.append(target[0])
+    return locks, targets, stood
+
+
+def test_the_release_hold_keeps_a_lifting_foot_where_it_stood_until_its_sole_clears_the_floor():
+    """systems.footlock.foot_lock_update with `release`: a walking foot the clip lifts, leaving at
+    1 m/s (faster than carry_from: not held without the hold) and rising 0.8 cm a tick, stays where
+    it stood, at full weight, for the ticks its animated sole is under release_clear (2 cm): the
+    first two; then its weight decays and it goes. Off (0), it is carried from the first tick."""
+    step = np.array([0.0, 0.008, 1.0 / 30.0])
+    locks, targets, stood = _toe_off(step, FootLockSettings().release_clear)
+    for k in range(2):                              # soles 0.8, 1.6 cm: held
+        assert np.allclose(targets[k][[0, 2]], stood[[0, 2]]), k
+        assert locks[k].weight[0] == 1.0
+        assert locks[k].velocity[0] == 0.0
+        assert not locks[k].locked[0]
+    assert locks[2].weight[0] < 1.0                 # 2.4 cm: the spring starts
+    assert targets[5][2] > stood[2] + 0.01          # and the foot goes
+    assert np.isclose(targets[0][1], 0.05 + 0.008)  # the height is the animation's throughout
+    off, t_off, _ = _toe_off(step, 0.0)
+    assert off[0].weight[0] < 1.0
+    assert t_off[0][2] > stood[2] + 0.01
+
+
+def test_the_release_hold_lets_go_beyond_the_unlock_distance_and_where_the_knee_would_straighten():
+    """A foot the animation slides along the floor (a shuffle: its sole never clears) is held only
+    while it is within unlock_distance of the animated foot; and never where holding it would
+    straighten the knee (the leg's reach, `reach2`), where it goes as it would without the hold."""
+    s = FootLockSettings()
+    locks, _, _ = _toe_off(np.array([0.0, 0.0, 0.05]), s.release_clear, settings=s)   # 5 cm a tick on the floor
+    kept = [bool(lk.weight[0] == 1.0) for lk in locks]
+    assert kept[:2] == [True, True], kept
+    assert not any(kept[3:]), kept                  # past 12 cm: let go
+    hips = np.array([[0.0, 0.85, 0.2], [0.3, 0.85, 0.2]])          # a 0.4 + 0.4 m leg, the body 20 cm on
+    reach = (hips, np.full(2, 0.4), np.full(2, 0.4))
+    far, _, _ = _toe_off(np.array([0.0, 0.002, 0.03]), s.release_clear, settings=s, reach=reach)
+    assert far[0].weight[0] < 1.0
+
+
+def test_the_glide_rises_on_a_45_degree_arc_and_never_floors_a_foot():
+    """glide_rise: none at the release (weight 1) and on arrival (weight 0), the shorter of the way
+    come and the way left between (a 45-degree arc), up to the clearance; raised_sole lifts a sole
+    to it, by the rise where the soft floor has it below y = 0, not at all where it is higher."""
+    from systems.footlock import glide_rise, raised_sole
+
+    w = np.array([1.0, 0.8, 0.5, 0.2, 0.0])
+    assert np.allclose(glide_rise(0.04, w, 0.025), [0.0, 0.008, 0.02, 0.008, 0.0])
+    assert glide_rise(0.2, 0.5, 0.025) == 0.025
+    assert np.allclose(raised_sole(np.array([0.05, 0.047, 0.09]), 0.05, 0.01), [0.06, 0.057, 0.09])
+    assert raised_sole(np.array([0.047]), 0.05, 0.0)[0] == 0.047         # a rise of 0 keeps the dip
+
+
+def test_a_gliding_released_foot_is_raised_on_the_arc():
+    """Released with its sole already clear (no hold), a foot held 10 cm from its animation glides
+    back onto it with its sole kept on the arc though the animation puts it back on the floor;
+    with release_clear 0 it glides along the floor."""
+    s = FootLockSettings()
+
+    def glide(clear: float) -> list[float]:
+        from systems.footlock import foot_lock_update
+
+        sole, dt = np.array([0.05, 0.05]), 1.0 / 30.0
+        release = (np.array([clear, clear]), sole)
+        lock = FootLock(np.array([True, True]), np.array([[0.0, 0.05, -0.1], [0.3, 0.05, 0.0]]), np.ones(2),
+                        np.zeros(2), np.array([[0.0, 0.08, 0.0], [0.3, 0.05, 0.0]]), np.zeros(2, bool))
+        heights = []
+        for k in range(6):           # the clip's foot 3 cm up at the release, then back on the floor
+            anim = np.array([[0.0, 0.08 if k == 0 else 0.05, 0.0], [0.3, 0.05, 0.0]])
+            lock, target = foot_lock_update(lock, np.array([False, True]), anim, dt, s, release=release)
+            heights.append(float(target[0, 1] - anim[0, 1]))
+        return heights
+
+    raised, flat = glide(s.release_clear), glide(0.0)
+    assert max(flat) == 0.0
+    assert 0.015 < max(raised) <= s.release_clear + 1e-9
+    assert raised[-1] < 0.5 * max(raised)           # up, then down onto it
+
+
 def test_reach_limit_lets_the_lock_yield_rather_than_pin_a_leg_straight():
     """systems.footlock.reach_limit: a leg of 0.45 + 0.45 m whose animation bends the knee 30 deg,
     its target held 20 cm behind: the target comes forward until the knee keeps 10 deg; a target
