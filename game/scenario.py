@@ -792,9 +792,11 @@ def run_scenario(scenario: Scenario, *, gestures: Iterable[Any] = (),
             if scenario.level.goal_center is not None and scenario.level.in_goal(loc.position):
                 reached = True
             rest = rest + scenario.dt if loc.speed < REST_SPEED else 0.0
+            # (asked on every recorded tick, the one that ends the run at the goal too)
+            stop = on_tick is not None and bool(on_tick(sim))
             if scenario.end_at_goal and reached and rest >= REST_TIME:
                 break
-            if on_tick is not None and on_tick(sim):
+            if stop:
                 break
             if getattr(source, "finished", False):
                 break

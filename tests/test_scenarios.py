@@ -787,3 +787,16 @@ def test_mp4_without_imageio_ffmpeg_is_refused_before_the_run(tmp_path, capsys):
                  str(tmp_path / "x.mp4"), "--quiet"]) == 2
     assert "pip install 'wipnav[video]'" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()                               # refused before running
+
+
+def test_on_tick_sees_every_recorded_tick_the_one_that_ends_the_run_at_the_goal_too():
+    """run_scenario's on_tick is asked after every tick it records: a tool that collects a
+    component's state on each tick (tools/sliding_phases.py, the foot lock's) lines it up with the
+    trace. The tick on which the character has come to rest at the goal ended the run before
+    on_tick was asked, one short."""
+    seen = []
+    res = run_scenario(load_scenario("wave_while_walking"), on_tick=lambda sim: seen.append(sim.t))
+    assert res.metrics["reached_goal"] is True
+    assert len(res.trace) < round(res.scenario.duration / res.scenario.dt)      # it ended at the goal
+    assert len(seen) == len(res.trace)
+    assert np.allclose(seen, res.trace.t)

@@ -33,6 +33,11 @@ def test_the_sliding_phases_add_up_to_the_walking_foot_sliding():
     parts = ("steady planted, held", "steady plant begins", "steady approach", "steady free, other")
     assert sum(r[k] for k in parts) == pytest.approx(r["steady"], abs=1e-12)
     assert r["steady approach"] > r["steady planted, held"]       # the landings slide, the held plants barely
+    by_lock = ("steady locked", "steady held at release", "steady gliding back", "steady free, approach",
+               "steady free, rest")
+    assert sum(r[k] for k in by_lock) == pytest.approx(r["steady"], abs=1e-12)
+    assert r["steady held at release"] == 0.0           # held where it stood: no horizontal motion
+    assert r["steady gliding back"] > 0.0
 
 
 def test_the_split_leaves_out_the_ticks_an_action_plays_as_the_metric_does():

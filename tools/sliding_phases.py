@@ -12,7 +12,10 @@ game.motion.metrics.foot_sliding) by where it is made:
   begins, and the four ticks before one (the landing's approach);
 - the pose before foot locking (Trace.feet_animated) and the clips' own figure as the blend
   played them (Trace.clip_sliding), also times the playback rate (the floor the splice is held
-  to is the clips as captured, at rate 1; the splice plays them at the user's cadence).
+  to is the clips as captured, at rate 1; the splice plays them at the user's cadence);
+- on the steady ticks, by the foot lock's state (FootLock, read on each tick): locked, released
+  and still held at full weight (the release hold), gliding back onto the animation (the lock's
+  weight between 0 and 1), and free (the approach's four ticks, and the rest).
 
 Each contribution is its share of the walking figure (they add up to it), in m/s. It measures;
 it changes nothing.
@@ -28,6 +31,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from components.splice import FootLock  # noqa: E402
 from game.errors import WipnavError  # noqa: E402
 from game.motion import metrics  # noqa: E402
 from game.scenario import run_scenario, scenario_for, shipped_scenarios  # noqa: E402
@@ -57,11 +61,23 @@ def ticks_to_plant(planted: np.ndarray) -> np.ndarray:
 
 def phases(name: str) -> dict[str, float]:
     """The split of one scenario's walking foot sliding (m/s; see the module docstring)."""
-    return phases_of(run_scenario(scenario_for(name)).trace)
+    states: list[tuple[np.ndarray, np.ndarray]] = []
+
+    def lock_state(sim) -> None:
+        lock = sim.get(FootLock)
+        states.append((np.array(lock.locked, dtype=bool), np.array(lock.weight, dtype=float)))
+
+    tr = run_scenario(scenario_for(name), on_tick=lock_state).trace
+    locked, weight = (np.array(a) for a in zip(*states, strict=True))
+    return phases_of(tr, locked, weight)
 
 
-def phases_of(tr) -> dict[str, float]:
-    """The split of a run's walking foot sliding (m/s), from its trace."""
+GLIDING = 1e-3      # a released foot's lock weight above this (and under 1): still gliding back
+
+
+def phases_of(tr, locked: np.ndarray | None = None, weight: np.ndarray | None = None) -> dict[str, float]:
+    """The split of a run's walking foot sliding (m/s), from its trace, and by the foot lock's
+    state where `locked` and `weight` ((F, 2): FootLock's on each tick) are given."""
     # (as metrics.json's figure: not the ticks an action's clip plays over the legs)
     walking = (tr.state == "walking") & ~acting(tr)
     walking[0] = False
@@ -79,6 +95,15 @@ def phases_of(tr) -> dict[str, float]:
     def mean(x: np.ndarray, ticks: np.ndarray) -> float:
         return float(np.nanmean(x[ticks])) if ticks.any() else float("nan")
 
+    by_lock = {}
+    if locked is not None:
+        held = ~locked & (weight >= 1.0)
+        gliding = ~locked & (weight > GLIDING) & (weight < 1.0)
+        free = ~locked & ~held & ~gliding
+        by_lock = {"steady locked": share(steady, locked), "steady held at release": share(steady, held),
+                   "steady gliding back": share(steady, gliding),
+                   "steady free, approach": share(steady, free & approach),
+                   "steady free, rest": share(steady, free & ~approach)}
     return {
         "walking": float(s[walking].sum() / n), "clips": mean(tr.clip_sliding, walking),
         "steady": share(steady), "fades": share(fading),
@@ -90,7 +115,7 @@ def phases_of(tr) -> dict[str, float]:
         "steady before locking": mean(sliding(tr.feet_animated, tr.dt).mean(axis=1), steady),
         "steady clips": mean(tr.clip_sliding, steady), "steady clips x rate": mean(tr.clip_sliding * tr.rate, steady),
         "steady rate": mean(tr.rate, steady), "fade ticks": float(fading.sum()),
-    }
+    } | by_lock
 
 
 def main(argv: list[str] | None = None) -> int:
