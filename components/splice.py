@@ -31,9 +31,10 @@ class Gait:
     landing:     (2,) bool, the feet the sampled blend plants on the next tick (at this tick's rate)
                  and not on this one: FootLockSystem's touch-down lock holds a foot coming down onto
                  the floor only on that tick before its plant (FootLockSettings.touch_height)
-    continues:   the blend continues last tick's: the same cycle and weights, its phase not back,
-                 no gait crossfade (the clips' own motion; not a cycle start, re-sync or swap).
-                 FootLockSystem's release hold acts only then (FootLockSettings.release_clear)
+    jumped:      the splice jumped this tick: a start, a re-sync or a swap (to the user's phase), a
+                 gait switch; not a cycle's end into the next. The pose shown is then carried by
+                 the inertialization offsets, not the clips' own motion: FootLockSystem's release
+                 hold is off on such a tick (FootLockSettings.release_clear)
     rate:        playback rate (clip seconds per second)
     clip_speed:  speed of the blended clip at this rate (m/s)
     phase_error: step phase error to the user, in steps (+: avatar ahead), NaN if unknown
@@ -63,7 +64,7 @@ class Gait:
     plants: np.ndarray = field(default_factory=lambda: np.zeros(2, dtype=bool))
     contacts: np.ndarray = field(default_factory=lambda: np.zeros(2, dtype=bool))
     landing: np.ndarray = field(default_factory=lambda: np.zeros(2, dtype=bool))
-    continues: bool = False
+    jumped: bool = False
     rate: float = 1.0
     clip_speed: float = 0.0
     phase_error: float = float("nan")

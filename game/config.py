@@ -371,9 +371,9 @@ class FootLockSettings:
                      turned a knee 1.11x faster than either source (p604's ladder); at 10 cm no
                      joint outran its sources on the 48 runs of docs/sweeps/swing-clearance.toml,
                      and 5 cm keeps half of that as a margin
-    release_clear:   m, 0 for off: walking on the clips' own motion (full weight, no crossfade,
-                     fade, action, nor a cycle start or jump: Gait.continues), the release hold and
-                     the glide's arc. A foot the clip lifts is held where it stood while its animated
+    release_clear:   m, 0 for off: walking at full weight (a run -> walk crossfade too; not in a
+                     fade or an action, nor on a tick the splice jumped: Gait.jumped), the release
+                     hold and the glide's arc. A foot the clip lifts is held where it stood while its animated
                      sole is under this (a toe-off lifts before the foot swings), at full weight,
                      while the leg reaches it within unlock_distance; and once it glides back onto
                      the animation its sole is kept up on a 45-degree arc, at most this high

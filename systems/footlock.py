@@ -549,12 +549,12 @@ class FootLockSystem(esper.Processor):
                 contacts = contacts | (touching(anim, lock.previous, sole_height, s.touch_height) & gait.landing)
         # a chasing foot closes its offset only while the user has the foot up: on the ground, the
         # puppet's foot all but still, the closing move would slide it a centimetre or so a second
-        # the release hold and the glide's arc: walking on the clips' own motion only (not through a
-        # fade, a walk <-> run crossfade, an action, nor on a tick the cycle jumped: a re-sync's
+        # the release hold and the glide's arc: walking (or crossfading into the walk) at full weight,
+        # not through a fade or an action, nor on a tick the splice jumped: a re-sync's
         # inertialization slides the mocap's foot along the floor, and the hold held it back and
-        # then let it go at the spring's speed: a knee 1.3x the clips' at p106_19's re-sync)
+        # then let it go at the spring's speed (a knee 1.3x the clips' at p106_19's re-sync)
         release = (s.release_clear > 0.0 and gait is not None and gait.weight >= 1.0 and gait.gait == "walk"
-                   and not gait.crossfade and gait.continues)
+                   and not gait.jumped)
         if release:
             action = esper.try_component(ent, Action)
             release = action is None or action.weight <= 0.0

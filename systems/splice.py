@@ -193,6 +193,7 @@ class SpliceSystem(esper.Processor):
         last_landing = stepping.last_landing if stepping is not None else np.full(2, np.nan)
         joints = lib.joints
         switched = state.active and space.gait != gait.gait     # walk <-> run on this tick
+        fresh = not state.active
         if not state.active:
             if contact is not None:
                 last_landing = sp.start_landings(last_landing, contact.in_contact, contact.run_start)
@@ -261,9 +262,11 @@ class SpliceSystem(esper.Processor):
         else:
             g = g_new
             delta = None        # from the final sample's heading frames (below) unless a re-sync comes
+        natural = (lead, g)
         lead, g, ex, w, knots, motion = self._resync(
             state, gait, nav, space, step, alpha, t, (navigating, not switched and not mixing), (lead0, g0),
             (lead, g, ex, w, knots), track_a, None if delta is None else (delta, yaw))
+        gait.jumped = fresh or switched or (lead, g) != natural
         if motion is not None:
             delta, yaw = motion
         sample, state.track = blend.sample_blend(ex, g, w, knots)
@@ -290,7 +293,6 @@ class SpliceSystem(esper.Processor):
         gait.stride = k
         gait.plants = planted
         gait.landing = _landing_next(ex, g + dt * rate / max(D, 1e-6), w, knots, planted)
-        gait.continues = state.blend_continues
         state.mocap, state.pelvis_rot, state.pelvis_pos = springs.decay_and_apply(   # (the offsets in place)
             state.offset_rot, state.offset_vel, state.offset_pos, state.offset_pos_vel,
             s.inertialization_halflife, dt, rot, prot, ppos)
@@ -616,7 +618,7 @@ class SpliceSystem(esper.Processor):
         gait.gait, gait.root_delta, gait.yaw_delta, gait.clip_speed = "", np.zeros(3), 0.0, 0.0
         gait.crossfade, gait.stride, state.stride, state.stride_vel = "", 1.0, 1.0, 0.0
         gait.plants = gait.contacts = gait.landing = np.zeros(2, dtype=bool)
-        gait.phase_error, gait.continues = float("nan"), False
+        gait.phase_error, gait.jumped = float("nan"), False
         pose.rotations = puppet.rotations
         SpliceSystem._remember(state, gait, puppet, loc, mocap=False)
 

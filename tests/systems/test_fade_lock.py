@@ -395,21 +395,22 @@ def test_the_release_hold_takes_a_fast_walk_within_its_clips():
 def test_the_release_hold_leaves_a_resyncs_jump_alone():
     """p106's run in place walked: the user lands the left foot again while the avatar's left is
     late in its stance, and the re-sync restarts the left's cycle, whose inertialization slides
-    the mocap's left foot 23 cm along the floor. Gait.continues is False on that tick (and on every
-    cycle start or jump), so the hold does not take that foot: held, then let go at the spring's
-    speed, it turned the knee 1.3x faster than the clips do at that seam."""
+    the mocap's left foot 23 cm along the floor. Gait.jumped is set on that tick (a cycle that
+    ends into the next is no jump), so the hold does not take that foot: held, then let go at the
+    spring's speed, it turned the knee 1.3x faster than the clips do at that seam."""
     from components.splice import Gait
 
     rows = []
     r = run_scenario(_replay("p106_19"), on_tick=lambda sim: rows.append(
-        (sim.get(Gait).lead, sim.get(Gait).phase, sim.get(Gait).continues, sim.get(Gait).weight)))
-    lead, phase, continues, weight = (np.array(c) for c in zip(*rows, strict=True))
+        (sim.get(Gait).lead, sim.get(Gait).phase, sim.get(Gait).jumped, sim.get(Gait).weight)))
+    lead, phase, jumped, weight = (np.array(c) for c in zip(*rows, strict=True))
     walking = weight >= 1.0
     back = np.flatnonzero(walking[1:] & walking[:-1] & (lead[1:] == lead[:-1]) & (phase[1:] < phase[:-1])) + 1
     assert len(back) >= 1                                   # the re-sync (the test's premise)
-    assert not continues[back].any()
-    starts = np.flatnonzero(walking[1:] & walking[:-1] & (lead[1:] != lead[:-1])) + 1
-    assert len(starts) >= 4
-    assert not continues[starts].any()
-    assert continues[walking].mean() > 0.8
+    assert jumped[back].all()
+    ends = np.flatnonzero(walking[1:] & walking[:-1] & (lead[1:] != lead[:-1]) & (phase[:-1] > 0.8)
+                          & (phase[1:] < 0.2)) + 1          # cycles that ended into the next
+    assert len(ends) >= 4
+    assert not jumped[ends].any()
+    assert jumped[walking].mean() < 0.05
     assert r.metrics["seam_ratio"] <= 1.0, r.metrics["seam_ratio"]
