@@ -393,6 +393,7 @@ class FootLockSystem(esper.Processor):
         self._legs: dict[tuple[int, int], tuple] = {}
         self._leg_batches: dict[tuple, tuple] = {}
         self._offsets: dict[int, tuple] = {}     # skeleton id: (skel, offsets, parents, {n: local_pos})
+        self._clear = (np.zeros(2), np.full(2, self.settings.release_clear))    # (off, on): read only
 
     def _subtrees(self, skel: Skeleton, feet: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(joints, foot side) of every joint strictly below each foot (static, once per skeleton)."""
@@ -558,7 +559,7 @@ class FootLockSystem(esper.Processor):
         if release:
             action = esper.try_component(ent, Action)
             release = action is None or action.weight <= 0.0
-        clear = np.full(2, s.release_clear if release else 0.0)
+        clear = self._clear[release]
         return contacts, (carried, chase, np.radians(s.straighten_deg), s.chase_share * ~user, clear)
 
     def lock_feet(self, locking: list, skel: Skeleton, g_rot: np.ndarray, g_pos: np.ndarray, out: list,
