@@ -16,10 +16,10 @@ switch) is dragged after it by the excess, so the leg never stretches; one that 
 the knee rises at the heel instead (`heel_rise`; where raising cannot reach, it yields toward
 the animation: `reach_limit`). The foot is released when the mocap lifts it: the lock's weight then
 springs to zero with the halflife, so the foot glides back onto the animation (no pop); it locks
-again in its next stance. Walking on the clips' own motion (settings.release_clear), a released
-foot is first held where it stood until its animated sole clears the clips' plant height (a
-toe-off lifts before it swings), and one that glides all the same keeps its sole up on a
-45-degree arc (`glide_rise`).
+again in its next stance. Walking at full weight, not on a tick the splice jumped (Gait.jumped;
+settings.release_clear), a released foot is first held where it stood until its animated sole
+clears the clips' plant height (a toe-off lifts before it swings), and one that glides all the
+same keeps its sole up on a 45-degree arc (`glide_rise`).
 A released foot the animation takes away fast (a run's toe-off: carry_from, carry_full) carries
 its anchor along, so it does not lag the animation and snap the leg after it.
 
