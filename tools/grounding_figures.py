@@ -44,12 +44,24 @@ def _sliding(sole: np.ndarray, dt: float, pick: np.ndarray) -> float | None:
     return float(np.mean(s[pick])) if pick.any() else None
 
 
+def _quiet(trace) -> np.ndarray:
+    """(F,) bool: the ticks no action plays over the pose, as metrics.json counts them
+    (game.trace.acting); every tick for a commit that has no actions."""
+    try:
+        from game.trace import acting
+    except ImportError:
+        return np.ones(len(trace), dtype=bool)
+    return ~acting(trace) if getattr(trace, "action_weight", None) is not None else np.ones(len(trace), dtype=bool)
+
+
 def figures(trace, m: dict) -> dict:
-    """The figures of one run's trace and metrics."""
+    """The figures of one run's trace and metrics. The ticks an action plays over the pose are
+    left out, as metrics.json leaves them out (a jump's or a kick's feet are its clip's)."""
     from game.motion import metrics
 
     v = 100.0 * metrics.horizontal_speed(trace.feet, trace.dt)
-    pup = trace.state == "puppetry"
+    quiet = _quiet(trace)
+    pup = (trace.state == "puppetry") & quiet
     held = trace.in_contact & pup[:, None]
     held[1:] &= held[:-1]
     held[0] = False
@@ -61,7 +73,7 @@ def figures(trace, m: dict) -> dict:
         out[f"{name}_med"] = float(np.median(v[sel])) if sel.any() else None
         out[f"{name}_p95"] = float(np.percentile(v[sel], 95)) if sel.any() else None
     for state in ("puppetry", "walking", "running"):
-        out[f"slide_{state}"] = _sliding(trace.feet, trace.dt, trace.state == state)
+        out[f"slide_{state}"] = _sliding(trace.feet, trace.dt, (trace.state == state) & quiet)
     own = getattr(trace, "clip_sliding", None)
     for state in ("walking", "running"):
         x = own[(trace.state == state) & np.isfinite(own)] if own is not None else np.zeros(0)
